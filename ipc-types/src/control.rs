@@ -1,0 +1,112 @@
+use bytemuck::{Pod, Zeroable};
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{StageId, assert_size};
+
+/// What a client asks the running supervisor.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::FromRepr)]
+pub enum ControlCommand {
+    /// Report every stage's state.
+    Status = 0,
+    /// Hot-restart one stage.
+    Restart = 1,
+}
+
+/// A request to the running supervisor.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct ControlRequest {
+    /// A [`ControlCommand`].
+    pub command: u32,
+    /// A [`StageId`], for commands about one stage.
+    pub stage: u32,
+}
+assert_size!(ControlRequest, 8);
+
+/// The lifecycle state of one supervised stage.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr, strum::Display)]
+#[strum(serialize_all = "kebab-case")]
+pub enum StageState {
+    /// Spawned, not yet ready.
+    #[default]
+    Starting = 0,
+    /// Ready and sending heartbeats.
+    Running = 1,
+    /// Died; waiting out the restart backoff.
+    Backoff = 2,
+    /// Restarted too often in a short time; still retried, at the longest backoff.
+    CrashLoop = 3,
+    /// Stopped by the supervisor.
+    Stopped = 4,
+}
+
+/// One stage as the supervisor sees it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable, ZeroCopySend)]
+pub struct StageStatus {
+    /// A [`StageId`].
+    pub stage: u32,
+    /// A [`StageState`].
+    pub state: u32,
+    /// Process id of the current process (0 when none runs).
+    pub pid: u32,
+    /// Times the stage was restarted.
+    pub restarts: u32,
+    /// Frames handled per second over the last interval.
+    pub rate_hz: f32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+    /// Processing time over the last interval, ns.
+    pub processing_p50_ns: u64,
+    /// Processing time over the last interval, ns.
+    pub processing_p99_ns: u64,
+    /// Age at processing over the last interval, ns.
+    pub age_p99_ns: u64,
+    /// Frames taken from the trigger topic since the match started.
+    pub frames_in: u64,
+    /// Wake-ups that published since the match started.
+    pub frames_out: u64,
+    /// Trigger frames never handled since the match started.
+    pub skipped: u64,
+}
+
+/// Outcome of a control request.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::FromRepr)]
+pub enum ControlOutcome {
+    /// Done.
+    Ok = 0,
+    /// The request named a stage this supervisor does not run.
+    UnknownStage = 1,
+    /// The request is not one this supervisor knows.
+    UnknownCommand = 2,
+}
+
+/// The supervisor's answer: the outcome and a snapshot of every stage.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct ControlResponse {
+    /// A [`ControlOutcome`].
+    pub outcome: u32,
+    /// Number of valid entries in `stages`.
+    pub stage_count: u32,
+    /// Process id of the supervisor.
+    pub supervisor_pid: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+    /// Time since the match started, ns.
+    pub uptime_ns: u64,
+    /// Camera frames published since the match started.
+    pub frames: u64,
+    /// Camera frames that missed the deadline since the match started.
+    pub deadline_misses: u64,
+    /// End-to-end latency over the match, ns.
+    pub end_to_end_p50_ns: u64,
+    /// End-to-end latency over the match, ns.
+    pub end_to_end_p99_ns: u64,
+    /// Every stage, in [`StageId`] order.
+    pub stages: [StageStatus; StageId::COUNT],
+}
+assert_size!(ControlResponse, 560);

@@ -1,0 +1,104 @@
+use bytemuck::{Pod, Zeroable};
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{FrameHeader, assert_size, impl_frame};
+
+/// Cameras a geometry frame can describe.
+pub const MAX_CAMERAS: usize = 8;
+
+/// Field dimensions, as in the league's `SSL_GeometryFieldSize` but in metres.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable, ZeroCopySend)]
+pub struct FieldSize {
+    /// Length of the playing area between the goal lines.
+    pub field_length: f32,
+    /// Width of the playing area between the touch lines.
+    pub field_width: f32,
+    /// Inner width of a goal.
+    pub goal_width: f32,
+    /// Inner depth of a goal.
+    pub goal_depth: f32,
+    /// Height of a goal.
+    pub goal_height: f32,
+    /// Distance from the field lines to the boundary wall.
+    pub boundary_width: f32,
+    /// Depth of a defense area, from the goal line into the field.
+    pub defense_area_depth: f32,
+    /// Width of a defense area, along the goal line.
+    pub defense_area_width: f32,
+    /// Radius of the centre circle.
+    pub center_circle_radius: f32,
+    /// Width of the field lines.
+    pub line_thickness: f32,
+    /// Distance from a goal's centre to its penalty mark.
+    pub goal_center_to_penalty_mark: f32,
+    /// Radius of the ball.
+    pub ball_radius: f32,
+    /// Radius of the largest robot.
+    pub max_robot_radius: f32,
+    /// Robots a team fields in this division.
+    pub robots_per_team: u32,
+}
+
+/// One camera's calibration, as in `SSL_GeometryCameraCalibration` but in metres.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable, ZeroCopySend)]
+pub struct CameraCalibration {
+    /// Camera id.
+    pub camera_id: u32,
+    /// Focal length in pixels.
+    pub focal_length_px: f32,
+    /// Principal point in pixels.
+    pub principal_point_px: [f32; 2],
+    /// Radial distortion coefficient.
+    pub distortion: f32,
+    /// Rotation quaternion (q0..q3, as on the wire).
+    pub rotation: [f32; 4],
+    /// Translation (tx, ty, tz, as on the wire).
+    pub translation: [f32; 3],
+    /// Camera position in the field frame.
+    pub position: [f32; 3],
+    /// Image width in pixels.
+    pub image_width: u32,
+    /// Image height in pixels.
+    pub image_height: u32,
+}
+
+/// The league's two-phase straight and fixed-loss chip ball models.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable, ZeroCopySend)]
+pub struct BallModel {
+    /// Deceleration while sliding (negative), m/s^2.
+    pub acc_slide: f32,
+    /// Deceleration while rolling (negative), m/s^2.
+    pub acc_roll: f32,
+    /// Fraction of the kick speed at which sliding turns into rolling.
+    pub k_switch: f32,
+    /// Horizontal speed kept after the first bounce of a chip.
+    pub chip_damping_xy_first_hop: f32,
+    /// Horizontal speed kept after later bounces.
+    pub chip_damping_xy_other_hops: f32,
+    /// Vertical speed kept after a bounce.
+    pub chip_damping_z: f32,
+}
+
+/// Field, cameras and ball model: what every stage needs to know about the venue.
+/// Field-fixed. Published with history, so a stage that starts late still gets it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct GeometryFrame {
+    /// Common header.
+    pub header: FrameHeader,
+    /// Field dimensions.
+    pub field: FieldSize,
+    /// Ball motion models.
+    pub ball_model: BallModel,
+    /// Number of valid entries in `cameras`.
+    pub camera_count: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+    /// Camera calibrations.
+    pub cameras: [CameraCalibration; MAX_CAMERAS],
+}
+assert_size!(GeometryFrame, 664);
+impl_frame!(GeometryFrame);

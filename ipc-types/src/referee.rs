@@ -1,0 +1,146 @@
+use bytemuck::{Pod, Zeroable};
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{FrameHeader, assert_size, impl_frame};
+
+/// Game stages, numbered as in the league's `Referee.Stage`.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr)]
+#[allow(missing_docs)]
+pub enum RefereeStage {
+    #[default]
+    NormalFirstHalfPre = 0,
+    NormalFirstHalf = 1,
+    NormalHalfTime = 2,
+    NormalSecondHalfPre = 3,
+    NormalSecondHalf = 4,
+    ExtraTimeBreak = 5,
+    ExtraFirstHalfPre = 6,
+    ExtraFirstHalf = 7,
+    ExtraHalfTime = 8,
+    ExtraSecondHalfPre = 9,
+    ExtraSecondHalf = 10,
+    PenaltyShootoutBreak = 11,
+    PenaltyShootout = 12,
+    PostGame = 13,
+}
+
+/// Referee commands, numbered as in the league's `Referee.Command`.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr)]
+#[allow(missing_docs)]
+pub enum RefereeCommand {
+    #[default]
+    Halt = 0,
+    Stop = 1,
+    NormalStart = 2,
+    ForceStart = 3,
+    PrepareKickoffYellow = 4,
+    PrepareKickoffBlue = 5,
+    PreparePenaltyYellow = 6,
+    PreparePenaltyBlue = 7,
+    DirectFreeYellow = 8,
+    DirectFreeBlue = 9,
+    IndirectFreeYellow = 10,
+    IndirectFreeBlue = 11,
+    TimeoutYellow = 12,
+    TimeoutBlue = 13,
+    GoalYellow = 14,
+    GoalBlue = 15,
+    BallPlacementYellow = 16,
+    BallPlacementBlue = 17,
+}
+
+/// Marks `next_command` as absent.
+pub const NO_COMMAND: u32 = u32::MAX;
+
+/// Where a referee frame came from.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr)]
+pub enum RefereeSource {
+    /// The simulator's built-in game controller.
+    #[default]
+    Simulator = 0,
+    /// A game controller on the network.
+    Network = 1,
+}
+
+/// One team's referee information, as in the league's `Referee.TeamInfo`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable, ZeroCopySend)]
+pub struct TeamInfo {
+    /// Goals scored.
+    pub score: u32,
+    /// Red cards received.
+    pub red_cards: u32,
+    /// Yellow cards received.
+    pub yellow_cards: u32,
+    /// Timeouts left.
+    pub timeouts: u32,
+    /// Timeout time left, in microseconds.
+    pub timeout_time_us: u32,
+    /// Robot id of the goalkeeper.
+    pub goalkeeper: u32,
+    /// Fouls committed.
+    pub foul_counter: u32,
+    /// Failed ball placements.
+    pub ball_placement_failures: u32,
+    /// Nonzero if the team may place the ball.
+    pub can_place_ball: u32,
+    /// Robots the team may have on the field.
+    pub max_allowed_bots: u32,
+}
+
+/// The referee's state, field-fixed, as in the league's `Referee` message. One
+/// publisher per stack (the simulator's referee or the network input), with history,
+/// so a stage that starts late knows the game state at once.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct RefereeFrame {
+    /// Common header.
+    pub header: FrameHeader,
+    /// When the referee sent this, unix microseconds.
+    pub packet_timestamp_us: u64,
+    /// When the current command was issued, unix microseconds.
+    pub command_timestamp_us: u64,
+    /// Time left in the stage, microseconds (negative in overtime).
+    pub stage_time_left_us: i64,
+    /// Time left for the current action, microseconds.
+    pub action_time_remaining_us: i64,
+    /// A [`RefereeStage`].
+    pub stage: u32,
+    /// A [`RefereeCommand`].
+    pub command: u32,
+    /// Counts issued commands; a change means a new command.
+    pub command_counter: u32,
+    /// The command that follows, a [`RefereeCommand`] or [`NO_COMMAND`].
+    pub next_command: u32,
+    /// Ball placement target, field-fixed.
+    pub designated_position: [f32; 2],
+    /// Nonzero when `designated_position` is set.
+    pub has_designated_position: u32,
+    /// Nonzero when the blue team defends the positive-x half.
+    pub blue_team_on_positive_half: u32,
+    /// A [`RefereeSource`].
+    pub source: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+    /// The yellow team.
+    pub yellow: TeamInfo,
+    /// The blue team.
+    pub blue: TeamInfo,
+}
+assert_size!(RefereeFrame, 184);
+impl_frame!(RefereeFrame);
+
+impl RefereeFrame {
+    /// The current command, if it is one this version knows.
+    pub fn command(&self) -> Option<RefereeCommand> {
+        RefereeCommand::from_repr(self.command)
+    }
+
+    /// The current stage, if it is one this version knows.
+    pub fn stage(&self) -> Option<RefereeStage> {
+        RefereeStage::from_repr(self.stage)
+    }
+}
