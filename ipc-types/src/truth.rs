@@ -59,3 +59,19 @@ pub struct TruthFrame {
 }
 assert_size!(TruthFrame, 1_616);
 impl_frame!(TruthFrame);
+
+/// What a restarted simulator resumes from: its last truth and referee state. Kept in
+/// shared memory that outlives the simulator process.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct SimSnapshot {
+    /// Nonzero once a simulator saved a state.
+    pub valid: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+    /// The truth of the last tick.
+    pub truth: TruthFrame,
+    /// The referee state of the last tick.
+    pub referee: crate::RefereeFrame,
+}
+assert_size!(SimSnapshot, 1_808);

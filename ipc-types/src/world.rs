@@ -5,8 +5,21 @@ use crate::{FrameHeader, MAX_ROBOTS, assert_size, impl_frame};
 
 /// The two team colours of the league.
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, strum::FromRepr, strum::Display)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    strum::FromRepr,
+    strum::Display,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[strum(serialize_all = "lowercase")]
+#[serde(rename_all = "lowercase")]
 pub enum TeamColor {
     /// The yellow team.
     #[default]

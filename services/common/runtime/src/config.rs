@@ -1,0 +1,262 @@
+//! The match configuration: one TOML file with built-in defaults, read by the
+//! supervisor and by every stage.
+//!
+//! Every key is optional; a key this version does not know, or a value of the wrong
+//! type, is an error that names the key and its line. The supervisor resolves the file
+//! and its flags into one configuration and hands every stage the same resolved file.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result, bail};
+pub use field::Division;
+use ipc_types::TeamColor;
+use serde::{Deserialize, Serialize};
+
+/// The whole match configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MatchConfig {
+    /// The game: who we are and where we play.
+    #[serde(rename = "match")]
+    pub game: GameConfig,
+    /// The camera of the built-in world.
+    pub camera: CameraConfig,
+    /// How the supervisor runs and watches the stages.
+    pub supervisor: SupervisorConfig,
+}
+
+/// Who we are and where we play.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GameConfig {
+    /// Our team colour.
+    pub team_color: TeamColor,
+    /// The division, which sets field size and team size.
+    pub division: Division,
+}
+
+impl Default for GameConfig {
+    fn default() -> Self {
+        Self {
+            team_color: TeamColor::Yellow,
+            division: Division::B,
+        }
+    }
+}
+
+/// The built-in world's camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Frames per second; its period is the pipeline's deadline.
+    pub fps: f64,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self {
+            width: 1280,
+            height: 1024,
+            fps: 60.0,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// The frame period, which every camera frame must reach the radio within.
+    pub fn deadline_ns(&self) -> u64 {
+        (1e9 / self.fps).round() as u64
+    }
+}
+
+/// How the supervisor runs and watches the stages.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SupervisorConfig {
+    /// Name that isolates this stack's shared memory (`--prefix`).
+    pub prefix: String,
+    /// Seconds to play, then stop; 0 plays until stopped (`--duration`).
+    pub duration_s: f64,
+    /// No live table, for scripts (`--headless`).
+    pub headless: bool,
+    /// Where to write the JSON report at the end (`--report`).
+    pub report: Option<PathBuf>,
+    /// Directory of the stage binaries; by default the supervisor's own.
+    pub bin_dir: Option<PathBuf>,
+    /// A stage whose stats heartbeat is silent this long is killed and restarted.
+    pub heartbeat_timeout_ms: u64,
+    /// Wait before the first restart of a stage that died.
+    pub restart_backoff_initial_ms: u64,
+    /// Longest wait between restarts of a stage that keeps dying.
+    pub restart_backoff_max_ms: u64,
+    /// Restarts within `crash_loop_window_s` that make a crash loop.
+    pub crash_loop_restarts: u32,
+    /// Window for counting restarts.
+    pub crash_loop_window_s: u64,
+    /// How long a stage may take to exit after SIGTERM before it is killed.
+    pub stop_timeout_ms: u64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self {
+            prefix: crate::ipc::DEFAULT_PREFIX.to_owned(),
+            duration_s: 0.0,
+            headless: false,
+            report: None,
+            bin_dir: None,
+            heartbeat_timeout_ms: 3_000,
+            restart_backoff_initial_ms: 50,
+            restart_backoff_max_ms: 5_000,
+            crash_loop_restarts: 5,
+            crash_loop_window_s: 30,
+            stop_timeout_ms: 1_500,
+        }
+    }
+}
+
+impl MatchConfig {
+    /// Parses a configuration; `origin` names the source in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self> {
+        let config: Self = toml::from_str(text).with_context(|| format!("in {origin}"))?;
+        config.validate().with_context(|| format!("in {origin}"))?;
+        Ok(config)
+    }
+
+    /// Reads a configuration file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading config file {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Checks values that parse but make no sense; errors name the key.
+    pub fn validate(&self) -> Result<()> {
+        let camera = &self.camera;
+        if camera.width == 0 || camera.width as usize > ipc_types::MAX_CAMERA_WIDTH {
+            bail!(
+                "camera.width = {} is outside 1..={}",
+                camera.width,
+                ipc_types::MAX_CAMERA_WIDTH
+            );
+        }
+        if camera.height == 0 || camera.height as usize > ipc_types::MAX_CAMERA_HEIGHT {
+            bail!(
+                "camera.height = {} is outside 1..={}",
+                camera.height,
+                ipc_types::MAX_CAMERA_HEIGHT
+            );
+        }
+        if !(camera.fps.is_finite() && (1.0..=1000.0).contains(&camera.fps)) {
+            bail!("camera.fps = {} is outside 1..=1000", camera.fps);
+        }
+        let supervisor = &self.supervisor;
+        crate::Prefix::new(&supervisor.prefix).context("supervisor.prefix")?;
+        if !(supervisor.duration_s.is_finite() && supervisor.duration_s >= 0.0) {
+            bail!(
+                "supervisor.duration_s = {} must be 0 or more",
+                supervisor.duration_s
+            );
+        }
+        if supervisor.heartbeat_timeout_ms < 1_500 {
+            bail!(
+                "supervisor.heartbeat_timeout_ms = {} is shorter than the 1 s heartbeat plus margin (at least 1500)",
+                supervisor.heartbeat_timeout_ms
+            );
+        }
+        if supervisor.restart_backoff_initial_ms > supervisor.restart_backoff_max_ms {
+            bail!("supervisor.restart_backoff_initial_ms exceeds supervisor.restart_backoff_max_ms");
+        }
+        Ok(())
+    }
+
+    /// The configuration as TOML, as handed to the stages.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).context("serializing the match configuration")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_defaults() {
+        assert_eq!(
+            MatchConfig::parse("", "test").expect("valid"),
+            MatchConfig::default()
+        );
+    }
+
+    #[test]
+    fn keys_override_defaults() {
+        let config = MatchConfig::parse(
+            "[match]\nteam_color = \"blue\"\ndivision = \"A\"\n[camera]\nwidth = 640\nheight = 512\n",
+            "test",
+        )
+        .expect("valid");
+        assert_eq!(config.game.team_color, TeamColor::Blue);
+        assert_eq!(config.game.division, Division::A);
+        assert_eq!((config.camera.width, config.camera.height), (640, 512));
+        assert_eq!(config.camera.fps, 60.0);
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[camera]\nwidht = 640\n", "my.toml").expect_err("typo")
+        );
+        assert!(
+            error.contains("widht") && error.contains("my.toml"),
+            "{error}"
+        );
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[cmaera]\n", "my.toml").expect_err("typo")
+        );
+        assert!(error.contains("cmaera"), "{error}");
+    }
+
+    #[test]
+    fn wrong_types_and_values_are_named() {
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[camera]\nwidth = \"wide\"\n", "t").expect_err("type")
+        );
+        assert!(error.contains("width"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[camera]\nwidth = 5000\n", "t").expect_err("range")
+        );
+        assert!(error.contains("camera.width"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[match]\nteam_color = \"red\"\n", "t").expect_err("colour")
+        );
+        assert!(error.contains("team_color"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[supervisor]\nprefix = \"a b\"\n", "t").expect_err("prefix")
+        );
+        assert!(error.contains("supervisor.prefix"), "{error}");
+    }
+
+    #[test]
+    fn resolved_config_round_trips() {
+        let mut config = MatchConfig::default();
+        config.supervisor.report = Some(PathBuf::from("/tmp/report.json"));
+        config.camera.fps = 30.0;
+        let text = config.to_toml().expect("serializable");
+        assert_eq!(MatchConfig::parse(&text, "resolved").expect("valid"), config);
+    }
+
+    #[test]
+    fn deadline_is_the_frame_period() {
+        assert_eq!(CameraConfig::default().deadline_ns(), 16_666_667);
+    }
+}

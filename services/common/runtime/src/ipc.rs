@@ -1,0 +1,227 @@
+//! One stack's corner of iceoryx2: its prefix, configuration, service names and the
+//! removal of what dead processes leave behind.
+//!
+//! Every stack (a match, a test, a benchmark) runs under a [`Prefix`]. It becomes the
+//! iceoryx2 file-name prefix and the root directory of its node and service records,
+//! so two stacks on one machine never see each other, and removing a stack's resources
+//! is removing its files.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result, anyhow, bail};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+
+/// Environment variable that carries the prefix to stage processes.
+pub const PREFIX_ENV: &str = "SSL_PREFIX";
+
+/// Prefix used when none is given.
+pub const DEFAULT_PREFIX: &str = "ssl";
+
+/// Where iceoryx2 keeps the shared-memory files of every stack.
+const SHM_DIR: &str = "/dev/shm";
+
+/// Where each stack's node and service records live, one directory per prefix.
+const ROOT_DIR: &str = "/tmp/iceoryx2/ssl-stack";
+
+/// The name that isolates one stack's shared memory from every other's.
+///
+/// Letters, digits and `-`, at most 40: iceoryx2 appends `_` and its own names, so one
+/// prefix can never be the start of another's file names.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Prefix(String);
+
+impl Prefix {
+    /// Checks and wraps a prefix name.
+    pub fn new(name: &str) -> Result<Self> {
+        let valid = !name.is_empty()
+            && name.len() <= 40
+            && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
+        if !valid {
+            bail!("prefix {name:?} must be 1 to 40 letters, digits or '-'");
+        }
+        Ok(Self(name.to_owned()))
+    }
+
+    /// The prefix from `SSL_PREFIX`, or the default.
+    pub fn from_env() -> Result<Self> {
+        Self::new(&std::env::var(PREFIX_ENV).unwrap_or_else(|_| DEFAULT_PREFIX.to_owned()))
+    }
+
+    /// The prefix as given.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The iceoryx2 configuration of this stack.
+    pub fn iceoryx_config(&self) -> Result<Config> {
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(self.file_prefix().as_bytes())
+            .map_err(|e| anyhow!("prefix {}: {e:?}", self.0))?;
+        let root = format!("{}/", self.root_dir().display());
+        config.global.set_root_path(
+            &iceoryx2::prelude::Path::new(root.as_bytes())
+                .map_err(|e| anyhow!("root path {root}: {e:?}"))?,
+        );
+        Ok(config)
+    }
+
+    /// The directory of this stack's node and service records.
+    pub fn root_dir(&self) -> PathBuf {
+        Path::new(ROOT_DIR).join(&self.0)
+    }
+
+    /// The shared-memory files this stack has now, `*_global_mgmt` included.
+    pub fn shm_files(&self) -> Vec<PathBuf> {
+        let start = self.file_prefix();
+        std::fs::read_dir(SHM_DIR)
+            .map(|entries| {
+                entries
+                    .filter_map(|entry| entry.ok())
+                    .filter(|entry| entry.file_name().to_string_lossy().starts_with(&start))
+                    .map(|entry| entry.path())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// What this stack leaves on the machine beyond the one tiny `*_global_mgmt` file
+    /// iceoryx2 keeps per prefix: shared-memory files, node, service and event records.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut found: Vec<PathBuf> = self
+            .shm_files()
+            .into_iter()
+            .filter(|path| !path.to_string_lossy().ends_with("global_mgmt"))
+            .collect();
+        let mut dirs = vec![self.root_dir()];
+        while let Some(dir) = dirs.pop() {
+            for path in std::fs::read_dir(&dir)
+                .into_iter()
+                .flatten()
+                .filter_map(|entry| entry.ok().map(|entry| entry.path()))
+            {
+                if path.is_dir() {
+                    dirs.push(path);
+                } else {
+                    found.push(path);
+                }
+            }
+        }
+        found
+    }
+
+    /// Removes everything [`Prefix::leftovers`] lists and the record directory. Only
+    /// for when no process of this stack runs any more.
+    pub fn remove_leftovers(&self) -> Result<()> {
+        for path in self.leftovers() {
+            match std::fs::remove_file(&path) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(e).with_context(|| format!("removing {}", path.display())),
+            }
+        }
+        match std::fs::remove_dir_all(self.root_dir()) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(e).with_context(|| format!("removing {}", self.root_dir().display()))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Creates an iceoryx2 node of this stack.
+    pub fn node(&self, name: &str) -> Result<Node<ipc::Service>> {
+        let node_name = NodeName::new(name).map_err(|e| anyhow!("node name {name}: {e:?}"))?;
+        NodeBuilder::new()
+            .config(&self.iceoryx_config()?)
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow!("creating node {name} under prefix {}: {e:?}", self.0))
+    }
+
+    /// Live nodes of this stack as (node name, process id).
+    pub fn live_nodes(&self) -> Result<Vec<(String, u32)>> {
+        let config = self.iceoryx_config()?;
+        let mut nodes = Vec::new();
+        Node::<ipc::Service>::list(&config, |state| {
+            if let NodeState::Alive(view) = state
+                && let Some(details) = view.details()
+            {
+                nodes.push((
+                    details.name().as_str().to_owned(),
+                    details.process_id().value() as u32,
+                ));
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| anyhow!("listing nodes under prefix {}: {e:?}", self.0))?;
+        Ok(nodes)
+    }
+
+    /// Removes the resources of this stack's dead nodes; returns how many were removed.
+    pub fn remove_dead_nodes(&self) -> Result<u64> {
+        let config = self.iceoryx_config()?;
+        let mut dead = Vec::new();
+        Node::<ipc::Service>::list(&config, |state| {
+            if let NodeState::Dead(view) = state {
+                dead.push(view);
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| anyhow!("listing nodes under prefix {}: {e:?}", self.0))?;
+        let mut removed = 0;
+        for view in dead {
+            if view.try_remove_stale_resources().is_ok() {
+                removed += 1;
+            }
+        }
+        Ok(removed)
+    }
+
+    fn file_prefix(&self) -> String {
+        format!("{}_", self.0)
+    }
+}
+
+impl std::fmt::Display for Prefix {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The service name of a topic: the layout version keeps incompatible binaries apart.
+pub fn service_name(topic: &str) -> Result<ServiceName> {
+    let name = format!("ssl/v{}/{topic}", ipc_types::LAYOUT_VERSION);
+    ServiceName::new(&name).map_err(|e| anyhow!("service name {name}: {e:?}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prefixes_are_checked() {
+        assert!(Prefix::new("match-1").is_ok());
+        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(41)] {
+            let error = Prefix::new(bad).expect_err(bad).to_string();
+            assert!(error.contains("prefix"), "{error}");
+        }
+    }
+
+    #[test]
+    fn one_prefix_is_never_the_start_of_another() {
+        let a = Prefix::new("a").expect("valid");
+        let ab = Prefix::new("a-b").expect("valid");
+        assert!(!ab.file_prefix().starts_with(&a.file_prefix()));
+        assert_ne!(a.root_dir(), ab.root_dir());
+    }
+
+    #[test]
+    fn service_names_carry_the_layout_version() {
+        let name = service_name("camera").expect("valid");
+        assert_eq!(
+            name.as_str(),
+            format!("ssl/v{}/camera", ipc_types::LAYOUT_VERSION)
+        );
+    }
+}

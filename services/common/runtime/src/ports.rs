@@ -1,0 +1,205 @@
+//! Typed ends of a topic: [`Input`] takes the newest frame, [`Output`] fills a frame in
+//! place in shared memory, stamps its header and wakes the subscribers.
+
+use anyhow::{Result, anyhow};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use ipc_types::{Frame, FrameHeader};
+
+use crate::clock::monotonic_ns;
+use crate::ipc::service_name;
+use crate::stage::Context;
+use crate::topics::Topic;
+
+/// The receiving end of a topic.
+pub struct Input<T: Frame> {
+    topic: &'static str,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    newest: Option<Sample<ipc::Service, T, ()>>,
+    last_sequence: Option<u64>,
+}
+
+impl<T: Frame> Input<T> {
+    /// Subscribes to `topic` through `node`.
+    pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
+        let subscriber = pubsub_service(node, topic)?
+            .subscriber_builder()
+            .buffer_size(topic.buffer.max(topic.history))
+            .history_request(topic.history)
+            .create()
+            .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
+        Ok(Self {
+            topic: topic.name,
+            subscriber,
+            newest: None,
+            last_sequence: None,
+        })
+    }
+
+    /// Takes the newest frame that arrived since the last call, for a trigger topic.
+    ///
+    /// Older queued frames are dropped, and every frame of the publisher this stage
+    /// never handled (dropped here or overwritten in a full buffer) is counted as
+    /// skipped. The frame becomes the context's current frame: outputs published while
+    /// handling it carry its camera frame id and capture time, and the runtime records
+    /// its age and processing time.
+    pub fn take(&mut self, ctx: &mut Context) -> Result<Option<&T>> {
+        if !self.receive_newest()? {
+            return Ok(None);
+        }
+        let Some(sample) = &self.newest else {
+            return Ok(None);
+        };
+        let header = *sample.payload().header();
+        if let Some(last) = self.last_sequence
+            && header.sequence > last
+        {
+            ctx.count_skipped(header.sequence - last - 1);
+        }
+        self.last_sequence = Some(header.sequence);
+        ctx.begin(&header);
+        Ok(Some(sample.payload()))
+    }
+
+    /// The newest frame received so far, for a side input: the value stays until a
+    /// newer one arrives.
+    pub fn latest(&mut self) -> Result<Option<&T>> {
+        self.receive_newest()?;
+        Ok(self.newest.as_ref().map(|sample| sample.payload()))
+    }
+
+    /// Receives everything queued and keeps only the newest; true if anything arrived.
+    /// Holds at most one sample at a time, so a topic with one borrowed sample a
+    /// subscriber (the camera) suffices.
+    fn receive_newest(&mut self) -> Result<bool> {
+        let topic = self.topic;
+        let failed = |e: &dyn std::fmt::Debug| anyhow!("receiving from {topic}: {e:?}");
+        let pending = |subscriber: &Subscriber<ipc::Service, T, ()>| {
+            subscriber.has_samples().map_err(|e| failed(&e))
+        };
+        if !pending(&self.subscriber)? {
+            return Ok(false);
+        }
+        self.newest = None;
+        while let Some(sample) = self.subscriber.receive().map_err(|e| failed(&e))? {
+            if !pending(&self.subscriber)? {
+                self.newest = Some(sample);
+                break;
+            }
+        }
+        Ok(self.newest.is_some())
+    }
+}
+
+/// The sending end of a topic.
+pub struct Output<T: Frame> {
+    topic: &'static str,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    sequence: u64,
+}
+
+impl<T: Frame> Output<T> {
+    /// Opens `topic` for publishing through `node`.
+    pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
+        let publisher = pubsub_service(node, topic)?
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| anyhow!("publishing to {}: {e:?}", topic.name))?;
+        let notifier = event_service(node, topic)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("notifying on {}: {e:?}", topic.name))?;
+        Ok(Self {
+            topic: topic.name,
+            publisher,
+            notifier,
+            sequence: 0,
+        })
+    }
+
+    /// Publishes a frame derived from the context's current frame.
+    ///
+    /// The frame is loaned in shared memory, [cleared](Frame::clear), filled by `fill`
+    /// in place (never built on the stack), stamped with the header and sent; then the
+    /// subscribers are woken.
+    pub fn publish(&mut self, ctx: &mut Context, fill: impl FnOnce(&mut T)) -> Result<()> {
+        self.send(ctx.source(), fill)?;
+        ctx.mark_published();
+        Ok(())
+    }
+
+    /// Publishes a frame with `source`'s camera frame id and capture time, outside any
+    /// stage context (the stats heartbeat, tools, tests).
+    pub fn send(&mut self, source: FrameHeader, fill: impl FnOnce(&mut T)) -> Result<()> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| anyhow!("loaning a {} frame: {e:?}", self.topic))?;
+        // SAFETY: the payload lies in a shared-memory segment that the kernel zero-filled
+        // when iceoryx2 created it and that only earlier frames of this topic wrote since,
+        // so every byte is initialised; `T: Pod`, so any bytes are a valid `T`.
+        let mut sample = unsafe { sample.assume_init() };
+        let frame = sample.payload_mut();
+        frame.clear();
+        fill(frame);
+        *frame.header_mut() = FrameHeader {
+            sequence: self.sequence,
+            publish_time_ns: monotonic_ns(),
+            ..source
+        };
+        sample
+            .send()
+            .map_err(|e| anyhow!("sending a {} frame: {e:?}", self.topic))?;
+        self.sequence += 1;
+        self.notifier
+            .notify()
+            .map_err(|e| anyhow!("waking subscribers of {}: {e:?}", self.topic))?;
+        Ok(())
+    }
+}
+
+/// The event listener that wakes a stage when `topic` has a new frame.
+pub(crate) fn open_listener<T: Frame>(
+    node: &Node<ipc::Service>,
+    topic: &Topic<T>,
+) -> Result<Listener<ipc::Service>> {
+    event_service(node, topic)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("listening on {}: {e:?}", topic.name))
+}
+
+fn pubsub_service<T: Frame>(
+    node: &Node<ipc::Service>,
+    topic: &Topic<T>,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>>
+{
+    node.service_builder(&service_name(topic.name)?)
+        .publish_subscribe::<T>()
+        .history_size(topic.history)
+        .subscriber_max_buffer_size(topic.buffer.max(topic.history))
+        .subscriber_max_borrowed_samples(topic.borrowed)
+        .max_subscribers(topic.max_subscribers)
+        .max_publishers(topic.max_publishers)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| anyhow!("opening topic {}: {e:?}", topic.name))
+}
+
+fn event_service<T: Frame>(
+    node: &Node<ipc::Service>,
+    topic: &Topic<T>,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+    node.service_builder(&service_name(topic.name)?)
+        .event()
+        .max_notifiers(topic.max_publishers)
+        .max_listeners(topic.max_subscribers)
+        .open_or_create()
+        .map_err(|e| anyhow!("opening events of {}: {e:?}", topic.name))
+}

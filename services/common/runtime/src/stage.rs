@@ -1,0 +1,410 @@
+//! The stage loop: set up ports, then block on a WaitSet and hand each wake-up to the
+//! stage's [`Handler`], recording what every frame cost.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Result, anyhow};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use ipc_types::{Frame, FrameHeader, StageId, StatsFrame, stats_flags};
+use tracing::{info, warn};
+
+use crate::clock::monotonic_ns;
+use crate::config::MatchConfig;
+use crate::ipc::Prefix;
+use crate::ports::{Input, Output, open_listener};
+use crate::stats::{IntervalStats, record};
+use crate::topics::{self, Topic};
+
+/// How often a stage publishes its stats heartbeat.
+pub const STATS_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Command-line arguments every stage binary accepts.
+#[derive(Clone, Debug, clap::Args)]
+pub struct StageArgs {
+    /// Name that isolates this stack's shared memory.
+    #[arg(long, env = crate::ipc::PREFIX_ENV, default_value = crate::ipc::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// Match configuration file (TOML); built-in defaults without one.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+impl StageArgs {
+    /// Arguments for a stage under `prefix` with the default configuration.
+    pub fn with_prefix(prefix: &Prefix) -> Self {
+        Self {
+            prefix: prefix.as_str().to_owned(),
+            config: None,
+        }
+    }
+}
+
+/// Why the loop woke a handler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wake {
+    /// The trigger topic registered `n`-th with [`Stage::wake_on`] has new frames.
+    Input(usize),
+    /// The period given to [`Stage::wake_every`] passed.
+    Tick,
+}
+
+/// What a stage does when it wakes.
+pub trait Handler {
+    /// Handles one wake-up. An error is counted as rejected and logged (rate-limited);
+    /// the stage keeps running.
+    fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()>;
+}
+
+/// A stage process: its node, its wake-up sources and its stats heartbeat.
+pub struct Stage {
+    id: StageId,
+    prefix: Prefix,
+    config: MatchConfig,
+    node: Node<ipc::Service>,
+    triggers: Vec<Listener<ipc::Service>>,
+    tick: Option<Duration>,
+    stats: Output<StatsFrame>,
+}
+
+impl Stage {
+    /// Sets up stage `id`: reads its configuration and creates its node and heartbeat.
+    pub fn new(id: StageId, args: &StageArgs) -> Result<Self> {
+        let prefix = Prefix::new(&args.prefix)?;
+        let config = match &args.config {
+            Some(path) => MatchConfig::load(path)?,
+            None => MatchConfig::default(),
+        };
+        let node = prefix.node(id.name())?;
+        let stats = Output::open(&node, &topics::STATS)?;
+        Ok(Self {
+            id,
+            prefix,
+            config,
+            node,
+            triggers: Vec::new(),
+            tick: None,
+            stats,
+        })
+    }
+
+    /// Which stage this is.
+    pub fn id(&self) -> StageId {
+        self.id
+    }
+
+    /// The stack's prefix.
+    pub fn prefix(&self) -> &Prefix {
+        &self.prefix
+    }
+
+    /// The match configuration.
+    pub fn config(&self) -> &MatchConfig {
+        &self.config
+    }
+
+    /// The stage's iceoryx2 node, for services beyond topics.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// Subscribes to `topic`.
+    pub fn subscribe<T: Frame>(&self, topic: &Topic<T>) -> Result<Input<T>> {
+        Input::open(&self.node, topic)
+    }
+
+    /// Opens `topic` for publishing.
+    pub fn publish<T: Frame>(&self, topic: &Topic<T>) -> Result<Output<T>> {
+        Output::open(&self.node, topic)
+    }
+
+    /// Wakes the handler with [`Wake::Input`] whenever `topic` has a new frame.
+    pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<()> {
+        self.triggers.push(open_listener(&self.node, topic)?);
+        Ok(())
+    }
+
+    /// Wakes the handler with [`Wake::Tick`] every `period`.
+    pub fn wake_every(&mut self, period: Duration) {
+        self.tick = Some(period);
+    }
+
+    /// Runs the loop until SIGTERM or SIGINT, then publishes a final heartbeat.
+    pub fn run(self, handler: &mut impl Handler) -> Result<()> {
+        let Self {
+            id,
+            config,
+            node,
+            triggers,
+            tick,
+            stats,
+            ..
+        } = self;
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
+        let trigger_guards = triggers
+            .iter()
+            .map(|listener| waitset.attach_notification(listener))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| anyhow!("attaching a trigger: {e:?}"))?;
+        let tick_guard = tick
+            .map(|period| waitset.attach_interval(period))
+            .transpose()
+            .map_err(|e| anyhow!("attaching the tick: {e:?}"))?;
+        let stats_guard = waitset
+            .attach_interval(STATS_INTERVAL)
+            .map_err(|e| anyhow!("attaching the heartbeat: {e:?}"))?;
+
+        let mut ctx = Context::new(config.camera.deadline_ns());
+        let mut heartbeat = Heartbeat {
+            output: stats,
+            stage: id,
+            pid: std::process::id(),
+        };
+        heartbeat.publish(&mut ctx, stats_flags::READY)?;
+        info!("ready");
+
+        let mut wakes = Vec::with_capacity(triggers.len() + 1);
+        loop {
+            wakes.clear();
+            let mut stats_due = false;
+            let result = waitset
+                .wait_and_process_once(|attachment| {
+                    for (index, guard) in trigger_guards.iter().enumerate() {
+                        if attachment.has_event_from(guard) {
+                            // The WaitSet does not consume notifications: drain them, or
+                            // it wakes again at once.
+                            let _drained = triggers[index].try_wait(|_| {});
+                            wakes.push(Wake::Input(index));
+                        }
+                    }
+                    if tick_guard
+                        .as_ref()
+                        .is_some_and(|guard| attachment.has_event_from(guard))
+                    {
+                        wakes.push(Wake::Tick);
+                    }
+                    if attachment.has_event_from(&stats_guard) {
+                        stats_due = true;
+                    }
+                    CallbackProgression::Continue
+                })
+                .map_err(|e| anyhow!("waiting: {e:?}"))?;
+            for &wake in &wakes {
+                if let Err(error) = handler.on_wake(&mut ctx, wake) {
+                    ctx.reject(&error);
+                }
+                ctx.finish_wake();
+            }
+            if stats_due {
+                heartbeat.publish(&mut ctx, 0)?;
+            }
+            if matches!(
+                result,
+                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+            ) {
+                break;
+            }
+        }
+        heartbeat.publish(&mut ctx, stats_flags::FINAL)?;
+        info!("stopped");
+        drop(node);
+        Ok(())
+    }
+}
+
+/// Publishes the interval's stats and starts the next interval.
+struct Heartbeat {
+    output: Output<StatsFrame>,
+    stage: StageId,
+    pid: u32,
+}
+
+impl Heartbeat {
+    fn publish(&mut self, ctx: &mut Context, flags: u32) -> Result<()> {
+        let now = monotonic_ns();
+        self.output.send(FrameHeader::default(), |frame| {
+            frame.stage = self.stage as u32;
+            frame.pid = self.pid;
+            frame.flags = flags;
+            ctx.interval.write_into(frame, now);
+        })?;
+        ctx.interval.reset(now);
+        Ok(())
+    }
+}
+
+/// The frame a stage is handling, and when it began.
+#[derive(Clone, Copy)]
+struct InFlight {
+    source: FrameHeader,
+    started_ns: u64,
+}
+
+/// What the loop tracks for the handler: the current frame and the interval's stats.
+pub struct Context {
+    interval: IntervalStats,
+    current: Option<InFlight>,
+    published: bool,
+    deadline_ns: u64,
+    last_end_to_end_id: Option<u64>,
+    rejected_log: RateLimitedLog,
+}
+
+impl Context {
+    /// A context judging end-to-end latency against `deadline_ns`.
+    pub fn new(deadline_ns: u64) -> Self {
+        Self {
+            interval: IntervalStats::new(monotonic_ns()),
+            current: None,
+            published: false,
+            deadline_ns,
+            last_end_to_end_id: None,
+            rejected_log: RateLimitedLog::default(),
+        }
+    }
+
+    /// Begins handling a frame this stage produces itself (a camera, a network
+    /// receiver): outputs carry `camera_frame_id` and `capture_time_ns`.
+    pub fn begin_source(&mut self, camera_frame_id: u64, capture_time_ns: u64) {
+        self.begin(&FrameHeader {
+            camera_frame_id,
+            capture_time_ns,
+            ..FrameHeader::default()
+        });
+    }
+
+    /// The header of the frame being handled; outputs derive theirs from it.
+    pub fn source(&self) -> FrameHeader {
+        self.current.map(|c| c.source).unwrap_or_default()
+    }
+
+    /// Marks that the frame being handled reached its end of the pipeline now (the radio
+    /// sent it). Each camera frame id counts once, the first time.
+    pub fn mark_end_to_end(&mut self) {
+        let Some(current) = self.current else {
+            return;
+        };
+        let id = current.source.camera_frame_id;
+        if current.source.capture_time_ns == 0 || self.last_end_to_end_id.is_some_and(|l| id <= l)
+        {
+            return;
+        }
+        self.last_end_to_end_id = Some(id);
+        let latency = monotonic_ns().saturating_sub(current.source.capture_time_ns);
+        record(&mut self.interval.end_to_end, latency);
+        if latency <= self.deadline_ns {
+            self.interval.end_to_end_on_time += 1;
+        } else {
+            self.interval.end_to_end_late += 1;
+        }
+    }
+
+    /// Counts a rejected input or failed wake-up and logs it, at most once a second.
+    pub fn reject(&mut self, error: &anyhow::Error) {
+        self.interval.rejected += 1;
+        self.rejected_log.log(error);
+    }
+
+    pub(crate) fn begin(&mut self, source: &FrameHeader) {
+        self.finish_frame();
+        let now = monotonic_ns();
+        self.current = Some(InFlight {
+            source: *source,
+            started_ns: now,
+        });
+        self.interval.frames_in += 1;
+        record(
+            &mut self.interval.age,
+            now.saturating_sub(source.capture_time_ns),
+        );
+        self.interval.saw_camera_frame(source.camera_frame_id);
+    }
+
+    pub(crate) fn count_skipped(&mut self, frames: u64) {
+        self.interval.skipped += frames;
+    }
+
+    pub(crate) fn mark_published(&mut self) {
+        self.published = true;
+    }
+
+    fn finish_frame(&mut self) {
+        if let Some(current) = self.current.take() {
+            record(
+                &mut self.interval.processing,
+                monotonic_ns().saturating_sub(current.started_ns),
+            );
+        }
+    }
+
+    fn finish_wake(&mut self) {
+        self.finish_frame();
+        if std::mem::take(&mut self.published) {
+            self.interval.frames_out += 1;
+        }
+    }
+}
+
+/// Logs the first error of each second and how many were left out before it.
+#[derive(Default)]
+struct RateLimitedLog {
+    last_ns: u64,
+    suppressed: u64,
+}
+
+impl RateLimitedLog {
+    fn log(&mut self, error: &anyhow::Error) {
+        let now = monotonic_ns();
+        if self.last_ns != 0 && now - self.last_ns < 1_000_000_000 {
+            self.suppressed += 1;
+            return;
+        }
+        warn!(
+            suppressed = self.suppressed,
+            "rejected: {error:#} ({} more rejected since the last report)", self.suppressed
+        );
+        self.last_ns = now;
+        self.suppressed = 0;
+    }
+}
+
+/// Sends tracing output to stderr, tagged with the stage name; `SSL_LOG` filters it
+/// (default `info`). iceoryx2's own log shows errors only unless `IOX2_LOG_LEVEL` says
+/// otherwise.
+pub fn init_logging(name: &'static str) -> tracing::span::EnteredSpan {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("SSL_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _already_set = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_target(false)
+        .try_init();
+    iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
+    tracing::info_span!("stage", name).entered()
+}
+
+/// The `main` of a stage binary: logging, setup by `setup`, the loop, and an exit code
+/// with the error chain printed when setup or the loop fails.
+pub fn run_stage<H: Handler>(
+    id: StageId,
+    args: &StageArgs,
+    setup: impl FnOnce(&mut Stage) -> Result<H>,
+) -> std::process::ExitCode {
+    let _span = init_logging(id.name());
+    let result = Stage::new(id, args).and_then(|mut stage| {
+        let mut handler = setup(&mut stage)?;
+        stage.run(&mut handler)
+    });
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,125 @@
+//! The pipeline's topics, each sized for its real fan-out.
+//!
+//! A publisher preallocates `max_subscribers * (buffer + borrowed) + history + loaned`
+//! samples, so iceoryx2's defaults would cost ~130 MB for one camera topic. Every topic
+//! here states what it needs instead. Each publish-subscribe service is paired with an
+//! event service of the same name that wakes its subscribers.
+
+use std::marker::PhantomData;
+
+use ipc_types::{
+    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, GeometryFrame, RadioFrame,
+    RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
+};
+
+/// A named stream of frames of one type, with its sizing.
+#[derive(Debug)]
+pub struct Topic<T: Frame> {
+    /// Name of the service, without the version prefix.
+    pub name: &'static str,
+    /// Frames kept for subscribers that connect later.
+    pub history: usize,
+    /// Frames queued per subscriber; the oldest is dropped when full.
+    pub buffer: usize,
+    /// Frames a subscriber may hold at once.
+    pub borrowed: usize,
+    /// Subscribers the topic accepts.
+    pub max_subscribers: usize,
+    /// Publishers the topic accepts at once.
+    pub max_publishers: usize,
+    frame: PhantomData<fn() -> T>,
+}
+
+impl<T: Frame> Topic<T> {
+    /// A topic with one publisher, a buffer of 2 and room for 4 subscribers.
+    const fn new(name: &'static str) -> Self {
+        Self {
+            name,
+            history: 0,
+            buffer: 2,
+            borrowed: 2,
+            max_subscribers: 4,
+            max_publishers: 1,
+            frame: PhantomData,
+        }
+    }
+
+    const fn history(mut self, frames: usize) -> Self {
+        self.history = frames;
+        self
+    }
+
+    const fn buffer(mut self, frames: usize) -> Self {
+        self.buffer = frames;
+        self
+    }
+
+    const fn borrowed(mut self, frames: usize) -> Self {
+        self.borrowed = frames;
+        self
+    }
+
+    const fn publishers(mut self, count: usize) -> Self {
+        self.max_publishers = count;
+        self
+    }
+
+    const fn subscribers(mut self, count: usize) -> Self {
+        self.max_subscribers = count;
+        self
+    }
+
+    /// Samples a publisher of this topic preallocates (with `loaned` loans in flight).
+    pub const fn preallocated_samples(&self, loaned: usize) -> usize {
+        self.max_subscribers * (self.buffer + self.borrowed) + self.history + loaned
+    }
+}
+
+/// Images from the camera: vision and the logger read them, plus one spare reader (a
+/// viewer or a test). Buffer 1: a stage that falls behind only ever wants the newest.
+pub const CAMERA: Topic<CameraFrame> = Topic::new("camera").buffer(1).borrowed(1).subscribers(3);
+
+/// The simulator's ground truth, for tests and experiments only.
+pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1);
+
+/// Field and camera geometry; late joiners get the last one.
+pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).subscribers(8);
+
+/// What vision saw.
+pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
+
+/// The tracked world.
+pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(6);
+
+/// The referee's state; exactly one publisher per stack, late joiners get the last one.
+pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(8);
+
+/// The strategy's tasks.
+pub const TASKS: Topic<TaskFrame> = Topic::new("tasks");
+
+/// The planner's robot commands.
+pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
+
+/// What the radio sent; the built-in simulator obeys it.
+pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
+
+/// Paths and trees for viewers.
+pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
+
+/// Every stage's stats heartbeat. A restarting stage briefly has a second, dead
+/// publisher until its resources are removed, hence the spare publisher slots.
+pub const STATS: Topic<StatsFrame> = Topic::new("stats")
+    .buffer(16)
+    .publishers(2 * ipc_types::StageId::COUNT + 2)
+    .subscribers(3);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_topic_stays_small() {
+        let bytes = CAMERA.preallocated_samples(1) * size_of::<CameraFrame>();
+        assert!(bytes < 40 << 20, "camera topic preallocates {bytes} bytes");
+    }
+}

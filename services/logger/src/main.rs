@@ -1,0 +1,68 @@
+//! The logger stage: wakes on every topic and takes each new frame.
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Parser;
+use ipc_types::{Frame, StageId};
+use runtime::{Context, Handler, Input, Stage, StageArgs, Topic, Wake, topics};
+
+#[derive(Parser)]
+#[command(about = "Every topic to a log")]
+struct Args {
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+/// A subscription whose frames are taken as bytes, whatever their type.
+trait Tap {
+    /// The newest frame since the last call, as its bytes.
+    fn take_bytes(&mut self, ctx: &mut Context) -> Result<Option<&[u8]>>;
+}
+
+impl<T: Frame> Tap for Input<T> {
+    fn take_bytes(&mut self, ctx: &mut Context) -> Result<Option<&[u8]>> {
+        Ok(self.take(ctx)?.map(bytemuck::bytes_of))
+    }
+}
+
+/// Subscribes to `topic` and wakes on it; the tap's index is its wake-up's index.
+fn tap<T: Frame>(stage: &mut Stage, topic: &Topic<T>) -> Result<Box<dyn Tap>> {
+    stage.wake_on(topic)?;
+    Ok(Box::new(stage.subscribe(topic)?))
+}
+
+struct LoggerStage {
+    taps: Vec<Box<dyn Tap>>,
+}
+
+impl Handler for LoggerStage {
+    fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
+        if let Wake::Input(index) = wake
+            && let Some(tap) = self.taps.get_mut(index)
+        {
+            tap.take_bytes(ctx)?;
+        }
+        Ok(())
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    runtime::run_stage(StageId::Logger, &args.stage, |stage| {
+        let taps = vec![
+            tap(stage, &topics::CAMERA)?,
+            tap(stage, &topics::TRUTH)?,
+            tap(stage, &topics::GEOMETRY)?,
+            tap(stage, &topics::DETECTIONS)?,
+            tap(stage, &topics::WORLD)?,
+            tap(stage, &topics::REFEREE)?,
+            tap(stage, &topics::TASKS)?,
+            tap(stage, &topics::COMMANDS)?,
+            tap(stage, &topics::RADIO)?,
+            tap(stage, &topics::DEBUG)?,
+            tap(stage, &topics::STATS)?,
+        ];
+        Ok(LoggerStage { taps })
+    })
+}
