@@ -223,16 +223,11 @@ mod tests {
         wide.stride_bytes += 1;
         assert_eq!(
             wide.validate(),
-            Err(CameraFrameError::StrideTooLarge {
-                stride_bytes: 3841
-            })
+            Err(CameraFrameError::StrideTooLarge { stride_bytes: 3841 })
         );
         let mut odd = frame(10, 10);
         odd.pixel_format = 9;
-        assert_eq!(
-            odd.validate(),
-            Err(CameraFrameError::UnknownPixelFormat(9))
-        );
+        assert_eq!(odd.validate(), Err(CameraFrameError::UnknownPixelFormat(9)));
         assert!(odd.row(0).is_none());
     }
 

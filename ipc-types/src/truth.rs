@@ -60,18 +60,96 @@ pub struct TruthFrame {
 assert_size!(TruthFrame, 1_616);
 impl_frame!(TruthFrame);
 
-/// What a restarted simulator resumes from: its last truth and referee state. Kept in
-/// shared memory that outlives the simulator process.
+/// What a restarted simulator resumes from: the last truth and referee state the
+/// previous simulator process published. The supervisor keeps it for the restart.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
 pub struct SimSnapshot {
-    /// Nonzero once a simulator saved a state.
-    pub valid: u32,
+    /// [`crate::LAYOUT_VERSION`] of the writer; anything else is not a snapshot.
+    pub layout_version: u32,
     /// Keeps the layout free of padding.
     pub reserved: u32,
-    /// The truth of the last tick.
+    /// The last truth published.
     pub truth: TruthFrame,
-    /// The referee state of the last tick.
+    /// The last referee state published.
     pub referee: crate::RefereeFrame,
 }
 assert_size!(SimSnapshot, 1_808);
+
+/// Why bytes are not a simulator snapshot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SnapshotError {
+    /// The bytes are not one snapshot long.
+    WrongSize {
+        /// Bytes given.
+        len: usize,
+    },
+    /// The snapshot was written by another layout version.
+    WrongVersion(u32),
+}
+
+impl core::fmt::Display for SnapshotError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::WrongSize { len } => write!(
+                f,
+                "a simulator snapshot has {} bytes, not {len}",
+                size_of::<SimSnapshot>()
+            ),
+            Self::WrongVersion(version) => write!(
+                f,
+                "snapshot of layout version {version}, expected {}",
+                crate::LAYOUT_VERSION
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SnapshotError {}
+
+impl SimSnapshot {
+    /// A snapshot of `truth` and `referee`.
+    pub fn new(truth: &TruthFrame, referee: &crate::RefereeFrame) -> Self {
+        Self {
+            layout_version: crate::LAYOUT_VERSION,
+            reserved: 0,
+            truth: *truth,
+            referee: *referee,
+        }
+    }
+
+    /// Reads a snapshot from its bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, SnapshotError> {
+        let snapshot: Self = bytemuck::try_pod_read_unaligned(bytes)
+            .map_err(|_| SnapshotError::WrongSize { len: bytes.len() })?;
+        if snapshot.layout_version != crate::LAYOUT_VERSION {
+            return Err(SnapshotError::WrongVersion(snapshot.layout_version));
+        }
+        Ok(snapshot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapshot_round_trips_and_rejects_garbage() {
+        let mut truth = TruthFrame::zeroed();
+        truth.header.camera_frame_id = 41;
+        let snapshot = SimSnapshot::new(&truth, &crate::RefereeFrame::zeroed());
+        let bytes = bytemuck::bytes_of(&snapshot);
+        let read = SimSnapshot::from_bytes(bytes).expect("valid");
+        assert_eq!(read.truth.header.camera_frame_id, 41);
+        assert_eq!(
+            SimSnapshot::from_bytes(&bytes[1..]).map(|_| ()),
+            Err(SnapshotError::WrongSize { len: 1_807 })
+        );
+        let mut other = snapshot;
+        other.layout_version = 0;
+        assert_eq!(
+            SimSnapshot::from_bytes(bytemuck::bytes_of(&other)).map(|_| ()),
+            Err(SnapshotError::WrongVersion(0))
+        );
+    }
+}

@@ -1,1 +1,207 @@
-fn main(){}
+//! `supervisor match` starts every stage of the SSL stack as its own process, shows a
+//! live latency table, hot-restarts stages that die, and stops everything on Ctrl-C.
+//! `supervisor status` and `supervisor restart STAGE` talk to a running match.
+
+mod accounting;
+mod control;
+mod process;
+mod supervise;
+mod table;
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context as _, Result, anyhow};
+use clap::{Args, Parser, Subcommand};
+use ipc_types::{ControlCommand, ControlRequest, StageId};
+use runtime::{MatchConfig, Prefix};
+use strum::IntoEnumIterator;
+
+#[derive(Parser)]
+#[command(
+    name = "supervisor",
+    about = "Starts, watches and hot-restarts the stages of the SSL stack"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Plays a match in the built-in simulator until Ctrl-C (or --duration).
+    Match(MatchArgs),
+    /// Shows every stage of the running match.
+    Status {
+        #[command(flatten)]
+        prefix: PrefixArg,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Hot-restarts one stage of the running match; the others keep running.
+    Restart {
+        /// The stage: sim, vision, tracker, strategy, planner, radio or logger.
+        stage: String,
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
+}
+
+#[derive(Args)]
+struct PrefixArg {
+    /// Name that isolates one stack's shared memory from another's.
+    #[arg(long, env = runtime::ipc::PREFIX_ENV, default_value = runtime::ipc::DEFAULT_PREFIX)]
+    prefix: String,
+}
+
+#[derive(Args)]
+struct MatchArgs {
+    /// Match configuration (TOML); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Seconds to play, then stop (default: until Ctrl-C).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// No live table; stage output goes to stderr (for scripts).
+    #[arg(long)]
+    headless: bool,
+    /// Write the JSON report here at the end.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Name that isolates this stack's shared memory [default: ssl, or SSL_PREFIX].
+    #[arg(long, env = runtime::ipc::PREFIX_ENV)]
+    prefix: Option<String>,
+    /// Directory of the stage binaries (default: the supervisor's own).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Match(args) => play(args),
+        Command::Status { prefix, json } => {
+            let prefix = Prefix::new(&prefix.prefix)?;
+            let status = control::ask(&prefix, request(ControlCommand::Status, 0))?;
+            if json {
+                println!("{}", control::to_json(&status));
+            } else {
+                let deadline_ms = MatchConfig::default().camera.deadline_ns() as f64 / 1e6;
+                print!(
+                    "{}",
+                    table::render(&status, prefix.as_str(), deadline_ms, &[])
+                );
+            }
+            Ok(())
+        }
+        Command::Restart { stage, prefix } => {
+            let stage = parse_stage(&stage)?;
+            let prefix = Prefix::new(&prefix.prefix)?;
+            control::ask(&prefix, request(ControlCommand::Restart, stage as u32))?;
+            println!("restarting {stage}");
+            Ok(())
+        }
+    }
+}
+
+fn request(command: ControlCommand, stage: u32) -> ControlRequest {
+    ControlRequest {
+        command: command as u32,
+        stage,
+    }
+}
+
+fn parse_stage(name: &str) -> Result<StageId> {
+    name.parse().map_err(|_| {
+        let known: Vec<&str> = StageId::iter().map(StageId::name).collect();
+        anyhow!(
+            "unknown stage {name:?}: expected one of {}",
+            known.join(", ")
+        )
+    })
+}
+
+fn play(args: MatchArgs) -> Result<()> {
+    let mut config = match &args.config {
+        Some(path) => MatchConfig::load(path)?,
+        None => MatchConfig::default(),
+    };
+    let supervisor = &mut config.supervisor;
+    if let Some(duration) = args.duration {
+        supervisor.duration_s = duration;
+    }
+    supervisor.headless |= args.headless;
+    if let Some(report) = args.report {
+        supervisor.report = Some(report);
+    }
+    if let Some(prefix) = args.prefix {
+        supervisor.prefix = prefix;
+    }
+    if let Some(bin_dir) = args.bin_dir {
+        supervisor.bin_dir = Some(bin_dir);
+    }
+    config.validate().context("in the flags")?;
+
+    let prefix = Prefix::new(&config.supervisor.prefix)?;
+    let live = !config.supervisor.headless && std::io::stdout().is_terminal();
+    let log_dir = live.then(|| supervise::run_dir(&prefix).join("logs"));
+    let _log = match &log_dir {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let file = std::fs::File::create(dir.join("supervisor.log"))
+                .with_context(|| format!("creating the log in {}", dir.display()))?;
+            runtime::init_logging_with("supervisor", std::sync::Mutex::new(file), false)
+        }
+        None => runtime::init_logging("supervisor"),
+    };
+    let bin_dir = match &config.supervisor.bin_dir {
+        Some(dir) => dir.clone(),
+        None => std::env::current_exe()
+            .context("finding the supervisor's own directory")?
+            .parent()
+            .map(PathBuf::from)
+            .context("the supervisor binary has no directory")?,
+    };
+    let report_path = config.supervisor.report.clone();
+    let deadline_ms = config.camera.deadline_ns() as f64 / 1e6;
+    let prefix_name = prefix.to_string();
+    if let Some(dir) = &log_dir {
+        println!("stage logs in {}", dir.display());
+    }
+
+    let report = supervise::Supervisor::new(config, bin_dir, log_dir)?.run(|status, events| {
+        if live {
+            // Clear the screen and draw the table from the top left.
+            print!(
+                "\x1b[H\x1b[2J{}",
+                table::render(status, &prefix_name, deadline_ms, events)
+            );
+        }
+    })?;
+
+    println!(
+        "played {:.1} s: {} camera frames, {} deadline misses, end to end p50 {:.3} ms p99 {:.3} ms",
+        report.duration_s,
+        report.frames,
+        report.deadline_misses,
+        report.end_to_end_ns.p50 as f64 / 1e6,
+        report.end_to_end_ns.p99 as f64 / 1e6
+    );
+    if let Some(path) = report_path {
+        let json = serde_json::to_string_pretty(&report).context("serializing the report")?;
+        std::fs::write(&path, json).with_context(|| format!("writing {}", path.display()))?;
+        println!("report written to {}", path.display());
+    }
+    Ok(())
+}

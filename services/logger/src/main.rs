@@ -16,13 +16,14 @@ struct Args {
 
 /// A subscription whose frames are taken as bytes, whatever their type.
 trait Tap {
-    /// The newest frame since the last call, as its bytes.
-    fn take_bytes(&mut self, ctx: &mut Context) -> Result<Option<&[u8]>>;
+    /// Hands every frame since the last call to `each` as its bytes.
+    fn take_each_bytes(&mut self, ctx: &mut Context, each: &mut dyn FnMut(&[u8])) -> Result<()>;
 }
 
 impl<T: Frame> Tap for Input<T> {
-    fn take_bytes(&mut self, ctx: &mut Context) -> Result<Option<&[u8]>> {
-        Ok(self.take(ctx)?.map(bytemuck::bytes_of))
+    fn take_each_bytes(&mut self, ctx: &mut Context, each: &mut dyn FnMut(&[u8])) -> Result<()> {
+        self.take_each(ctx, |frame| each(bytemuck::bytes_of(frame)))?;
+        Ok(())
     }
 }
 
@@ -41,7 +42,7 @@ impl Handler for LoggerStage {
         if let Wake::Input(index) = wake
             && let Some(tap) = self.taps.get_mut(index)
         {
-            tap.take_bytes(ctx)?;
+            tap.take_each_bytes(ctx, &mut |_bytes| {})?;
         }
         Ok(())
     }

@@ -9,8 +9,8 @@
 use bytemuck::Zeroable;
 pub use field::Division;
 use ipc_types::{
-    GeometryFrame, RefereeCommand, RefereeFrame, RefereeSource, RefereeStage,
-    SimSnapshot, TruthFrame, flag,
+    GeometryFrame, RefereeCommand, RefereeFrame, RefereeSource, RefereeStage, SimSnapshot,
+    TruthFrame, flag,
 };
 
 /// The world's state between ticks.
@@ -47,15 +47,13 @@ impl World {
         }
     }
 
-    /// Resumes from `snapshot` if it holds a saved state, else starts anew.
-    pub fn resume(division: Division, seed: u64, snapshot: &SimSnapshot) -> Self {
-        let mut world = Self::new(division, seed);
-        if snapshot.valid != 0 {
-            world.seed = snapshot.truth.seed;
-            world.last_frame_id = Some(snapshot.truth.header.camera_frame_id);
-            world.sim_time_ns = snapshot.truth.sim_time_ns;
-            world.referee = snapshot.referee;
-        }
+    /// Resumes after the truth and referee state in `snapshot`: the next tick continues
+    /// its frame ids and match clock.
+    pub fn resume(division: Division, snapshot: &SimSnapshot) -> Self {
+        let mut world = Self::new(division, snapshot.truth.seed);
+        world.last_frame_id = Some(snapshot.truth.header.camera_frame_id);
+        world.sim_time_ns = snapshot.truth.sim_time_ns;
+        world.referee = snapshot.referee;
         world
     }
 
@@ -90,16 +88,6 @@ impl World {
     pub fn write_geometry(&self, geometry: &mut GeometryFrame) {
         geometry.field = self.division.field();
     }
-
-    /// The state a restarted simulator resumes from.
-    pub fn snapshot(&self) -> SimSnapshot {
-        let mut snapshot = SimSnapshot::zeroed();
-        snapshot.valid = flag(self.last_frame_id.is_some());
-        self.write_truth(&mut snapshot.truth);
-        snapshot.truth.header.camera_frame_id = self.last_frame_id.unwrap_or(0);
-        self.write_referee(&mut snapshot.referee);
-        snapshot
-    }
 }
 
 #[cfg(test)]
@@ -115,6 +103,16 @@ mod tests {
         assert_eq!(world.last_frame_id(), Some(1));
     }
 
+    /// What the stage publishes after the last tick, as the supervisor saves it.
+    fn published(world: &World) -> SimSnapshot {
+        let mut truth = TruthFrame::zeroed();
+        world.write_truth(&mut truth);
+        truth.header.camera_frame_id = world.last_frame_id().unwrap_or(0);
+        let mut referee = RefereeFrame::zeroed();
+        world.write_referee(&mut referee);
+        SimSnapshot::new(&truth, &referee)
+    }
+
     #[test]
     fn resume_continues_ids_clock_and_referee() {
         let mut world = World::new(Division::A, 7);
@@ -122,18 +120,11 @@ mod tests {
             world.step(1_000);
         }
         world.referee.yellow.score = 2;
-        let mut resumed = World::resume(Division::A, 99, &world.snapshot());
+        let mut resumed = World::resume(Division::A, &published(&world));
         assert_eq!(resumed.step(1_000), 10);
         assert_eq!(resumed.sim_time_ns, 11_000);
         assert_eq!(resumed.seed, 7);
         assert_eq!(resumed.referee.yellow.score, 2);
-    }
-
-    #[test]
-    fn empty_snapshot_starts_anew() {
-        let mut world = World::resume(Division::B, 3, &SimSnapshot::zeroed());
-        assert_eq!(world.step(1), 0);
-        assert_eq!(world.seed, 3);
     }
 
     #[test]

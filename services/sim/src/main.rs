@@ -1,13 +1,16 @@
 //! The simulator stage: on every camera period, steps the world and publishes the
-//! camera frame, the ground truth and the referee state; the geometry once.
+//! camera frame, the ground truth and the referee state; the geometry is kept
+//! available to every stage that joins.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Parser;
-use ipc_types::{CameraFrame, FrameHeader, RefereeFrame, SimSnapshot, StageId, TruthFrame};
-use runtime::snapshot::{SIM_SNAPSHOT, Snapshot};
+use ipc_types::{
+    CameraFrame, FrameHeader, GeometryFrame, RefereeFrame, SimSnapshot, StageId, TruthFrame,
+};
 use runtime::{Context, Handler, Output, StageArgs, Wake, topics};
 use sim::World;
 
@@ -19,19 +22,20 @@ struct Args {
     /// Seed of the simulation's random numbers.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Resume after the truth and referee state in this snapshot (written by the
+    /// supervisor when it restarts the simulator).
+    #[arg(long)]
+    resume: Option<PathBuf>,
 }
-
-/// The referee is published with every this many ticks, and whenever it changes.
-const REFEREE_EVERY_TICKS: u64 = 6;
 
 struct SimStage {
     world: World,
     period_ns: u64,
     image_size: (u32, u32),
-    snapshot: Option<Snapshot<SimSnapshot>>,
     camera: Output<CameraFrame>,
     truth: Output<TruthFrame>,
     referee: Output<RefereeFrame>,
+    geometry: Output<GeometryFrame>,
 }
 
 impl Handler for SimStage {
@@ -39,23 +43,22 @@ impl Handler for SimStage {
         let capture_time_ns = runtime::clock::monotonic_ns();
         let frame_id = self.world.step(self.period_ns);
         ctx.begin_source(frame_id, capture_time_ns);
-        // Saved before publishing: a restarted simulator never repeats a frame id.
-        if let Some(snapshot) = &self.snapshot {
-            snapshot.save(self.world.snapshot());
-        }
+        self.geometry.update_connections()?;
+        self.referee
+            .publish(ctx, |referee| self.world.write_referee(referee))?;
         self.truth
             .publish(ctx, |truth| self.world.write_truth(truth))?;
         let (width, height) = self.image_size;
         self.camera.publish(ctx, |image| {
             image.camera_id = 0;
             image.set_rgb8_layout(width, height);
-        })?;
-        if frame_id % REFEREE_EVERY_TICKS == 0 {
-            self.referee
-                .publish(ctx, |referee| self.world.write_referee(referee))?;
-        }
-        Ok(())
+        })
     }
+}
+
+fn load_snapshot(path: &Path) -> Result<SimSnapshot> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    SimSnapshot::from_bytes(&bytes).with_context(|| format!("in {}", path.display()))
 }
 
 fn main() -> ExitCode {
@@ -63,27 +66,28 @@ fn main() -> ExitCode {
     runtime::run_stage(StageId::Sim, &args.stage, |stage| {
         let config = stage.config().clone();
         let division = config.game.division;
-        let snapshot = Snapshot::<SimSnapshot>::open(stage.node(), SIM_SNAPSHOT)?;
-        let world = match &snapshot {
-            Some(saved) => World::resume(division, args.seed, &saved.load()),
+        let world = match &args.resume {
+            Some(path) => {
+                let world = World::resume(division, &load_snapshot(path)?);
+                tracing::info!(
+                    "resuming after camera frame {}",
+                    world.last_frame_id().unwrap_or_default()
+                );
+                world
+            }
             None => World::new(division, args.seed),
         };
-        if let Some(id) = world.last_frame_id() {
-            tracing::info!("resuming after camera frame {id}");
-        }
         let mut geometry = stage.publish(&topics::GEOMETRY)?;
         geometry.send(FrameHeader::default(), |frame| world.write_geometry(frame))?;
-        let mut referee = stage.publish(&topics::REFEREE)?;
-        referee.send(FrameHeader::default(), |frame| world.write_referee(frame))?;
         stage.wake_every(Duration::from_nanos(config.camera.deadline_ns()));
         Ok(SimStage {
             world,
             period_ns: config.camera.deadline_ns(),
             image_size: (config.camera.width, config.camera.height),
-            snapshot,
             camera: stage.publish(&topics::CAMERA)?,
             truth: stage.publish(&topics::TRUTH)?,
-            referee,
+            referee: stage.publish(&topics::REFEREE)?,
+            geometry,
         })
     })
 }

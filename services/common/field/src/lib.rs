@@ -51,10 +51,16 @@ mod tests {
     #[test]
     fn divisions_follow_the_rules() {
         let a = Division::A.field();
-        assert_eq!((a.field_length, a.field_width, a.robots_per_team), (12.0, 9.0, 11));
+        assert_eq!(
+            (a.field_length, a.field_width, a.robots_per_team),
+            (12.0, 9.0, 11)
+        );
         assert_eq!((a.defense_area_width, a.defense_area_depth), (3.6, 1.8));
         let b = Division::B.field();
-        assert_eq!((b.field_length, b.field_width, b.robots_per_team), (9.0, 6.0, 6));
+        assert_eq!(
+            (b.field_length, b.field_width, b.robots_per_team),
+            (9.0, 6.0, 6)
+        );
         assert_eq!((b.goal_width, b.defense_area_width), (1.0, 2.0));
     }
 }

@@ -6,8 +6,9 @@ use nix::time::{ClockId, clock_gettime};
 /// Now, in `CLOCK_MONOTONIC` nanoseconds.
 pub fn monotonic_ns() -> u64 {
     // CLOCK_MONOTONIC always exists on Linux; clock_gettime cannot fail for it.
-    clock_gettime(ClockId::CLOCK_MONOTONIC)
-        .map_or(0, |now| now.tv_sec() as u64 * 1_000_000_000 + now.tv_nsec() as u64)
+    clock_gettime(ClockId::CLOCK_MONOTONIC).map_or(0, |now| {
+        now.tv_sec() as u64 * 1_000_000_000 + now.tv_nsec() as u64
+    })
 }
 
 /// Now, in unix time microseconds (the league's protocols stamp packets with it).

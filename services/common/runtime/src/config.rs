@@ -169,7 +169,9 @@ impl MatchConfig {
             );
         }
         if supervisor.restart_backoff_initial_ms > supervisor.restart_backoff_max_ms {
-            bail!("supervisor.restart_backoff_initial_ms exceeds supervisor.restart_backoff_max_ms");
+            bail!(
+                "supervisor.restart_backoff_initial_ms exceeds supervisor.restart_backoff_max_ms"
+            );
         }
         Ok(())
     }
@@ -252,7 +254,10 @@ mod tests {
         config.supervisor.report = Some(PathBuf::from("/tmp/report.json"));
         config.camera.fps = 30.0;
         let text = config.to_toml().expect("serializable");
-        assert_eq!(MatchConfig::parse(&text, "resolved").expect("valid"), config);
+        assert_eq!(
+            MatchConfig::parse(&text, "resolved").expect("valid"),
+            config
+        );
     }
 
     #[test]

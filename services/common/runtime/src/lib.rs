@@ -13,12 +13,13 @@ pub mod config;
 pub mod ipc;
 mod ports;
 mod stage;
-pub mod snapshot;
 pub mod stats;
 pub mod topics;
 
 pub use config::MatchConfig;
 pub use ipc::Prefix;
-pub use ports::{Input, Output};
-pub use stage::{Context, Handler, Stage, StageArgs, Wake, init_logging, run_stage};
+pub use ports::{Input, Output, open_listener};
+pub use stage::{
+    Context, Handler, Stage, StageArgs, Wake, init_logging, init_logging_with, run_stage,
+};
 pub use topics::Topic;

@@ -1,7 +1,10 @@
 //! Typed ends of a topic: [`Input`] takes the newest frame, [`Output`] fills a frame in
 //! place in shared memory, stamps its header and wakes the subscribers.
 
+use std::collections::HashMap;
+
 use anyhow::{Result, anyhow};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -20,7 +23,7 @@ pub struct Input<T: Frame> {
     topic: &'static str,
     subscriber: Subscriber<ipc::Service, T, ()>,
     newest: Option<Sample<ipc::Service, T, ()>>,
-    last_sequence: Option<u64>,
+    sequences: SequenceGaps,
 }
 
 impl<T: Frame> Input<T> {
@@ -36,7 +39,7 @@ impl<T: Frame> Input<T> {
             topic: topic.name,
             subscriber,
             newest: None,
-            last_sequence: None,
+            sequences: SequenceGaps::default(),
         })
     }
 
@@ -55,14 +58,44 @@ impl<T: Frame> Input<T> {
             return Ok(None);
         };
         let header = *sample.payload().header();
-        if let Some(last) = self.last_sequence
-            && header.sequence > last
-        {
-            ctx.count_skipped(header.sequence - last - 1);
-        }
-        self.last_sequence = Some(header.sequence);
+        ctx.count_skipped(self.sequences.gap(sample.origin(), header.sequence));
         ctx.begin(&header);
         Ok(Some(sample.payload()))
+    }
+
+    /// Hands every frame that arrived since the last call to `each`, oldest first, each
+    /// as the context's current frame: for stages that need all frames (the logger).
+    pub fn take_each(&mut self, ctx: &mut Context, mut each: impl FnMut(&T)) -> Result<usize> {
+        self.newest = None;
+        self.drain_samples(|sample, sequences| {
+            let header = *sample.payload().header();
+            ctx.count_skipped(sequences.gap(sample.origin(), header.sequence));
+            ctx.begin(&header);
+            each(sample.payload());
+        })
+    }
+
+    /// Hands every frame that arrived since the last call to `each`, oldest first,
+    /// outside any stage (the supervisor's stats).
+    pub fn drain(&mut self, mut each: impl FnMut(&T)) -> Result<usize> {
+        self.newest = None;
+        self.drain_samples(|sample, _| each(sample.payload()))
+    }
+
+    fn drain_samples(
+        &mut self,
+        mut each: impl FnMut(&Sample<ipc::Service, T, ()>, &mut SequenceGaps),
+    ) -> Result<usize> {
+        let mut count = 0;
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(|e| anyhow!("receiving from {}: {e:?}", self.topic))?
+        {
+            each(&sample, &mut self.sequences);
+            count += 1;
+        }
+        Ok(count)
     }
 
     /// The newest frame received so far, for a side input: the value stays until a
@@ -92,6 +125,29 @@ impl<T: Frame> Input<T> {
             }
         }
         Ok(self.newest.is_some())
+    }
+}
+
+/// Finds the frames a subscriber never saw from the gaps in each publisher's sequence
+/// numbers. A publisher that restarts gets a new id, so its new count starts fresh.
+#[derive(Default)]
+struct SequenceGaps {
+    last: HashMap<UniquePublisherId, u64>,
+}
+
+impl SequenceGaps {
+    /// Publishers remembered at most; restarts would otherwise grow the map forever.
+    const REMEMBERED: usize = 64;
+
+    /// Frames of `publisher` missed before the one numbered `sequence`.
+    fn gap(&mut self, publisher: UniquePublisherId, sequence: u64) -> u64 {
+        if self.last.len() >= Self::REMEMBERED && !self.last.contains_key(&publisher) {
+            self.last.clear();
+        }
+        match self.last.insert(publisher, sequence) {
+            Some(last) if sequence > last => sequence - last - 1,
+            _ => 0,
+        }
     }
 }
 
@@ -164,8 +220,20 @@ impl<T: Frame> Output<T> {
     }
 }
 
-/// The event listener that wakes a stage when `topic` has a new frame.
-pub(crate) fn open_listener<T: Frame>(
+impl<T: Frame> Output<T> {
+    /// Connects subscribers that arrived since the last send and hands them the topic's
+    /// history. Sending does this too; a publisher that sends rarely (the geometry)
+    /// calls this regularly so that a restarted stage gets the history at once.
+    pub fn update_connections(&self) -> Result<()> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.publisher
+            .update_connections()
+            .map_err(|e| anyhow!("connecting subscribers of {}: {e:?}", self.topic))
+    }
+}
+
+/// The event listener that wakes a process when `topic` has a new frame.
+pub fn open_listener<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
 ) -> Result<Listener<ipc::Service>> {
@@ -178,8 +246,7 @@ pub(crate) fn open_listener<T: Frame>(
 fn pubsub_service<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>>
-{
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>> {
     node.service_builder(&service_name(topic.name)?)
         .publish_subscribe::<T>()
         .history_size(topic.history)

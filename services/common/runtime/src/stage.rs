@@ -289,8 +289,7 @@ impl Context {
             return;
         };
         let id = current.source.camera_frame_id;
-        if current.source.capture_time_ns == 0 || self.last_end_to_end_id.is_some_and(|l| id <= l)
-        {
+        if current.source.capture_time_ns == 0 || self.last_end_to_end_id.is_some_and(|l| id <= l) {
             return;
         }
         self.last_end_to_end_id = Some(id);
@@ -317,11 +316,14 @@ impl Context {
             started_ns: now,
         });
         self.interval.frames_in += 1;
-        record(
-            &mut self.interval.age,
-            now.saturating_sub(source.capture_time_ns),
-        );
-        self.interval.saw_camera_frame(source.camera_frame_id);
+        // Frames that derive from no camera frame (stats, geometry) have no age.
+        if source.capture_time_ns != 0 {
+            record(
+                &mut self.interval.age,
+                now.saturating_sub(source.capture_time_ns),
+            );
+            self.interval.saw_camera_frame(source.camera_frame_id);
+        }
     }
 
     pub(crate) fn count_skipped(&mut self, frames: u64) {
@@ -372,16 +374,25 @@ impl RateLimitedLog {
     }
 }
 
-/// Sends tracing output to stderr, tagged with the stage name; `SSL_LOG` filters it
+/// Sends tracing output to stderr, tagged with the process's name; `SSL_LOG` filters it
 /// (default `info`). iceoryx2's own log shows errors only unless `IOX2_LOG_LEVEL` says
 /// otherwise.
 pub fn init_logging(name: &'static str) -> tracing::span::EnteredSpan {
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    init_logging_with(name, std::io::stderr, ansi)
+}
+
+/// Like [`init_logging`], to any writer.
+pub fn init_logging_with<W>(name: &'static str, writer: W, ansi: bool) -> tracing::span::EnteredSpan
+where
+    W: for<'w> tracing_subscriber::fmt::MakeWriter<'w> + Send + Sync + 'static,
+{
     let filter = tracing_subscriber::EnvFilter::try_from_env("SSL_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let _already_set = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(writer)
+        .with_ansi(ansi)
         .with_target(false)
         .try_init();
     iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);

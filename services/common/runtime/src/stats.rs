@@ -233,6 +233,9 @@ mod tests {
         assert!(summary.p50.abs_diff(50_000_000) <= 50_000);
         assert!(summary.p99.abs_diff(99_000_000) <= 99_000);
         assert!(summary.max.abs_diff(100_000_000) <= 100_000);
-        assert_eq!(LatencySummary::of(&new_histogram()), LatencySummary::default());
+        assert_eq!(
+            LatencySummary::of(&new_histogram()),
+            LatencySummary::default()
+        );
     }
 }

@@ -1,0 +1,637 @@
+//! A match: start the stages in order, watch them, restart the ones that die or fall
+//! silent, answer `status` and `restart`, and stop everything cleanly at the end.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result, anyhow, bail};
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use ipc_types::{
+    ControlCommand, ControlOutcome, ControlRequest, ControlResponse, RefereeFrame, SimSnapshot,
+    StageId, StageState, StageStatus, StatsFrame, TruthFrame, stats_flags,
+};
+use runtime::{Input, MatchConfig, Prefix, topics};
+use strum::IntoEnumIterator;
+use tracing::{info, warn};
+
+use crate::accounting::{Accounting, Report, Score, StageReport};
+use crate::control;
+use crate::process::{Launcher, StageProcess, describe_exit};
+
+/// Stages started before the simulator, downstream first, so the first camera frame
+/// finds every stage listening.
+const DOWNSTREAM_FIRST: [StageId; 6] = [
+    StageId::Logger,
+    StageId::Radio,
+    StageId::Planner,
+    StageId::Strategy,
+    StageId::Tracker,
+    StageId::Vision,
+];
+
+/// How long the loop waits for stats before checking children, timers and requests.
+const LOOP_PERIOD: Duration = Duration::from_millis(20);
+
+/// How long the stages may take to report ready at the start.
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// After the simulator stops, time for the frames in flight to reach the radio.
+const DRAIN: Duration = Duration::from_millis(100);
+
+/// A stage that ran this long since it was ready is healthy again: its backoff resets.
+const HEALTHY_AFTER: Duration = Duration::from_secs(10);
+
+/// Events kept for the live table.
+const EVENTS_KEPT: usize = 6;
+
+/// One supervised stage.
+struct Slot {
+    id: StageId,
+    state: StageState,
+    process: Option<StageProcess>,
+    /// Process id of the newest process, running or not.
+    last_pid: u32,
+    restarts: u32,
+    failures: u32,
+    recent_restarts: VecDeque<Instant>,
+    restart_at: Option<Instant>,
+    last_heartbeat: Instant,
+    ready_at: Option<Instant>,
+    /// Set while a requested restart waits for the old process to exit: kill it then.
+    stop_deadline: Option<Instant>,
+    respawn_when_gone: bool,
+}
+
+impl Slot {
+    fn new(id: StageId) -> Self {
+        Self {
+            id,
+            state: StageState::Stopped,
+            process: None,
+            last_pid: 0,
+            restarts: 0,
+            failures: 0,
+            recent_restarts: VecDeque::new(),
+            restart_at: None,
+            last_heartbeat: Instant::now(),
+            ready_at: None,
+            stop_deadline: None,
+            respawn_when_gone: false,
+        }
+    }
+
+    fn pid(&self) -> u32 {
+        self.process.as_ref().map_or(0, |p| p.pid)
+    }
+}
+
+/// The running match.
+pub struct Supervisor {
+    config: MatchConfig,
+    prefix: Prefix,
+    launcher: Launcher,
+    slots: Vec<Slot>,
+    accounting: Accounting,
+    events: VecDeque<String>,
+    started: Instant,
+    sim_started: Option<Instant>,
+    sim_stopped: Option<Instant>,
+    stopping: bool,
+    // iceoryx2 ports, declared before the node so that they drop before it.
+    server: Server<ipc::Service, ControlRequest, (), ControlResponse, ()>,
+    stats: Input<StatsFrame>,
+    /// The last truth and referee state the simulator published: a restarted simulator
+    /// resumes from them. The subscriber keeps only the newest, and iceoryx2 keeps a dead
+    /// publisher's frames readable.
+    truth: Input<TruthFrame>,
+    referee: Input<RefereeFrame>,
+    node: Node<ipc::Service>,
+}
+
+/// Where the match keeps its resolved configuration and, with the live table, logs.
+pub fn run_dir(prefix: &Prefix) -> PathBuf {
+    std::env::temp_dir().join("ssl-stack").join(prefix.as_str())
+}
+
+impl Supervisor {
+    /// Claims the prefix and opens the supervisor's ports; starts no stage yet.
+    pub fn new(config: MatchConfig, bin_dir: PathBuf, log_dir: Option<PathBuf>) -> Result<Self> {
+        let prefix = Prefix::new(&config.supervisor.prefix)?;
+        let dir = run_dir(&prefix);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let config_path = dir.join("match.toml");
+        std::fs::write(&config_path, config.to_toml()?)
+            .with_context(|| format!("writing {}", config_path.display()))?;
+        let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path, log_dir);
+        let stages: Vec<StageId> = StageId::iter().collect();
+        launcher.check_binaries(&stages)?;
+
+        if let Some((_, pid)) = prefix
+            .live_nodes()?
+            .into_iter()
+            .find(|(name, _)| name == control::NODE_NAME)
+        {
+            bail!("a supervisor is already running on prefix {prefix} (pid {pid})");
+        }
+        let node = prefix.node(control::NODE_NAME)?;
+        let server = control::service(&node)?
+            .server_builder()
+            .create()
+            .map_err(|e| anyhow!("a supervisor is already running on prefix {prefix} ({e:?})"))?;
+        let stats = Input::open(&node, &topics::STATS)?;
+        let truth = Input::open(&node, &topics::TRUTH)?;
+        let referee = Input::open(&node, &topics::REFEREE)?;
+        let deadline_ns = config.camera.deadline_ns();
+        Ok(Self {
+            config,
+            prefix,
+            launcher,
+            slots: stages.into_iter().map(Slot::new).collect(),
+            accounting: Accounting::new(deadline_ns),
+            events: VecDeque::new(),
+            started: Instant::now(),
+            sim_started: None,
+            sim_stopped: None,
+            stopping: false,
+            server,
+            stats,
+            truth,
+            referee,
+            node,
+        })
+    }
+
+    /// Plays the match until `duration_s` passes or SIGINT/SIGTERM, calling `show` about
+    /// once a second with the current status; then stops every stage and returns the
+    /// report. The prefix's shared memory is gone when this returns.
+    pub fn run(mut self, mut show: impl FnMut(&ControlResponse, &[String])) -> Result<Report> {
+        let played = {
+            let listener = runtime::open_listener(&self.node, &topics::STATS)?;
+            let waitset = WaitSetBuilder::new()
+                .create::<ipc::Service>()
+                .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
+            let _guard = waitset
+                .attach_notification(&listener)
+                .map_err(|e| anyhow!("attaching the stats listener: {e:?}"))?;
+            let mut pump = || -> Result<bool> {
+                let result = waitset
+                    .wait_and_process_once_with_timeout(
+                        |_| {
+                            let _drained = listener.try_wait(|_| {});
+                            CallbackProgression::Continue
+                        },
+                        LOOP_PERIOD,
+                    )
+                    .map_err(|e| anyhow!("waiting: {e:?}"))?;
+                Ok(matches!(
+                    result,
+                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+                ))
+            };
+            let played = self.play(&mut pump, &mut show);
+            self.stop(&mut pump);
+            played
+        };
+        let report = self.report();
+        let prefix = self.prefix.clone();
+        drop(self);
+        if prefix.live_nodes().is_ok_and(|nodes| nodes.is_empty()) {
+            prefix.remove_leftovers()?;
+        }
+        played?;
+        Ok(report)
+    }
+
+    fn play(
+        &mut self,
+        pump: &mut impl FnMut() -> Result<bool>,
+        show: &mut impl FnMut(&ControlResponse, &[String]),
+    ) -> Result<()> {
+        for stage in DOWNSTREAM_FIRST {
+            self.spawn(stage)?;
+        }
+        self.await_ready(&DOWNSTREAM_FIRST, pump)?;
+        self.spawn(StageId::Sim)?;
+        self.await_ready(&[StageId::Sim], pump)?;
+        self.sim_started = Some(Instant::now());
+        info!("match started under prefix {}", self.prefix);
+
+        let duration = Duration::from_secs_f64(self.config.supervisor.duration_s);
+        let mut next_show = Instant::now();
+        loop {
+            let interrupted = pump()?;
+            self.handle_everything();
+            if Instant::now() >= next_show {
+                show(
+                    &self.status(ControlOutcome::Ok),
+                    self.events.make_contiguous(),
+                );
+                next_show += Duration::from_secs(1);
+            }
+            let done =
+                !duration.is_zero() && self.sim_started.is_some_and(|t| t.elapsed() >= duration);
+            if interrupted || done {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Waits until every stage in `stages` reported ready; a stage that dies or stays
+    /// silent fails the start.
+    fn await_ready(
+        &mut self,
+        stages: &[StageId],
+        pump: &mut impl FnMut() -> Result<bool>,
+    ) -> Result<()> {
+        let deadline = Instant::now() + STARTUP_TIMEOUT;
+        loop {
+            if pump()? {
+                bail!("interrupted while starting");
+            }
+            self.receive_stats();
+            for slot in &mut self.slots {
+                if let Some(process) = &mut slot.process
+                    && let Some(status) = process.try_wait()
+                {
+                    bail!(
+                        "{} failed to start: {} (see its output)",
+                        slot.id,
+                        describe_exit(status)
+                    );
+                }
+            }
+            let waiting: Vec<&str> = self
+                .slots
+                .iter()
+                .filter(|s| stages.contains(&s.id) && s.state != StageState::Running)
+                .map(|s| s.id.name())
+                .collect();
+            if waiting.is_empty() {
+                return Ok(());
+            }
+            if Instant::now() >= deadline {
+                bail!(
+                    "stages not ready after {} s: {}",
+                    STARTUP_TIMEOUT.as_secs(),
+                    waiting.join(", ")
+                );
+            }
+        }
+    }
+
+    fn handle_everything(&mut self) {
+        self.receive_stats();
+        self.serve_requests();
+        self.watch_children();
+    }
+
+    fn spawn(&mut self, stage: StageId) -> Result<()> {
+        let process = self.launcher.spawn(stage)?;
+        info!("started {stage} (pid {})", process.pid);
+        let slot = &mut self.slots[stage as usize];
+        slot.last_pid = process.pid;
+        slot.process = Some(process);
+        slot.state = StageState::Starting;
+        slot.last_heartbeat = Instant::now();
+        slot.ready_at = None;
+        slot.restart_at = None;
+        slot.stop_deadline = None;
+        slot.respawn_when_gone = false;
+        Ok(())
+    }
+
+    fn receive_stats(&mut self) {
+        let mut frames = Vec::new();
+        if let Err(error) = self.stats.drain(|frame| frames.push(*frame)) {
+            warn!("{error:#}");
+        }
+        for frame in frames {
+            let Some(stage) = frame.stage() else {
+                warn!("stats from an unknown stage {}", frame.stage);
+                continue;
+            };
+            let slot = &mut self.slots[stage as usize];
+            if slot.pid() == frame.pid {
+                slot.last_heartbeat = Instant::now();
+                if frame.flags & stats_flags::READY != 0 && slot.state != StageState::Running {
+                    slot.state = StageState::Running;
+                    slot.ready_at = Some(Instant::now());
+                }
+            }
+            if let Err(error) = self.accounting.merge(stage, &frame) {
+                warn!("stats of {stage} refused: {error:#}");
+            }
+        }
+    }
+
+    fn serve_requests(&mut self) {
+        loop {
+            let request = match self.server.receive() {
+                Ok(Some(request)) => request,
+                Ok(None) => return,
+                Err(error) => {
+                    warn!("control request failed: {error:?}");
+                    return;
+                }
+            };
+            let outcome = match (
+                ControlCommand::from_repr(request.command),
+                StageId::from_repr(request.stage),
+            ) {
+                (Some(ControlCommand::Status), _) => ControlOutcome::Ok,
+                (Some(ControlCommand::Restart), Some(stage)) => {
+                    self.request_restart(stage);
+                    ControlOutcome::Ok
+                }
+                (Some(ControlCommand::Restart), None) => ControlOutcome::UnknownStage,
+                (None, _) => ControlOutcome::UnknownCommand,
+            };
+            if let Err(error) = request.send_copy(self.status(outcome)) {
+                warn!("control response failed: {error:?}");
+            }
+        }
+    }
+
+    fn request_restart(&mut self, stage: StageId) {
+        let timeout = Duration::from_millis(self.config.supervisor.stop_timeout_ms);
+        let slot = &mut self.slots[stage as usize];
+        match &slot.process {
+            Some(process) => {
+                process.terminate();
+                slot.respawn_when_gone = true;
+                slot.stop_deadline = Some(Instant::now() + timeout);
+            }
+            None => slot.restart_at = Some(Instant::now()),
+        }
+        self.event(format!("{stage} restart requested"));
+    }
+
+    fn watch_children(&mut self) {
+        let heartbeat_timeout = Duration::from_millis(self.config.supervisor.heartbeat_timeout_ms);
+        let now = Instant::now();
+        for index in 0..self.slots.len() {
+            let slot = &mut self.slots[index];
+            let stage = slot.id;
+            let Some(process) = &mut slot.process else {
+                if !self.stopping && slot.restart_at.is_some_and(|at| at <= now) {
+                    self.respawn(stage);
+                }
+                continue;
+            };
+            let ended = if let Some(status) = process.try_wait() {
+                Some(describe_exit(status))
+            } else if slot.stop_deadline.is_some_and(|deadline| deadline <= now) {
+                process.kill();
+                Some("killed after it did not stop in time".to_owned())
+            } else if !self.stopping && slot.last_heartbeat.elapsed() > heartbeat_timeout {
+                process.kill();
+                Some(format!(
+                    "killed: no heartbeat for {:.1} s",
+                    heartbeat_timeout.as_secs_f64()
+                ))
+            } else {
+                None
+            };
+            if slot.state == StageState::Running
+                && slot.ready_at.is_some_and(|t| t.elapsed() >= HEALTHY_AFTER)
+            {
+                slot.failures = 0;
+            }
+            if let Some(how) = ended {
+                self.on_exit(stage, &how);
+            }
+        }
+    }
+
+    fn on_exit(&mut self, stage: StageId, how: &str) {
+        let backoff_initial = self.config.supervisor.restart_backoff_initial_ms;
+        let backoff_max = self.config.supervisor.restart_backoff_max_ms;
+        let loop_restarts = self.config.supervisor.crash_loop_restarts as usize;
+        let loop_window = Duration::from_secs(self.config.supervisor.crash_loop_window_s);
+        if stage == StageId::Sim {
+            if self.stopping {
+                self.sim_stopped = Some(Instant::now());
+            } else if let Err(error) = self.save_sim_snapshot() {
+                warn!("the restarted simulator starts anew: {error:#}");
+            }
+        }
+        if let Err(error) = self.prefix.remove_dead_nodes() {
+            warn!("removing what {stage} left behind: {error:#}");
+        }
+        let slot = &mut self.slots[stage as usize];
+        slot.process = None;
+        slot.stop_deadline = None;
+        if self.stopping {
+            slot.state = StageState::Stopped;
+            return;
+        }
+        if std::mem::take(&mut slot.respawn_when_gone) {
+            self.event(format!("{stage} {how}; restarting"));
+            self.respawn(stage);
+            return;
+        }
+        slot.failures += 1;
+        let exponent = (slot.failures - 1).min(20);
+        let delay = backoff_initial
+            .saturating_mul(1 << exponent)
+            .min(backoff_max);
+        slot.restart_at = Some(Instant::now() + Duration::from_millis(delay));
+        let now = Instant::now();
+        slot.recent_restarts.push_back(now);
+        while slot
+            .recent_restarts
+            .front()
+            .is_some_and(|t| now.duration_since(*t) > loop_window)
+        {
+            slot.recent_restarts.pop_front();
+        }
+        let crash_loop = slot.recent_restarts.len() >= loop_restarts;
+        slot.state = if crash_loop {
+            StageState::CrashLoop
+        } else {
+            StageState::Backoff
+        };
+        let message = if crash_loop {
+            format!(
+                "{stage} {how}; CRASH LOOP: {} restarts in {} s, next in {delay} ms",
+                slot.recent_restarts.len(),
+                loop_window.as_secs()
+            )
+        } else {
+            format!("{stage} {how}; restarting in {delay} ms")
+        };
+        self.event(message);
+    }
+
+    /// Saves the simulator's last published truth and referee state, read before its
+    /// resources are removed, for the next simulator to resume from.
+    fn save_sim_snapshot(&mut self) -> Result<()> {
+        let Some(truth) = self.truth.latest()?.copied() else {
+            return Ok(());
+        };
+        let referee = self
+            .referee
+            .latest()?
+            .copied()
+            .context("the simulator published truth but no referee state")?;
+        let path = run_dir(&self.prefix).join("sim-snapshot.bin");
+        std::fs::write(
+            &path,
+            bytemuck::bytes_of(&SimSnapshot::new(&truth, &referee)),
+        )
+        .with_context(|| format!("writing {}", path.display()))?;
+        self.launcher.set_resume(path);
+        Ok(())
+    }
+
+    fn respawn(&mut self, stage: StageId) {
+        let state = self.slots[stage as usize].state;
+        match self.spawn(stage) {
+            Ok(()) => {
+                let slot = &mut self.slots[stage as usize];
+                slot.restarts += 1;
+                if state == StageState::CrashLoop {
+                    slot.state = StageState::CrashLoop;
+                }
+            }
+            Err(error) => {
+                self.event(format!("{stage} could not be started: {error:#}"));
+                self.on_exit(stage, "was not started");
+            }
+        }
+    }
+
+    fn event(&mut self, message: String) {
+        warn!("{message}");
+        let elapsed = self.started.elapsed().as_secs();
+        self.events.push_back(format!(
+            "{:02}:{:02}:{:02} {message}",
+            elapsed / 3600,
+            elapsed / 60 % 60,
+            elapsed % 60
+        ));
+        while self.events.len() > EVENTS_KEPT {
+            self.events.pop_front();
+        }
+    }
+
+    /// Stops the simulator, lets the frames in flight arrive, then stops the rest.
+    fn stop(&mut self, pump: &mut impl FnMut() -> Result<bool>) {
+        self.stopping = true;
+        let timeout = Duration::from_millis(self.config.supervisor.stop_timeout_ms);
+        self.stop_stages(&[StageId::Sim], timeout, pump);
+        let drain_until = Instant::now() + DRAIN;
+        while Instant::now() < drain_until {
+            let _ = pump();
+            self.receive_stats();
+        }
+        let rest: Vec<StageId> = DOWNSTREAM_FIRST.to_vec();
+        self.stop_stages(&rest, timeout, pump);
+        self.receive_stats();
+        if let Err(error) = self.prefix.remove_dead_nodes() {
+            warn!("removing stale resources: {error:#}");
+        }
+        info!("all stages stopped");
+    }
+
+    fn stop_stages(
+        &mut self,
+        stages: &[StageId],
+        timeout: Duration,
+        pump: &mut impl FnMut() -> Result<bool>,
+    ) {
+        let deadline = Instant::now() + timeout;
+        for &stage in stages {
+            let slot = &mut self.slots[stage as usize];
+            slot.restart_at = None;
+            if let Some(process) = &slot.process {
+                process.terminate();
+                slot.stop_deadline = Some(deadline);
+            }
+        }
+        while stages
+            .iter()
+            .any(|&stage| self.slots[stage as usize].process.is_some())
+        {
+            let _ = pump();
+            self.receive_stats();
+            self.watch_children();
+        }
+    }
+
+    /// A snapshot of every stage and the end-to-end figures.
+    pub fn status(&self, outcome: ControlOutcome) -> ControlResponse {
+        let mut response = ControlResponse {
+            outcome: outcome as u32,
+            stage_count: self.slots.len() as u32,
+            supervisor_pid: std::process::id(),
+            reserved: 0,
+            uptime_ns: self.started.elapsed().as_nanos() as u64,
+            frames: self.accounting.frames(),
+            deadline_misses: self.accounting.deadline_misses(self.sim_stopped.is_some()),
+            end_to_end_p50_ns: self.accounting.end_to_end().p50,
+            end_to_end_p99_ns: self.accounting.end_to_end().p99,
+            stages: [StageStatus::default(); StageId::COUNT],
+        };
+        for (slot, status) in self.slots.iter().zip(response.stages.iter_mut()) {
+            *status = StageStatus {
+                stage: slot.id as u32,
+                state: slot.state as u32,
+                pid: slot.pid(),
+                restarts: slot.restarts,
+                ..StageStatus::default()
+            };
+            if let Some(totals) = self.accounting.stage(slot.id) {
+                let interval = totals.last_interval;
+                status.rate_hz = interval.rate_hz as f32;
+                status.processing_p50_ns = interval.processing.p50;
+                status.processing_p99_ns = interval.processing.p99;
+                status.age_p99_ns = interval.age.p99;
+                status.frames_in = totals.frames_in;
+                status.frames_out = totals.frames_out;
+                status.skipped = totals.skipped;
+            }
+        }
+        response
+    }
+
+    fn report(&mut self) -> Report {
+        let score = match self.referee.latest() {
+            Ok(Some(referee)) => Score {
+                blue: referee.blue.score,
+                yellow: referee.yellow.score,
+            },
+            _ => Score::default(),
+        };
+        let played = match (self.sim_started, self.sim_stopped) {
+            (Some(start), Some(stop)) => stop.duration_since(start),
+            (Some(start), None) => start.elapsed(),
+            _ => Duration::ZERO,
+        };
+        Report {
+            duration_s: played.as_secs_f64(),
+            frames: self.accounting.frames(),
+            deadline_ms: self.accounting.deadline_ms(),
+            deadline_misses: self.accounting.deadline_misses(true),
+            end_to_end_ns: self.accounting.end_to_end(),
+            stages: self
+                .slots
+                .iter()
+                .map(|slot| {
+                    (
+                        slot.id.name(),
+                        StageReport::new(
+                            slot.last_pid,
+                            slot.restarts,
+                            self.accounting.stage(slot.id),
+                        ),
+                    )
+                })
+                .collect(),
+            score,
+        }
+    }
+}
