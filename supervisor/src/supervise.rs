@@ -121,11 +121,8 @@ impl Supervisor {
     pub fn new(config: MatchConfig, bin_dir: PathBuf, log_dir: Option<PathBuf>) -> Result<Self> {
         let prefix = Prefix::new(&config.supervisor.prefix)?;
         let dir = run_dir(&prefix);
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let config_path = dir.join("match.toml");
-        std::fs::write(&config_path, config.to_toml()?)
-            .with_context(|| format!("writing {}", config_path.display()))?;
-        let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path, log_dir);
+        let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
         let stages: Vec<StageId> = StageId::iter().collect();
         launcher.check_binaries(&stages)?;
 
@@ -136,6 +133,9 @@ impl Supervisor {
         {
             bail!("a supervisor is already running on prefix {prefix} (pid {pid})");
         }
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::write(&config_path, config.to_toml()?)
+            .with_context(|| format!("writing {}", config_path.display()))?;
         let node = prefix.node(control::NODE_NAME)?;
         let server = control::service(&node)?
             .server_builder()

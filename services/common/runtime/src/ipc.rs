@@ -158,6 +158,20 @@ impl Prefix {
         Ok(nodes)
     }
 
+    /// Nodes of this stack whose process died and whose resources are still there.
+    pub fn dead_node_count(&self) -> Result<usize> {
+        let config = self.iceoryx_config()?;
+        let mut dead = 0;
+        Node::<ipc::Service>::list(&config, |state| {
+            if let NodeState::Dead(_) = state {
+                dead += 1;
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| anyhow!("listing nodes under prefix {}: {e:?}", self.0))?;
+        Ok(dead)
+    }
+
     /// Removes the resources of this stack's dead nodes; returns how many were removed.
     pub fn remove_dead_nodes(&self) -> Result<u64> {
         let config = self.iceoryx_config()?;

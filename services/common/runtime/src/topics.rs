@@ -79,8 +79,9 @@ impl<T: Frame> Topic<T> {
 /// viewer or a test). Buffer 1: a stage that falls behind only ever wants the newest.
 pub const CAMERA: Topic<CameraFrame> = Topic::new("camera").buffer(1).borrowed(1).subscribers(3);
 
-/// The simulator's ground truth, for tests and experiments only.
-pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1);
+/// The simulator's ground truth, for tests and experiments only. They judge every
+/// frame, so a reader may queue a few.
+pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1).buffer(8);
 
 /// Field and camera geometry; late joiners get the last one.
 pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).subscribers(8);
@@ -111,7 +112,7 @@ pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
 pub const STATS: Topic<StatsFrame> = Topic::new("stats")
     .buffer(16)
     .publishers(2 * ipc_types::StageId::COUNT + 2)
-    .subscribers(3);
+    .subscribers(4);
 
 #[cfg(test)]
 mod tests {
