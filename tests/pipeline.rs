@@ -17,23 +17,27 @@ const START: Duration = Duration::from_secs(30);
 /// Long enough for a restart, including backoff.
 const RESTART: Duration = Duration::from_secs(20);
 
+/// Waits until frames reach the radio and every stage has sent stats.
 fn wait_for_flow(observer: &mut Observer) {
-    observer.wait_until("frames to reach the radio", START, |o| {
-        o.seen("radio").len() >= 10
-    });
+    observer.wait_until(
+        "frames at the radio and stats from every stage",
+        START,
+        |o| o.seen("radio").len() >= 10 && all_stages().iter().all(|&s| !o.pids(s).is_empty()),
+    );
 }
 
 #[test]
 fn pipeline_match_flows_through_every_stage() {
     let mut stack = Stack::start("flow", &["--duration", "3"]);
     let mut observer = Observer::new(&stack.prefix);
+    wait_for_flow(&mut observer);
     observer.wait_until("60 frames at the radio", START, |o| {
         o.seen("radio").len() >= 60
     });
 
     for stage in all_stages() {
-        let pids = observer.ready_pids(stage);
-        assert_eq!(pids.len(), 1, "{stage} reported ready as {pids:?}");
+        let pids = observer.pids(stage);
+        assert_eq!(pids.len(), 1, "{stage} ran as {pids:?}");
         assert!(alive(pids[0]), "{stage} is not running");
     }
 
@@ -116,16 +120,16 @@ fn pipeline_hot_restart_of_every_stage() {
     for stage in all_stages() {
         let before: HashMap<StageId, usize> = all_stages()
             .into_iter()
-            .map(|s| (s, observer.ready_pids(s).len()))
+            .map(|s| (s, observer.pids(s).len()))
             .collect();
-        let old = *observer.ready_pids(stage).last().expect("stage ready");
+        let old = *observer.pids(stage).last().expect("stage ready");
         let radio_before = observer.newest_id("radio").expect("radio frames");
         send_signal(old, Signal::SIGKILL);
 
         observer.wait_until(&format!("{stage} to restart"), RESTART, |o| {
-            o.ready_pids(stage).len() == before[&stage] + 1
+            o.pids(stage).len() == before[&stage] + 1
         });
-        let new = *observer.ready_pids(stage).last().expect("restarted");
+        let new = *observer.pids(stage).last().expect("restarted");
         assert_ne!(new, old);
         match output_topic(stage) {
             Some(topic) => {
@@ -147,7 +151,7 @@ fn pipeline_hot_restart_of_every_stage() {
         );
         for other in all_stages().into_iter().filter(|&s| s != stage) {
             assert_eq!(
-                observer.ready_pids(other).len(),
+                observer.pids(other).len(),
                 before[&other],
                 "{other} restarted when {stage} was killed"
             );
@@ -175,11 +179,11 @@ fn pipeline_hot_restart_of_every_stage() {
 
     // One stage killed again and again: no stale resources, the supervisor carries on.
     for _ in 0..3 {
-        let count = observer.ready_pids(StageId::Vision).len();
-        let old = *observer.ready_pids(StageId::Vision).last().expect("vision");
+        let count = observer.pids(StageId::Vision).len();
+        let old = *observer.pids(StageId::Vision).last().expect("vision");
         send_signal(old, Signal::SIGKILL);
         observer.wait_until("vision to restart", RESTART, |o| {
-            o.ready_pids(StageId::Vision).len() == count + 1
+            o.pids(StageId::Vision).len() == count + 1
         });
     }
     assert_eq!(stack.prefix.dead_node_count().expect("node list"), 0);
@@ -194,13 +198,13 @@ fn pipeline_hot_restart_of_every_stage() {
     assert_eq!(status["stages"]["vision"]["restarts"], 4, "{status}");
 
     // `supervisor restart STAGE` from another terminal.
-    let planner = observer.ready_pids(StageId::Planner).len();
+    let planner = observer.pids(StageId::Planner).len();
     let output = supervisor(&["restart", "planner", "--prefix", stack.prefix.as_str()]);
     assert!(output.status.success(), "{output:?}");
     observer.wait_until("the planner to restart on request", RESTART, |o| {
-        o.ready_pids(StageId::Planner).len() == planner + 1
+        o.pids(StageId::Planner).len() == planner + 1
     });
-    assert_eq!(observer.ready_pids(StageId::Vision).len(), 5);
+    assert_eq!(observer.pids(StageId::Vision).len(), 5);
     drop(observer);
 
     stack.signal(Signal::SIGTERM);
@@ -217,10 +221,10 @@ fn pipeline_silent_stage_is_killed_and_restarted() {
     let _stack = Stack::start("silent", &[]);
     let mut observer = Observer::new(&_stack.prefix);
     wait_for_flow(&mut observer);
-    let tracker = observer.ready_pids(StageId::Tracker)[0];
+    let tracker = observer.pids(StageId::Tracker)[0];
     send_signal(tracker, Signal::SIGSTOP);
     observer.wait_until("the silent tracker to be replaced", RESTART, |o| {
-        o.ready_pids(StageId::Tracker).len() == 2
+        o.pids(StageId::Tracker).len() == 2
     });
     assert!(!alive(tracker), "the silent tracker still runs");
     let radio = observer.newest_id("radio");
@@ -234,7 +238,7 @@ fn pipeline_silent_stage_is_killed_and_restarted() {
         StageId::Radio,
         StageId::Sim,
     ] {
-        assert_eq!(observer.ready_pids(stage).len(), 1, "{stage} was restarted");
+        assert_eq!(observer.pids(stage).len(), 1, "{stage} was restarted");
     }
 }
 
@@ -255,7 +259,7 @@ fn pipeline_crash_loop_is_reported_and_recovers() {
     std::fs::write(&vision, "#!/bin/sh\nexit 3\n").expect("broken vision");
     std::fs::set_permissions(&vision, std::os::unix::fs::PermissionsExt::from_mode(0o755))
         .expect("make it executable");
-    send_signal(observer.ready_pids(StageId::Vision)[0], Signal::SIGKILL);
+    send_signal(observer.pids(StageId::Vision)[0], Signal::SIGKILL);
 
     let deadline = Instant::now() + RESTART;
     let status = loop {
@@ -278,7 +282,7 @@ fn pipeline_crash_loop_is_reported_and_recovers() {
     std::fs::remove_file(&vision).expect("unlink broken vision");
     std::os::unix::fs::symlink(common::bin_dir().join("vision"), &vision).expect("relink");
     observer.wait_until("vision to recover", Duration::from_secs(30), |o| {
-        o.ready_pids(StageId::Vision).len() == 2
+        o.pids(StageId::Vision).len() == 2
     });
     let radio = observer.newest_id("radio");
     observer.wait_until("the radio to resume", RESTART, |o| {
@@ -292,7 +296,7 @@ fn stop_with(signal: Signal, name: &str) {
     wait_for_flow(&mut observer);
     let pids: Vec<u32> = all_stages()
         .into_iter()
-        .map(|stage| observer.ready_pids(stage)[0])
+        .map(|stage| observer.pids(stage)[0])
         .collect();
     drop(observer);
 

@@ -14,7 +14,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use ipc_types::{
     CommandFrame, DetectionFrame, Frame, RadioFrame, StageId, StatsFrame, TaskFrame, TruthFrame,
-    WorldFrame, stats_flags,
+    WorldFrame,
 };
 use runtime::{Input, Prefix, Topic, topics};
 
@@ -204,16 +204,12 @@ pub struct Records {
 }
 
 impl Records {
-    /// Process id of the newest process of `stage` that reported.
-    pub fn pid(&self, stage: StageId) -> Option<u32> {
-        self.stats.get(&stage)?.last().map(|h| h.pid)
-    }
-
-    /// Distinct processes of `stage` that reported ready, oldest first.
-    pub fn ready_pids(&self, stage: StageId) -> Vec<u32> {
+    /// Distinct processes of `stage` that sent stats, oldest first. A restarted stage
+    /// shows up at once: its first stats frame says it is ready.
+    pub fn pids(&self, stage: StageId) -> Vec<u32> {
         let mut pids: Vec<u32> = Vec::new();
         for heartbeat in self.stats.get(&stage).into_iter().flatten() {
-            if heartbeat.flags & stats_flags::READY != 0 && !pids.contains(&heartbeat.pid) {
+            if !pids.contains(&heartbeat.pid) {
                 pids.push(heartbeat.pid);
             }
         }
