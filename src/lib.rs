@@ -1,1 +1,1 @@
-//! End-to-end tests and benchmarks of the SSL stack live in `tests/` and `benches/`.
+//! End-to-end tests, benchmarks and the bare-spine relay of the SSL stack live in `tests/`, `benches/` and `src/bin/`.

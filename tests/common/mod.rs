@@ -34,11 +34,14 @@ pub fn bin_dir() -> PathBuf {
     dir
 }
 
-/// A prefix no other test or stack uses.
+/// A prefix no other test or stack uses: `name`, shortened to fit, the process id and
+/// a counter.
 pub fn unique_prefix(name: &str) -> Prefix {
     static NEXT: AtomicU32 = AtomicU32::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    Prefix::new(&format!("t-{name}-{}-{n}", std::process::id())).expect("valid prefix")
+    let unique = format!("-{}-{n}", std::process::id());
+    let keep = 20usize.saturating_sub(unique.len()).min(name.len());
+    Prefix::new(&format!("{}{unique}", &name[..keep])).expect("valid prefix")
 }
 
 /// Runs the supervisor binary to completion with `args`.
@@ -66,11 +69,16 @@ pub struct Stack {
 impl Stack {
     /// Starts `supervisor match --headless` with [`TEST_CONFIG`] and `extra` flags.
     pub fn start(name: &str, extra: &[&str]) -> Self {
+        Self::start_with(name, TEST_CONFIG, extra)
+    }
+
+    /// Starts `supervisor match --headless` with the configuration `config` (TOML).
+    pub fn start_with(name: &str, config_text: &str, extra: &[&str]) -> Self {
         let prefix = unique_prefix(name);
         let dir = std::env::temp_dir().join(format!("ssl-test-{prefix}"));
         std::fs::create_dir_all(&dir).expect("test directory");
         let config = dir.join("match.toml");
-        std::fs::write(&config, TEST_CONFIG).expect("test config");
+        std::fs::write(&config, config_text).expect("test config");
         let report = dir.join("report.json");
         let mut command = Command::new(bin_dir().join("supervisor"));
         command

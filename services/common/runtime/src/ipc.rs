@@ -22,11 +22,15 @@ pub const DEFAULT_PREFIX: &str = "ssl";
 const SHM_DIR: &str = "/dev/shm";
 
 /// Where each stack's node and service records live, one directory per prefix.
-const ROOT_DIR: &str = "/tmp/iceoryx2/ssl-stack";
+const ROOT_DIR: &str = "/tmp/ssl-iox";
+
+/// Longest prefix. iceoryx2 names each event socket `<root>/<prefix>/<prefix>_<u128>.event`
+/// and a Unix socket path has at most 107 bytes.
+const MAX_PREFIX_LEN: usize = 20;
 
 /// The name that isolates one stack's shared memory from every other's.
 ///
-/// Letters, digits and `-`, at most 40: iceoryx2 appends `_` and its own names, so one
+/// Letters, digits and `-`, at most 20: iceoryx2 appends `_` and its own names, so one
 /// prefix can never be the start of another's file names.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Prefix(String);
@@ -35,10 +39,13 @@ impl Prefix {
     /// Checks and wraps a prefix name.
     pub fn new(name: &str) -> Result<Self> {
         let valid = !name.is_empty()
-            && name.len() <= 40
+            && name.len() <= MAX_PREFIX_LEN
             && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
         if !valid {
-            bail!("prefix {name:?} must be 1 to 40 letters, digits or '-'");
+            bail!(
+                "prefix {name:?} must be 1 to {MAX_PREFIX_LEN} letters, digits or '-' \
+                 (it becomes part of socket paths, which are short)"
+            );
         }
         Ok(Self(name.to_owned()))
     }
@@ -216,10 +223,21 @@ mod tests {
     #[test]
     fn prefixes_are_checked() {
         assert!(Prefix::new("match-1").is_ok());
-        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(41)] {
+        assert!(Prefix::new(&"x".repeat(MAX_PREFIX_LEN)).is_ok());
+        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(MAX_PREFIX_LEN + 1)] {
             let error = Prefix::new(bad).expect_err(bad).to_string();
             assert!(error.contains("prefix"), "{error}");
         }
+    }
+
+    #[test]
+    fn event_socket_paths_fit_the_unix_limit() {
+        let longest = Prefix::new(&"x".repeat(MAX_PREFIX_LEN)).expect("valid");
+        let socket =
+            longest
+                .root_dir()
+                .join(format!("{}{}.event", longest.file_prefix(), u128::MAX));
+        assert!(socket.as_os_str().len() <= 107, "{}", socket.display());
     }
 
     #[test]

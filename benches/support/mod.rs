@@ -1,0 +1,66 @@
+//! What every benchmark shares: where results go and how they are printed.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use runtime::stats::LatencySummary;
+
+/// `target/bench/<name>.json`, next to the binaries the benchmark measures.
+pub fn write_json(name: &str, value: &serde_json::Value) -> PathBuf {
+    let target = crate::common::bin_dir()
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target"));
+    let dir = target.join("bench");
+    std::fs::create_dir_all(&dir).expect("create target/bench");
+    let path = dir.join(format!("{name}.json"));
+    let text = serde_json::to_string_pretty(value).expect("serialize results");
+    std::fs::write(&path, text).expect("write results");
+    println!("results written to {}", path.display());
+    path
+}
+
+/// Milliseconds, for printing.
+pub fn ms(ns: u64) -> f64 {
+    ns as f64 / 1e6
+}
+
+/// One row of a latency table in milliseconds.
+pub fn latency_row(label: &str, summary: &LatencySummary) -> String {
+    format!(
+        "{label:<28} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
+        summary.count,
+        ms(summary.p50),
+        ms(summary.p90),
+        ms(summary.p99),
+        ms(summary.p999),
+        ms(summary.max)
+    )
+}
+
+/// The header of [`latency_row`] tables.
+pub fn latency_header(label: &str) -> String {
+    format!(
+        "{label:<28} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "count", "p50 ms", "p90 ms", "p99 ms", "p99.9 ms", "max ms"
+    )
+}
+
+/// `numerator / denominator`, or 0 when there is nothing to divide by.
+pub fn ratio(numerator: u64, denominator: u64) -> f64 {
+    if denominator == 0 {
+        0.0
+    } else {
+        numerator as f64 / denominator as f64
+    }
+}
+
+/// A duration from an environment variable in seconds, or `default`.
+pub fn seconds_from_env(var: &str, default: f64) -> f64 {
+    std::env::var(var)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|v: &f64| v.is_finite() && *v > 0.0)
+        .unwrap_or(default)
+}
