@@ -38,14 +38,20 @@ impl<T: Frame> Emit for Output<T> {
     }
 }
 
-/// Takes every new frame of one topic.
+/// Takes the frames of one topic, whatever their type.
 trait Take {
-    fn take_each(&mut self, ctx: &mut Context) -> Result<usize>;
+    /// Takes the newest frame; true if there was one.
+    fn take_newest(&mut self, ctx: &mut Context) -> Result<bool>;
+    /// Takes every new frame.
+    fn take_all(&mut self, ctx: &mut Context) -> Result<usize>;
 }
 
 impl<T: Frame> Take for Input<T> {
-    fn take_each(&mut self, ctx: &mut Context) -> Result<usize> {
-        Input::take_each(self, ctx, |_| {})
+    fn take_newest(&mut self, ctx: &mut Context) -> Result<bool> {
+        Ok(self.take(ctx)?.is_some())
+    }
+    fn take_all(&mut self, ctx: &mut Context) -> Result<usize> {
+        self.take_each(ctx, |_| {})
     }
 }
 
@@ -57,7 +63,7 @@ enum Relay {
     },
     /// One trigger topic in, the stage's outputs out.
     Hop {
-        take: Box<dyn FnMut(&mut Context) -> Result<bool>>,
+        trigger: Box<dyn Take>,
         outputs: Vec<Box<dyn Emit>>,
         end_to_end: bool,
     },
@@ -74,11 +80,11 @@ impl Handler for Relay {
                 outputs.iter_mut().try_for_each(|output| output.emit(ctx))
             }
             Self::Hop {
-                take,
+                trigger,
                 outputs,
                 end_to_end,
             } => {
-                if take(ctx)? {
+                if trigger.take_newest(ctx)? {
                     outputs.iter_mut().try_for_each(|output| output.emit(ctx))?;
                     if *end_to_end {
                         ctx.mark_end_to_end();
@@ -90,7 +96,7 @@ impl Handler for Relay {
                 if let Wake::Input(index) = wake
                     && let Some(input) = inputs.get_mut(index)
                 {
-                    input.take_each(ctx)?;
+                    input.take_all(ctx)?;
                 }
                 Ok(())
             }
@@ -102,24 +108,15 @@ fn output<T: Frame>(stage: &Stage, topic: &Topic<T>) -> Result<Box<dyn Emit>> {
     Ok(Box::new(stage.publish(topic)?))
 }
 
-/// Wakes on `topic` and takes its newest frame.
-fn trigger<T: Frame>(
-    stage: &mut Stage,
-    topic: &Topic<T>,
-) -> Result<Box<dyn FnMut(&mut Context) -> Result<bool>>> {
-    stage.wake_on(topic)?;
-    let mut input = stage.subscribe(topic)?;
-    Ok(Box::new(move |ctx| Ok(input.take(ctx)?.is_some())))
-}
-
+/// Subscribes to `topic` and wakes on it.
 fn tap<T: Frame>(stage: &mut Stage, topic: &Topic<T>) -> Result<Box<dyn Take>> {
     stage.wake_on(topic)?;
     Ok(Box::new(stage.subscribe(topic)?))
 }
 
-fn hop(take: Box<dyn FnMut(&mut Context) -> Result<bool>>, outputs: Vec<Box<dyn Emit>>) -> Relay {
+fn hop(trigger: Box<dyn Take>, outputs: Vec<Box<dyn Emit>>) -> Relay {
     Relay::Hop {
-        take,
+        trigger,
         outputs,
         end_to_end: false,
     }
@@ -141,26 +138,26 @@ fn relay(id: StageId, stage: &mut Stage) -> Result<Relay> {
             }
         }
         StageId::Vision => hop(
-            trigger::<CameraFrame>(stage, &topics::CAMERA)?,
+            tap::<CameraFrame>(stage, &topics::CAMERA)?,
             vec![output::<DetectionFrame>(stage, &topics::DETECTIONS)?],
         ),
         StageId::Tracker => hop(
-            trigger::<DetectionFrame>(stage, &topics::DETECTIONS)?,
+            tap::<DetectionFrame>(stage, &topics::DETECTIONS)?,
             vec![output::<WorldFrame>(stage, &topics::WORLD)?],
         ),
         StageId::Strategy => hop(
-            trigger::<WorldFrame>(stage, &topics::WORLD)?,
+            tap::<WorldFrame>(stage, &topics::WORLD)?,
             vec![output::<TaskFrame>(stage, &topics::TASKS)?],
         ),
         StageId::Planner => hop(
-            trigger::<TaskFrame>(stage, &topics::TASKS)?,
+            tap::<TaskFrame>(stage, &topics::TASKS)?,
             vec![
                 output::<CommandFrame>(stage, &topics::COMMANDS)?,
                 output::<DebugFrame>(stage, &topics::DEBUG)?,
             ],
         ),
         StageId::Radio => Relay::Hop {
-            take: trigger::<CommandFrame>(stage, &topics::COMMANDS)?,
+            trigger: tap::<CommandFrame>(stage, &topics::COMMANDS)?,
             outputs: vec![output::<RadioFrame>(stage, &topics::RADIO)?],
             end_to_end: true,
         },
