@@ -132,6 +132,36 @@ fn parse_stage(name: &str) -> Result<StageId> {
     })
 }
 
+/// Under `cargo run -p supervisor`, builds every stage binary first with the
+/// supervisor's own profile (a no-op when they are current), so that the stages always
+/// match the source. A supervisor started any other way runs the binaries it finds.
+fn build_stages_when_run_by_cargo(bin_dir: &std::path::Path) -> Result<()> {
+    let (Ok(cargo), Ok(manifest_dir)) = (
+        std::env::var("CARGO"),
+        std::env::var("CARGO_MANIFEST_DIR"),
+    ) else {
+        return Ok(());
+    };
+    if std::env::var("CARGO_PKG_NAME").as_deref() != Ok(env!("CARGO_PKG_NAME")) {
+        return Ok(());
+    }
+    let mut build = std::process::Command::new(cargo);
+    build
+        .args(["build", "--workspace", "--bins", "--manifest-path"])
+        .arg(std::path::Path::new(&manifest_dir).join("Cargo.toml"));
+    match bin_dir.file_name().and_then(|name| name.to_str()) {
+        Some("debug") | None => {}
+        Some(profile) => {
+            build.args(["--profile", profile]);
+        }
+    }
+    let status = build.status().context("running cargo to build the stages")?;
+    if !status.success() {
+        anyhow::bail!("building the stages failed ({status})");
+    }
+    Ok(())
+}
+
 fn play(args: MatchArgs) -> Result<()> {
     let mut config = match &args.config {
         Some(path) => MatchConfig::load(path)?,
@@ -173,6 +203,7 @@ fn play(args: MatchArgs) -> Result<()> {
             .map(PathBuf::from)
             .context("the supervisor binary has no directory")?,
     };
+    build_stages_when_run_by_cargo(&bin_dir)?;
     let report_path = config.supervisor.report.clone();
     let deadline_ms = config.camera.deadline_ns() as f64 / 1e6;
     let prefix_name = prefix.to_string();
