@@ -136,10 +136,9 @@ fn parse_stage(name: &str) -> Result<StageId> {
 /// supervisor's own profile (a no-op when they are current), so that the stages always
 /// match the source. A supervisor started any other way runs the binaries it finds.
 fn build_stages_when_run_by_cargo(bin_dir: &std::path::Path) -> Result<()> {
-    let (Ok(cargo), Ok(manifest_dir)) = (
-        std::env::var("CARGO"),
-        std::env::var("CARGO_MANIFEST_DIR"),
-    ) else {
+    let (Ok(cargo), Ok(manifest_dir)) =
+        (std::env::var("CARGO"), std::env::var("CARGO_MANIFEST_DIR"))
+    else {
         return Ok(());
     };
     if std::env::var("CARGO_PKG_NAME").as_deref() != Ok(env!("CARGO_PKG_NAME")) {
@@ -155,7 +154,9 @@ fn build_stages_when_run_by_cargo(bin_dir: &std::path::Path) -> Result<()> {
             build.args(["--profile", profile]);
         }
     }
-    let status = build.status().context("running cargo to build the stages")?;
+    let status = build
+        .status()
+        .context("running cargo to build the stages")?;
     if !status.success() {
         anyhow::bail!("building the stages failed ({status})");
     }

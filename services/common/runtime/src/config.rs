@@ -97,7 +97,9 @@ pub struct SupervisorConfig {
     pub crash_loop_restarts: u32,
     /// Window for counting restarts.
     pub crash_loop_window_s: u64,
-    /// How long a stage may take to exit after SIGTERM before it is killed.
+    /// How long a stage may take to exit after SIGTERM before it is killed. A stop has
+    /// two phases (the simulator, then the rest), so Ctrl-C ends the match within
+    /// twice this plus 0.1 s.
     pub stop_timeout_ms: u64,
 }
 
@@ -114,7 +116,7 @@ impl Default for SupervisorConfig {
             restart_backoff_max_ms: 5_000,
             crash_loop_restarts: 5,
             crash_loop_window_s: 30,
-            stop_timeout_ms: 1_500,
+            stop_timeout_ms: 900,
         }
     }
 }
@@ -166,6 +168,12 @@ impl MatchConfig {
             bail!(
                 "supervisor.heartbeat_timeout_ms = {} is shorter than the 1 s heartbeat plus margin (at least 1500)",
                 supervisor.heartbeat_timeout_ms
+            );
+        }
+        if !(1..=950).contains(&supervisor.stop_timeout_ms) {
+            bail!(
+                "supervisor.stop_timeout_ms = {} is outside 1..=950 (a stop must end within 2 s)",
+                supervisor.stop_timeout_ms
             );
         }
         if supervisor.restart_backoff_initial_ms > supervisor.restart_backoff_max_ms {
