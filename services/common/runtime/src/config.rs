@@ -8,7 +8,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result, bail};
-pub use field::Division;
+pub use field::{Division, FieldConfig};
+pub use robot_model::RobotModel;
 use ipc_types::TeamColor;
 use serde::{Deserialize, Serialize};
 
@@ -16,32 +17,27 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MatchConfig {
-    /// The game: who we are and where we play.
+    /// The game: who we are.
     #[serde(rename = "match")]
     pub game: GameConfig,
+    /// The field: a preset and overrides.
+    pub field: FieldConfig,
     /// The camera of the built-in world.
     pub camera: CameraConfig,
+    /// Our robots: wheels, mass, limits.
+    pub robot: RobotModel,
     /// How the supervisor runs and watches the stages.
     pub supervisor: SupervisorConfig,
+    /// The simulator's own settings, read by the `sim` library ([`MatchConfig::section`]).
+    pub sim: toml::Table,
 }
 
-/// Who we are and where we play.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Who we are.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GameConfig {
     /// Our team colour.
     pub team_color: TeamColor,
-    /// The division, which sets field size and team size.
-    pub division: Division,
-}
-
-impl Default for GameConfig {
-    fn default() -> Self {
-        Self {
-            team_color: TeamColor::Yellow,
-            division: Division::B,
-        }
-    }
 }
 
 /// The built-in world's camera.
@@ -54,6 +50,8 @@ pub struct CameraConfig {
     pub height: u32,
     /// Frames per second; its period is the pipeline's deadline.
     pub fps: f64,
+    /// Height of the camera above the field, m.
+    pub height_m: f64,
 }
 
 impl Default for CameraConfig {
@@ -62,6 +60,7 @@ impl Default for CameraConfig {
             width: 1280,
             height: 1024,
             fps: 60.0,
+            height_m: 4.0,
         }
     }
 }
@@ -156,6 +155,10 @@ impl MatchConfig {
         if !(camera.fps.is_finite() && (1.0..=1000.0).contains(&camera.fps)) {
             bail!("camera.fps = {} is outside 1..=1000", camera.fps);
         }
+        if !(camera.height_m.is_finite() && (1.0..=20.0).contains(&camera.height_m)) {
+            bail!("camera.height_m = {} is outside 1..=20", camera.height_m);
+        }
+        self.field.validate().map_err(anyhow::Error::msg)?;
         let supervisor = &self.supervisor;
         crate::Prefix::new(&supervisor.prefix).context("supervisor.prefix")?;
         if !(supervisor.duration_s.is_finite() && supervisor.duration_s >= 0.0) {
@@ -184,6 +187,17 @@ impl MatchConfig {
         Ok(())
     }
 
+    /// A stage's own section, parsed by the type the stage's library defines; errors
+    /// name the section and the key.
+    pub fn section<T: serde::de::DeserializeOwned>(&self, name: &str) -> Result<T> {
+        let table = match name {
+            "sim" => &self.sim,
+            other => bail!("no configuration section [{other}]"),
+        };
+        T::deserialize(toml::Value::Table(table.clone()))
+            .with_context(|| format!("in section [{name}]"))
+    }
+
     /// The configuration as TOML, as handed to the stages.
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string(self).context("serializing the match configuration")
@@ -205,12 +219,13 @@ mod tests {
     #[test]
     fn keys_override_defaults() {
         let config = MatchConfig::parse(
-            "[match]\nteam_color = \"blue\"\ndivision = \"A\"\n[camera]\nwidth = 640\nheight = 512\n",
+            "[match]\nteam_color = \"blue\"\n[field]\ndivision = \"A\"\n[camera]\nwidth = 640\nheight = 512\n",
             "test",
         )
         .expect("valid");
         assert_eq!(config.game.team_color, TeamColor::Blue);
-        assert_eq!(config.game.division, Division::A);
+        assert_eq!(config.field.division, Division::A);
+        assert_eq!(config.field.field().size.robots_per_team, 11);
         assert_eq!((config.camera.width, config.camera.height), (640, 512));
         assert_eq!(config.camera.fps, 60.0);
     }
@@ -249,6 +264,11 @@ mod tests {
             MatchConfig::parse("[match]\nteam_color = \"red\"\n", "t").expect_err("colour")
         );
         assert!(error.contains("team_color"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[field]\ngoal_width = -1.0\n", "t").expect_err("goal")
+        );
+        assert!(error.contains("field.goal_width"), "{error}");
         let error = format!(
             "{:#}",
             MatchConfig::parse("[supervisor]\nprefix = \"a b\"\n", "t").expect_err("prefix")
