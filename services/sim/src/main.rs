@@ -65,7 +65,7 @@ fn main() -> ExitCode {
     let args = Args::parse();
     runtime::run_stage(StageId::Sim, &args.stage, |stage| {
         let config = stage.config().clone();
-        let division = config.game.division;
+        let division = config.field.division;
         let world = match &args.resume {
             Some(path) => {
                 let world = World::resume(division, &load_snapshot(path)?);
