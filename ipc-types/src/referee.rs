@@ -5,7 +5,7 @@ use crate::{FrameHeader, assert_size, impl_frame};
 
 /// Game stages, numbered as in the league's `Referee.Stage`.
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, strum::FromRepr)]
 #[allow(missing_docs)]
 pub enum RefereeStage {
     #[default]
@@ -27,7 +27,7 @@ pub enum RefereeStage {
 
 /// Referee commands, numbered as in the league's `Referee.Command`.
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::FromRepr)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, strum::FromRepr)]
 #[allow(missing_docs)]
 pub enum RefereeCommand {
     #[default]

@@ -34,7 +34,13 @@ impl CameraModel {
     /// whole field, or two (by option) each over a half, turned so that the half's
     /// width lies along the image's long side. The focal length makes the boundary walls
     /// just fit.
-    pub fn layout(field: &Field, cameras: u32, width: u32, height: u32, height_m: f64) -> Vec<Self> {
+    pub fn layout(
+        field: &Field,
+        cameras: u32,
+        width: u32,
+        height: u32,
+        height_m: f64,
+    ) -> Vec<Self> {
         let (wall_x, wall_y) = field.wall_extent();
         let fit = |extent_u: f64, extent_v: f64| {
             (f64::from(width) * height_m / (2.0 * extent_u))
@@ -154,7 +160,10 @@ mod tests {
             let p = camera
                 .project(Point3::new(corner.0 * wall_x, corner.1 * wall_y, 0.0))
                 .expect("below the lens");
-            assert!((0.0..=1280.0).contains(&p.x) && (0.0..=1024.0).contains(&p.y), "{p}");
+            assert!(
+                (0.0..=1280.0).contains(&p.x) && (0.0..=1024.0).contains(&p.y),
+                "{p}"
+            );
         }
         // About 8 mm a pixel on the carpet of a 9 x 6 m field.
         assert!((camera.metres_per_pixel(0.0) - 0.008125).abs() < 1e-6);
@@ -184,7 +193,10 @@ mod tests {
                 let x = x + camera.position[0];
                 let pixel = camera.project(Point3::new(x, y, z)).expect("visible");
                 let back = camera.unproject(pixel, z);
-                assert!((back - Point2::new(x, y)).norm() < 1e-9, "{back} vs {x},{y}");
+                assert!(
+                    (back - Point2::new(x, y)).norm() < 1e-9,
+                    "{back} vs {x},{y}"
+                );
             }
         }
     }
@@ -207,7 +219,11 @@ mod tests {
         assert_eq!(cameras.len(), 2);
         let (wall_x, wall_y) = field.wall_extent();
         for (camera, sign) in cameras.iter().zip([-1.0, 1.0]) {
-            for corner in [(sign * wall_x, wall_y), (sign * wall_x, -wall_y), (0.0, wall_y)] {
+            for corner in [
+                (sign * wall_x, wall_y),
+                (sign * wall_x, -wall_y),
+                (0.0, wall_y),
+            ] {
                 let p = camera
                     .project(Point3::new(corner.0, corner.1, 0.0))
                     .expect("visible");

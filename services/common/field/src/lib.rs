@@ -11,7 +11,7 @@
 
 pub mod camera;
 
-use ipc_types::FieldSize;
+use ipc_types::{FieldSize, TeamColor};
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -158,6 +158,61 @@ impl Side {
             Self::Positive => Self::Negative,
         }
     }
+
+    /// The half `team` defends, from the referee's `blue_team_on_positive_half`.
+    pub fn defended_by(team: TeamColor, blue_on_positive_half: bool) -> Self {
+        let blue = if blue_on_positive_half {
+            Self::Positive
+        } else {
+            Self::Negative
+        };
+        match team {
+            TeamColor::Blue => blue,
+            TeamColor::Yellow => blue.opposite(),
+        }
+    }
+}
+
+/// Converts between the field-fixed frame and our frame, in which x points toward the
+/// opponent's goal. The conversion is its own inverse: a half turn, or nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OurFrame {
+    turned: bool,
+}
+
+impl OurFrame {
+    /// Our frame when we defend the goal on `our_side`.
+    pub fn defending(our_side: Side) -> Self {
+        Self {
+            turned: our_side == Side::Positive,
+        }
+    }
+
+    /// A point in the other frame.
+    pub fn point(&self, point: Point2<f64>) -> Point2<f64> {
+        if self.turned { -point } else { point }
+    }
+
+    /// A direction or velocity in the other frame.
+    pub fn vector(&self, vector: Vector2<f64>) -> Vector2<f64> {
+        if self.turned { -vector } else { vector }
+    }
+
+    /// A heading in the other frame, wrapped to (-pi, pi].
+    pub fn heading(&self, heading: f64) -> f64 {
+        wrap_angle(if self.turned {
+            heading + std::f64::consts::PI
+        } else {
+            heading
+        })
+    }
+}
+
+/// `angle` wrapped to (-pi, pi].
+pub fn wrap_angle(angle: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let wrapped = (angle + PI).rem_euclid(TAU) - PI;
+    if wrapped == -PI { PI } else { wrapped }
 }
 
 /// A straight wall, as a segment; things collide with it as with a capsule of
@@ -316,10 +371,16 @@ mod tests {
     #[test]
     fn divisions_follow_the_rules() {
         let a = Division::A.field();
-        assert_eq!((a.field_length, a.field_width, a.robots_per_team), (12.0, 9.0, 11));
+        assert_eq!(
+            (a.field_length, a.field_width, a.robots_per_team),
+            (12.0, 9.0, 11)
+        );
         assert_eq!((a.defense_area_width, a.defense_area_depth), (3.6, 1.8));
         let b = Division::B.field();
-        assert_eq!((b.field_length, b.field_width, b.robots_per_team), (9.0, 6.0, 6));
+        assert_eq!(
+            (b.field_length, b.field_width, b.robots_per_team),
+            (9.0, 6.0, 6)
+        );
         assert_eq!((b.goal_width, b.defense_area_width), (1.0, 2.0));
         let paper = Division::Paper.field();
         assert_eq!((paper.robots_per_team, paper.field_width), (5, 4.05));
@@ -367,13 +428,37 @@ mod tests {
     }
 
     #[test]
+    fn sides_and_our_frame() {
+        assert_eq!(Side::defended_by(TeamColor::Blue, true), Side::Positive);
+        assert_eq!(Side::defended_by(TeamColor::Yellow, true), Side::Negative);
+        assert_eq!(Side::defended_by(TeamColor::Blue, false), Side::Negative);
+        assert_eq!(Side::defended_by(TeamColor::Yellow, false), Side::Positive);
+        let ours = OurFrame::defending(Side::Positive);
+        assert_eq!(ours.point(Point2::new(1.0, 2.0)), Point2::new(-1.0, -2.0));
+        assert!((ours.heading(0.5) - (0.5 - std::f64::consts::PI)).abs() < 1e-12);
+        let same = OurFrame::defending(Side::Negative);
+        assert_eq!(same.point(Point2::new(1.0, 2.0)), Point2::new(1.0, 2.0));
+        assert_eq!(wrap_angle(3.0 * std::f64::consts::PI), std::f64::consts::PI);
+        assert!((wrap_angle(-0.25) + 0.25).abs() < 1e-15);
+    }
+
+    #[test]
     fn closest_point_on_a_wall() {
         let wall = Wall {
             start: Point2::new(0.0, 0.0),
             end: Point2::new(2.0, 0.0),
         };
-        assert_eq!(wall.closest_point(Point2::new(1.0, 3.0)), Point2::new(1.0, 0.0));
-        assert_eq!(wall.closest_point(Point2::new(-1.0, 1.0)), Point2::new(0.0, 0.0));
-        assert_eq!(wall.closest_point(Point2::new(5.0, -1.0)), Point2::new(2.0, 0.0));
+        assert_eq!(
+            wall.closest_point(Point2::new(1.0, 3.0)),
+            Point2::new(1.0, 0.0)
+        );
+        assert_eq!(
+            wall.closest_point(Point2::new(-1.0, 1.0)),
+            Point2::new(0.0, 0.0)
+        );
+        assert_eq!(
+            wall.closest_point(Point2::new(5.0, -1.0)),
+            Point2::new(2.0, 0.0)
+        );
     }
 }

@@ -1,0 +1,663 @@
+//! The built-in game controller: the referee of a match in the simulator (paper section
+//! 2 asks for the electronic referee's commands). It runs the league's flow: HALT,
+//! STOP while the ball is placed, PREPARE_KICKOFF then NORMAL_START, DIRECT_FREE after
+//! the ball leaves the field, goals with the score and a kickoff for the conceding team,
+//! FORCE_START when a restart is not taken in time, halves of configurable length with
+//! the sides swapped, and HALT after the match.
+//!
+//! Its whole state is what a `RefereeFrame` carries (the pending restart is the
+//! `next_command`), so a restarted simulator resumes the game from its last frame.
+
+use field::{Field, Side};
+use ipc_types::{NO_COMMAND, TeamColor, TeamInfo, flag};
+use ipc_types::{RefereeCommand as Command, RefereeFrame, RefereeSource, RefereeStage as Stage};
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use crate::physics::Event;
+
+/// Timings and rules of the built-in referee.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RefereeConfig {
+    /// Length of a half, s.
+    pub half_duration_s: f64,
+    /// Break between the halves, s.
+    pub half_time_s: f64,
+    /// STOP before a restart, while the ball is placed, s.
+    pub stop_s: f64,
+    /// PREPARE_KICKOFF before NORMAL_START, s.
+    pub prepare_kickoff_s: f64,
+    /// A kickoff or free kick not taken within this is followed by FORCE_START, s.
+    pub restart_timeout_s: f64,
+    /// The team with the first kickoff.
+    pub first_kickoff: TeamColor,
+    /// Whether blue defends the positive half in the first half.
+    pub blue_on_positive_half: bool,
+    /// Yellow's goalkeeper id.
+    pub yellow_goalkeeper: u32,
+    /// Blue's goalkeeper id.
+    pub blue_goalkeeper: u32,
+    /// Teams that place the ball themselves (BALL_PLACEMENT); the simulator places it
+    /// for the others.
+    pub placing_teams: Vec<TeamColor>,
+    /// Time a team has to place the ball before the simulator does it, s.
+    pub placement_timeout_s: f64,
+}
+
+impl Default for RefereeConfig {
+    fn default() -> Self {
+        Self {
+            half_duration_s: 300.0,
+            half_time_s: 10.0,
+            stop_s: 2.0,
+            prepare_kickoff_s: 3.0,
+            restart_timeout_s: 10.0,
+            first_kickoff: TeamColor::Yellow,
+            blue_on_positive_half: false,
+            yellow_goalkeeper: 0,
+            blue_goalkeeper: 0,
+            placing_teams: Vec::new(),
+            placement_timeout_s: 15.0,
+        }
+    }
+}
+
+/// Distance from the lines at which free kicks are taken, m.
+const RESTART_MARGIN: f64 = 0.2;
+/// How far the ball must move for a restart to count as taken, m.
+const TAKEN_DISTANCE: f64 = 0.05;
+/// How close a placed ball must be to its target, m.
+const PLACED_DISTANCE: f64 = 0.15;
+/// HALT at the very start, s.
+const OPENING_HALT_S: f64 = 0.5;
+
+/// The game state the referee publishes and the simulator obeys.
+#[derive(Clone, Debug)]
+pub struct GameController {
+    config: RefereeConfig,
+    field: Field,
+    robots_per_team: u32,
+    stage: Stage,
+    command: Command,
+    next_command: Option<Command>,
+    counter: u32,
+    command_us: u64,
+    stage_time_left_us: i64,
+    score: [u32; 2],
+    blue_on_positive_half: bool,
+    designated: Option<Point2<f64>>,
+    restart_ball: Point2<f64>,
+    in_play: bool,
+    now_us: u64,
+    epoch_us: u64,
+}
+
+/// Simulated seconds as whole microseconds, the referee's clock (exact across resumes).
+fn micros(seconds: f64) -> u64 {
+    (seconds.max(0.0) * 1e6).round() as u64
+}
+
+fn team_index(team: TeamColor) -> usize {
+    team as usize
+}
+
+fn kickoff(team: TeamColor) -> Command {
+    match team {
+        TeamColor::Yellow => Command::PrepareKickoffYellow,
+        TeamColor::Blue => Command::PrepareKickoffBlue,
+    }
+}
+
+fn free_kick(team: TeamColor) -> Command {
+    match team {
+        TeamColor::Yellow => Command::DirectFreeYellow,
+        TeamColor::Blue => Command::DirectFreeBlue,
+    }
+}
+
+fn placement(team: TeamColor) -> Command {
+    match team {
+        TeamColor::Yellow => Command::BallPlacementYellow,
+        TeamColor::Blue => Command::BallPlacementBlue,
+    }
+}
+
+/// The team a command is for, if it is for one.
+pub fn command_team(command: Command) -> Option<TeamColor> {
+    use Command::*;
+    match command {
+        PrepareKickoffYellow | PreparePenaltyYellow | DirectFreeYellow | IndirectFreeYellow
+        | TimeoutYellow | GoalYellow | BallPlacementYellow => Some(TeamColor::Yellow),
+        PrepareKickoffBlue | PreparePenaltyBlue | DirectFreeBlue | IndirectFreeBlue
+        | TimeoutBlue | GoalBlue | BallPlacementBlue => Some(TeamColor::Blue),
+        _ => None,
+    }
+}
+
+impl GameController {
+    /// A match about to start, on `field`; `epoch_us` is the unix time of its start.
+    pub fn new(config: RefereeConfig, field: Field, epoch_us: u64) -> Self {
+        Self {
+            robots_per_team: field.size.robots_per_team,
+            blue_on_positive_half: config.blue_on_positive_half,
+            stage_time_left_us: micros(config.half_duration_s) as i64,
+            next_command: Some(kickoff(config.first_kickoff)),
+            config,
+            field,
+            stage: Stage::NormalFirstHalfPre,
+            command: Command::Halt,
+            counter: 0,
+            command_us: 0,
+            score: [0, 0],
+            designated: Some(Point2::origin()),
+            restart_ball: Point2::origin(),
+            in_play: false,
+            now_us: 0,
+            epoch_us,
+        }
+    }
+
+    /// The game as `frame` left it, at simulated time `now_s`.
+    pub fn resume(config: RefereeConfig, field: Field, frame: &RefereeFrame, now_s: f64) -> Self {
+        let now_us = micros(now_s);
+        let since_command_us = frame
+            .packet_timestamp_us
+            .saturating_sub(frame.command_timestamp_us);
+        let command = frame.command().unwrap_or(Command::Halt);
+        let next_command = Command::from_repr(frame.next_command);
+        let designated = (frame.has_designated_position != 0).then(|| {
+            Point2::new(
+                f64::from(frame.designated_position[0]),
+                f64::from(frame.designated_position[1]),
+            )
+        });
+        let waiting = frame.action_time_remaining_us > 0;
+        Self {
+            robots_per_team: field.size.robots_per_team,
+            config,
+            field,
+            stage: frame.stage().unwrap_or(Stage::NormalFirstHalfPre),
+            command,
+            next_command,
+            counter: frame.command_counter,
+            command_us: now_us.saturating_sub(since_command_us),
+            stage_time_left_us: frame.stage_time_left_us,
+            score: [frame.yellow.score, frame.blue.score],
+            blue_on_positive_half: frame.blue_team_on_positive_half != 0,
+            restart_ball: designated.unwrap_or_else(Point2::origin),
+            designated,
+            in_play: match command {
+                Command::ForceStart => true,
+                Command::NormalStart | Command::DirectFreeYellow | Command::DirectFreeBlue => {
+                    !waiting
+                }
+                _ => false,
+            },
+            now_us,
+            epoch_us: frame.packet_timestamp_us.saturating_sub(now_us),
+        }
+    }
+
+    /// The current command.
+    pub fn command(&self) -> Command {
+        self.command
+    }
+
+    /// The current stage.
+    pub fn stage(&self) -> Stage {
+        self.stage
+    }
+
+    /// Goals of `team`.
+    pub fn score(&self, team: TeamColor) -> u32 {
+        self.score[team_index(team)]
+    }
+
+    /// True while the ball is in play.
+    pub fn in_play(&self) -> bool {
+        self.in_play
+    }
+
+    /// Whether blue defends the positive half now.
+    pub fn blue_on_positive_half(&self) -> bool {
+        self.blue_on_positive_half
+    }
+
+    /// Where the ball must be placed now, if anywhere.
+    pub fn designated(&self) -> Option<Point2<f64>> {
+        self.designated
+    }
+
+    fn issue(&mut self, command: Command, next: Option<Command>) {
+        self.command = command;
+        self.next_command = next;
+        self.counter += 1;
+        self.command_us = self.now_us;
+    }
+
+    fn since_command(&self) -> f64 {
+        self.now_us.saturating_sub(self.command_us) as f64 / 1e6
+    }
+
+    /// The team defending `side` now.
+    pub fn defender_of(&self, side: Side) -> TeamColor {
+        if Side::defended_by(TeamColor::Blue, self.blue_on_positive_half) == side {
+            TeamColor::Blue
+        } else {
+            TeamColor::Yellow
+        }
+    }
+
+    /// Where a free kick is taken after the ball left the field at `at`: near where it
+    /// left, inside the lines, never in a defense area.
+    fn free_kick_spot(&self, at: Point2<f64>) -> Point2<f64> {
+        let over_goal_line = at.x.abs() > self.field.half_length();
+        let mut spot = self.field.clamp_inside(at, RESTART_MARGIN);
+        if over_goal_line {
+            spot.x = at.x.signum() * (self.field.half_length() - 0.5);
+        }
+        for side in [Side::Negative, Side::Positive] {
+            if self.field.in_defense_area(side, spot, RESTART_MARGIN) {
+                spot.x = side.sign()
+                    * (self.field.half_length()
+                        - f64::from(self.field.size.defense_area_depth)
+                        - 2.0 * RESTART_MARGIN);
+            }
+        }
+        spot
+    }
+
+    /// Advances the game to simulated time `now_s`. `ball` is where the ball is,
+    /// `last_touch` the team that touched it last, `events` what happened since the
+    /// last update. Returns where the simulator must place the ball, if it must.
+    pub fn update(
+        &mut self,
+        now_s: f64,
+        ball: Point2<f64>,
+        last_touch: Option<TeamColor>,
+        events: &[Event],
+    ) -> Option<Point2<f64>> {
+        let now_us = micros(now_s);
+        let dt_us = now_us.saturating_sub(self.now_us);
+        self.now_us = now_us;
+        if matches!(
+            self.stage,
+            Stage::NormalFirstHalf | Stage::NormalSecondHalf | Stage::NormalHalfTime
+        ) {
+            self.stage_time_left_us -= dt_us as i64;
+        }
+        // The first event ends play; later ones in the same update are its echoes.
+        if self.in_play
+            && let Some(&event) = events.first()
+        {
+            self.in_play = false;
+            match event {
+                Event::Goal { side } => {
+                    let conceding = self.defender_of(side);
+                    self.score[team_index(conceding.opponent())] += 1;
+                    self.designated = Some(Point2::origin());
+                    self.issue(Command::Stop, Some(kickoff(conceding)));
+                }
+                Event::BallOut { at } => {
+                    let team = match last_touch {
+                        Some(touched) => touched.opponent(),
+                        None => self.defender_of(if at.x > 0.0 {
+                            Side::Positive
+                        } else {
+                            Side::Negative
+                        }),
+                    };
+                    // Kept as the frame stores it, so a resumed game places it alike.
+                    let spot = self.free_kick_spot(at).map(|c| f64::from(c as f32));
+                    self.designated = Some(spot);
+                    self.issue(Command::Stop, Some(free_kick(team)));
+                }
+            }
+        }
+        if self.stage_time_left_us <= 0 {
+            return self.end_of_stage();
+        }
+        self.advance(ball)
+    }
+
+    fn end_of_stage(&mut self) -> Option<Point2<f64>> {
+        self.in_play = false;
+        match self.stage {
+            Stage::NormalFirstHalf => {
+                self.stage = Stage::NormalHalfTime;
+                self.stage_time_left_us = micros(self.config.half_time_s) as i64;
+                self.designated = Some(Point2::origin());
+                self.issue(Command::Stop, None);
+                None
+            }
+            Stage::NormalHalfTime => {
+                self.stage = Stage::NormalSecondHalfPre;
+                self.stage_time_left_us = micros(self.config.half_duration_s) as i64;
+                self.blue_on_positive_half = !self.blue_on_positive_half;
+                self.designated = Some(Point2::origin());
+                self.issue(
+                    Command::Stop,
+                    Some(kickoff(self.config.first_kickoff.opponent())),
+                );
+                None
+            }
+            Stage::NormalSecondHalf => {
+                self.stage = Stage::PostGame;
+                self.stage_time_left_us = 0;
+                self.designated = None;
+                self.issue(Command::Halt, None);
+                None
+            }
+            _ => None,
+        }
+    }
+
+    fn advance(&mut self, ball: Point2<f64>) -> Option<Point2<f64>> {
+        let since = self.since_command();
+        match (self.stage, self.command) {
+            (Stage::PostGame, _) => None,
+            (Stage::NormalHalfTime, _) => None,
+            (_, Command::Halt) if since >= OPENING_HALT_S && self.next_command.is_some() => {
+                self.issue(Command::Stop, self.next_command);
+                None
+            }
+            (_, Command::Stop) if since >= self.config.stop_s => {
+                let next = self.next_command?;
+                let spot = self.designated.unwrap_or_else(Point2::origin);
+                if let Some(team) = command_team(next)
+                    && matches!(next, Command::DirectFreeYellow | Command::DirectFreeBlue)
+                    && self.config.placing_teams.contains(&team)
+                {
+                    self.issue(placement(team), Some(next));
+                    return None;
+                }
+                self.restart_ball = spot;
+                self.issue(next, None);
+                self.designated = None;
+                Some(spot)
+            }
+            (_, Command::BallPlacementYellow | Command::BallPlacementBlue) => {
+                let spot = self.designated.unwrap_or_else(Point2::origin);
+                let placed = (ball - spot).norm() <= PLACED_DISTANCE;
+                if placed || since >= self.config.placement_timeout_s {
+                    let next = self.next_command.unwrap_or(Command::ForceStart);
+                    self.restart_ball = if placed { ball } else { spot };
+                    self.issue(next, None);
+                    self.designated = None;
+                    return (!placed).then_some(spot);
+                }
+                None
+            }
+            (_, Command::PrepareKickoffYellow | Command::PrepareKickoffBlue)
+                if since >= self.config.prepare_kickoff_s =>
+            {
+                self.stage = match self.stage {
+                    Stage::NormalFirstHalfPre => Stage::NormalFirstHalf,
+                    Stage::NormalSecondHalfPre => Stage::NormalSecondHalf,
+                    other => other,
+                };
+                self.restart_ball = ball;
+                self.issue(Command::NormalStart, None);
+                None
+            }
+            (_, Command::NormalStart | Command::DirectFreeYellow | Command::DirectFreeBlue)
+                if !self.in_play =>
+            {
+                if (ball - self.restart_ball).norm() > TAKEN_DISTANCE {
+                    self.in_play = true;
+                } else if since >= self.config.restart_timeout_s {
+                    self.in_play = true;
+                    self.issue(Command::ForceStart, None);
+                }
+                None
+            }
+            (_, Command::ForceStart) => {
+                self.in_play = true;
+                None
+            }
+            _ => None,
+        }
+    }
+
+    /// Writes the referee message (all but the header).
+    pub fn write(&self, frame: &mut RefereeFrame) {
+        let header = frame.header;
+        *frame = bytemuck::Zeroable::zeroed();
+        frame.header = header;
+        frame.packet_timestamp_us = self.epoch_us + self.now_us;
+        frame.command_timestamp_us = self.epoch_us + self.command_us;
+        frame.stage_time_left_us = self.stage_time_left_us;
+        let waiting = matches!(
+            self.command,
+            Command::NormalStart | Command::DirectFreeYellow | Command::DirectFreeBlue
+        ) && !self.in_play;
+        frame.action_time_remaining_us = if waiting {
+            (((self.config.restart_timeout_s - self.since_command()).max(0.0) * 1e6) as i64).max(1)
+        } else {
+            0
+        };
+        frame.stage = self.stage as u32;
+        frame.command = self.command as u32;
+        frame.command_counter = self.counter;
+        frame.next_command = self.next_command.map_or(NO_COMMAND, |c| c as u32);
+        if let Some(spot) = self.designated {
+            frame.designated_position = [spot.x as f32, spot.y as f32];
+            frame.has_designated_position = 1;
+        }
+        frame.blue_team_on_positive_half = flag(self.blue_on_positive_half);
+        frame.source = RefereeSource::Simulator as u32;
+        let team = |color: TeamColor, goalkeeper: u32| TeamInfo {
+            score: self.score(color),
+            timeouts: 4,
+            timeout_time_us: 300_000_000,
+            goalkeeper,
+            can_place_ball: flag(self.config.placing_teams.contains(&color)),
+            max_allowed_bots: self.robots_per_team,
+            ..TeamInfo::default()
+        };
+        frame.yellow = team(TeamColor::Yellow, self.config.yellow_goalkeeper);
+        frame.blue = team(TeamColor::Blue, self.config.blue_goalkeeper);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bytemuck::Zeroable;
+    use field::FieldConfig;
+
+    const TICK: f64 = 1.0 / 60.0;
+
+    struct Game {
+        referee: GameController,
+        now: f64,
+        ball: Point2<f64>,
+    }
+
+    impl Game {
+        fn new(config: RefereeConfig) -> Self {
+            Self {
+                referee: GameController::new(config, FieldConfig::default().field(), 1_000_000),
+                now: 0.0,
+                ball: Point2::origin(),
+            }
+        }
+
+        /// Runs until `command` or `limit_s` passes, placing the ball when asked.
+        fn until(&mut self, command: Command, limit_s: f64) -> bool {
+            let end = self.now + limit_s;
+            while self.now < end {
+                self.step(&[], None);
+                if self.referee.command() == command {
+                    return true;
+                }
+            }
+            false
+        }
+
+        fn step(&mut self, events: &[Event], touch: Option<TeamColor>) {
+            self.now += TICK;
+            if let Some(spot) = self.referee.update(self.now, self.ball, touch, events) {
+                self.ball = spot;
+            }
+        }
+
+        /// Starts play: runs to NORMAL_START and moves the ball.
+        fn kick_off(&mut self) {
+            assert!(self.until(Command::NormalStart, 30.0));
+            self.ball.x += 0.5;
+            self.step(&[], None);
+            assert!(self.referee.in_play());
+        }
+    }
+
+    #[test]
+    fn match_opens_with_a_kickoff() {
+        let mut game = Game::new(RefereeConfig::default());
+        assert_eq!(game.referee.command(), Command::Halt);
+        assert!(game.until(Command::Stop, 2.0));
+        assert!(game.until(Command::PrepareKickoffYellow, 5.0));
+        assert_eq!(game.referee.stage(), Stage::NormalFirstHalfPre);
+        assert!(game.until(Command::NormalStart, 5.0));
+        assert_eq!(game.referee.stage(), Stage::NormalFirstHalf);
+    }
+
+    #[test]
+    fn goal_scores_and_gives_the_conceding_team_the_kickoff() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        // Blue defends the negative half in the first half: a goal there is yellow's.
+        game.step(
+            &[Event::Goal {
+                side: Side::Negative,
+            }],
+            Some(TeamColor::Yellow),
+        );
+        assert_eq!(game.referee.score(TeamColor::Yellow), 1);
+        assert_eq!(game.referee.score(TeamColor::Blue), 0);
+        assert_eq!(game.referee.command(), Command::Stop);
+        game.ball = Point2::new(-4.6, 0.0);
+        assert!(game.until(Command::PrepareKickoffBlue, 5.0));
+        assert_eq!(game.ball, Point2::origin(), "ball placed at the centre");
+        // A second goal event without play resuming counts nothing.
+        game.step(
+            &[Event::Goal {
+                side: Side::Negative,
+            }],
+            None,
+        );
+        assert_eq!(game.referee.score(TeamColor::Yellow), 1);
+    }
+
+    #[test]
+    fn ball_out_gives_the_other_team_a_free_kick_inside_the_field() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        let out = Point2::new(1.0, 3.05);
+        game.step(&[Event::BallOut { at: out }], Some(TeamColor::Blue));
+        assert_eq!(game.referee.command(), Command::Stop);
+        let mut frame = RefereeFrame::zeroed();
+        game.referee.write(&mut frame);
+        assert_eq!(frame.next_command, Command::DirectFreeYellow as u32);
+        assert_eq!(frame.designated_position, [1.0, 2.8]);
+        assert!(game.until(Command::DirectFreeYellow, 5.0));
+        assert_eq!(game.ball, Point2::new(1.0, f64::from(2.8f32)));
+        // Not taken in time: FORCE_START.
+        assert!(game.until(Command::ForceStart, 11.0));
+        assert!(game.referee.in_play());
+    }
+
+    #[test]
+    fn free_kicks_stay_out_of_defense_areas() {
+        let game = Game::new(RefereeConfig::default());
+        let spot = game.referee.free_kick_spot(Point2::new(-4.6, 0.7));
+        let field = FieldConfig::default().field();
+        assert!(!field.in_defense_area(Side::Negative, spot, 0.1), "{spot}");
+        assert!(field.contains(spot));
+    }
+
+    #[test]
+    fn placing_team_places_or_the_simulator_does() {
+        let mut game = Game::new(RefereeConfig {
+            placing_teams: vec![TeamColor::Yellow],
+            placement_timeout_s: 3.0,
+            ..RefereeConfig::default()
+        });
+        game.kick_off();
+        game.step(
+            &[Event::BallOut {
+                at: Point2::new(0.0, -3.1),
+            }],
+            Some(TeamColor::Blue),
+        );
+        assert!(game.until(Command::BallPlacementYellow, 5.0));
+        // Yellow does not manage: after the timeout the simulator places it.
+        assert!(game.until(Command::DirectFreeYellow, 5.0));
+        assert_eq!(game.ball, Point2::new(0.0, f64::from(-2.8f32)));
+    }
+
+    #[test]
+    fn halves_end_on_time_and_sides_swap() {
+        let mut game = Game::new(RefereeConfig {
+            half_duration_s: 20.0,
+            half_time_s: 3.0,
+            ..RefereeConfig::default()
+        });
+        game.kick_off();
+        let started = game.now;
+        assert!(!game.referee.blue_on_positive_half());
+        while game.referee.stage() == Stage::NormalFirstHalf {
+            game.step(&[], None);
+        }
+        let played = game.now - started;
+        assert!((played - 20.0).abs() <= 2.0 * TICK, "{played}");
+        assert_eq!(game.referee.stage(), Stage::NormalHalfTime);
+        assert!(game.until(Command::PrepareKickoffBlue, 10.0));
+        assert_eq!(game.referee.stage(), Stage::NormalSecondHalfPre);
+        assert!(game.referee.blue_on_positive_half());
+        game.kick_off();
+        assert_eq!(game.referee.stage(), Stage::NormalSecondHalf);
+        while game.referee.stage() == Stage::NormalSecondHalf {
+            game.step(&[], None);
+        }
+        assert_eq!(game.referee.stage(), Stage::PostGame);
+        assert_eq!(game.referee.command(), Command::Halt);
+    }
+
+    #[test]
+    fn resumes_from_its_frame() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        game.step(
+            &[Event::BallOut {
+                at: Point2::new(2.0, -3.1),
+            }],
+            Some(TeamColor::Yellow),
+        );
+        for _ in 0..30 {
+            game.step(&[], None);
+        }
+        let mut frame = RefereeFrame::zeroed();
+        game.referee.write(&mut frame);
+        let mut resumed = GameController::resume(
+            RefereeConfig::default(),
+            FieldConfig::default().field(),
+            &frame,
+            game.now,
+        );
+        let mut again = RefereeFrame::zeroed();
+        resumed.write(&mut again);
+        assert_eq!(bytemuck::bytes_of(&frame), bytemuck::bytes_of(&again));
+        // And it goes on the same way: STOP then the free kick for blue.
+        let mut original = game.referee.clone();
+        for step in 1..200 {
+            let now = game.now + f64::from(step) * TICK;
+            let a = original.update(now, game.ball, None, &[]);
+            let b = resumed.update(now, game.ball, None, &[]);
+            assert_eq!(a, b);
+            assert_eq!(original.command(), resumed.command());
+        }
+        assert_eq!(resumed.command(), Command::DirectFreeBlue);
+    }
+}

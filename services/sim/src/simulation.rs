@@ -1,0 +1,652 @@
+//! A whole simulated match: physics, the built-in referee, the basic team as the
+//! opponent, and our team obeying the radio's commands. It is the headless experiment
+//! API as well as the heart of the simulator stage: [`Simulation::step`] advances one
+//! camera period as fast as the machine allows, with no rendering, and the same seed
+//! and commands give bit-identical truth.
+
+use field::{Field, OurFrame, Side};
+use ipc_types::{
+    DriveMode, GeometryFrame, KickTrigger, MAX_ROBOTS, RadioFrame, RefereeCommand, RefereeFrame,
+    RobotCommand, TeamColor, TruthFrame, TruthRobot, WorldFrame, flag,
+};
+use nalgebra::{Point2, Point3, Vector3};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use robot_model::{BodyVelocity, RobotModel, Setpoint};
+use serde::{Deserialize, Serialize};
+
+use crate::basic_team::{BasicTeam, SeenRobot, Situation};
+use crate::physics::{BallModel, Event, Kick, Physics, Robot};
+use crate::referee::{GameController, RefereeConfig};
+
+/// Physics steps of at most this long, s.
+const MAX_SUBSTEP_S: f64 = 0.001;
+
+/// The simulator's own settings (the `[sim]` section of the match configuration).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    /// Seed of every random number of the world (start positions, kicks).
+    pub seed: u64,
+    /// The ball's motion.
+    pub ball: BallModel,
+    /// The built-in referee.
+    pub referee: RefereeConfig,
+    /// No opponent on the field (an empty field for experiments).
+    pub no_opponent: bool,
+}
+
+/// Everything a simulation is built from.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The field.
+    pub field: Field,
+    /// The robots (both teams).
+    pub robot: RobotModel,
+    /// Our colour: the radio commands these robots, the basic team the others.
+    pub our_color: TeamColor,
+    /// The length of one step (the camera period), s.
+    pub tick_s: f64,
+    /// The simulator's own settings.
+    pub config: SimConfig,
+}
+
+/// Noise added to the truth for a headless `WorldFrame`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldNoise {
+    /// Standard deviation of positions, m.
+    pub position_m: f64,
+    /// Standard deviation of headings, rad.
+    pub heading_rad: f64,
+    /// Standard deviation of velocities, m/s.
+    pub velocity_m_s: f64,
+}
+
+impl Default for WorldNoise {
+    fn default() -> Self {
+        Self {
+            position_m: 0.002,
+            heading_rad: 0.01,
+            velocity_m_s: 0.02,
+        }
+    }
+}
+
+/// A simulated match.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    setup: Setup,
+    physics: Physics,
+    referee: GameController,
+    opponent: Option<BasicTeam>,
+    last_frame_id: Option<u64>,
+    time_s: f64,
+    events: Vec<Event>,
+}
+
+impl Simulation {
+    /// A new match: both teams in their kickoff formation, the ball at the centre, the
+    /// referee about to start.
+    pub fn new(setup: Setup, epoch_us: u64) -> Self {
+        let mut rng = Pcg64Mcg::seed_from_u64(setup.config.seed);
+        let mut physics = Physics::new(
+            setup.field.clone(),
+            setup.robot.clone(),
+            setup.config.ball.clone(),
+            setup.config.seed,
+        );
+        let config = &setup.config.referee;
+        for team in [TeamColor::Yellow, TeamColor::Blue] {
+            if setup.config.no_opponent && team != setup.our_color {
+                continue;
+            }
+            let side = Side::defended_by(team, config.blue_on_positive_half);
+            let goalkeeper = match team {
+                TeamColor::Yellow => config.yellow_goalkeeper,
+                TeamColor::Blue => config.blue_goalkeeper,
+            };
+            let count = setup.field.size.robots_per_team.min(MAX_ROBOTS as u32);
+            for id in 0..count {
+                let at = formation(&setup.field, side, id, goalkeeper, count);
+                let jitter =
+                    Point2::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02));
+                let heading = if side == Side::Negative {
+                    0.0
+                } else {
+                    std::f64::consts::PI
+                };
+                physics
+                    .robots
+                    .push(Robot::new(team, id, at + jitter.coords, heading));
+            }
+        }
+        let referee = GameController::new(config.clone(), setup.field.clone(), epoch_us);
+        Self {
+            opponent: (!setup.config.no_opponent)
+                .then(|| BasicTeam::new(setup.our_color.opponent())),
+            setup,
+            physics,
+            referee,
+            last_frame_id: None,
+            time_s: 0.0,
+            events: Vec::new(),
+        }
+    }
+
+    /// The match as the last `truth` and `referee` frames a simulator published left it:
+    /// the next step continues its frame ids, clock, positions, velocities and score.
+    pub fn resume(setup: Setup, truth: &TruthFrame, referee: &RefereeFrame) -> Self {
+        let mut simulation = Self::new(setup.clone(), 0);
+        simulation.time_s = truth.sim_time_ns as f64 / 1e9;
+        simulation.last_frame_id = Some(truth.header.camera_frame_id);
+        simulation.referee = GameController::resume(
+            setup.config.referee.clone(),
+            setup.field.clone(),
+            referee,
+            simulation.time_s,
+        );
+        simulation.physics.robots.clear();
+        for (team, robots) in [
+            (TeamColor::Yellow, &truth.yellow),
+            (TeamColor::Blue, &truth.blue),
+        ] {
+            for (id, seen) in robots.iter().enumerate() {
+                if seen.present == 0 {
+                    continue;
+                }
+                let mut robot = Robot::new(
+                    team,
+                    id as u32,
+                    point(seen.position),
+                    f64::from(seen.heading),
+                );
+                robot.velocity = point(seen.velocity).coords;
+                robot.angular_velocity = f64::from(seen.angular_velocity);
+                simulation.physics.robots.push(robot);
+            }
+        }
+        let ball = truth.ball;
+        simulation.physics.set_ball(
+            Point3::from(ball.position.map(f64::from)),
+            Vector3::from(ball.velocity.map(f64::from)),
+        );
+        simulation
+    }
+
+    /// The setup this simulation was built from.
+    pub fn setup(&self) -> &Setup {
+        &self.setup
+    }
+
+    /// The physics, for tests and experiments.
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// The physics, writable, for experiments that place things.
+    pub fn physics_mut(&mut self) -> &mut Physics {
+        &mut self.physics
+    }
+
+    /// The referee.
+    pub fn referee(&self) -> &GameController {
+        &self.referee
+    }
+
+    /// Simulated time since the match started, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Id of the last step's camera frame.
+    pub fn last_frame_id(&self) -> Option<u64> {
+        self.last_frame_id
+    }
+
+    /// The half we defend now.
+    pub fn our_side(&self) -> Side {
+        Side::defended_by(self.setup.our_color, self.referee.blue_on_positive_half())
+    }
+
+    /// Advances one camera period. `ours` is the newest radio frame, if one arrived
+    /// since the last step. Returns the id of this step's camera frame.
+    pub fn step(&mut self, ours: Option<&RadioFrame>) -> u64 {
+        if let Some(radio) = ours {
+            self.obey(radio);
+        }
+        self.command_opponent();
+        let substeps = (self.setup.tick_s / MAX_SUBSTEP_S).ceil().max(1.0);
+        let dt = self.setup.tick_s / substeps;
+        for _ in 0..substeps as u32 {
+            self.physics.step(dt, &mut self.events);
+        }
+        self.time_s += self.setup.tick_s;
+        let ball = self.physics.ball.position.xy();
+        let last_touch = self.physics.ball.last_touch.map(|(team, _)| team);
+        if let Some(spot) = self
+            .referee
+            .update(self.time_s, ball, last_touch, &self.events)
+        {
+            self.physics.place_ball(spot);
+        }
+        self.events.clear();
+        let id = self.last_frame_id.map_or(0, |last| last + 1);
+        self.last_frame_id = Some(id);
+        id
+    }
+
+    fn obey(&mut self, radio: &RadioFrame) {
+        let model = self.setup.robot.clone();
+        let halted = self.referee.command() == RefereeCommand::Halt;
+        for (id, command) in radio.robots.iter().enumerate() {
+            if command.active == 0 {
+                continue;
+            }
+            let Some(robot) = self.physics.robot_mut(self.setup.our_color, id as u32) else {
+                continue;
+            };
+            let (setpoint, kick, dribbler) = if halted {
+                (Setpoint::Body(BodyVelocity::default()), no_kick(), 0.0)
+            } else {
+                decode(command)
+            };
+            robot.command(&model, setpoint, kick, dribbler);
+        }
+    }
+
+    fn command_opponent(&mut self) {
+        let Some(opponent) = &self.opponent else {
+            return;
+        };
+        let color = opponent.color;
+        let goalkeeper = match color {
+            TeamColor::Yellow => self.setup.config.referee.yellow_goalkeeper,
+            TeamColor::Blue => self.setup.config.referee.blue_goalkeeper,
+        };
+        let situation = Situation {
+            command: self.referee.command(),
+            in_play: self.referee.in_play(),
+            own_side: Side::defended_by(color, self.referee.blue_on_positive_half()),
+            goalkeeper,
+            ball: self.physics.ball.position.xy(),
+        };
+        let seen: Vec<SeenRobot> = self
+            .physics
+            .robots
+            .iter()
+            .filter(|robot| robot.team == color)
+            .map(|robot| SeenRobot {
+                id: robot.id,
+                position: robot.position,
+                heading: robot.heading,
+            })
+            .collect();
+        let orders = opponent.orders(&self.setup.field, &situation, &seen);
+        let model = self.setup.robot.clone();
+        for order in orders {
+            if let Some(robot) = self.physics.robot_mut(color, order.id) {
+                robot.command(&model, Setpoint::Body(order.velocity), order.kick, 0.0);
+            }
+        }
+    }
+
+    /// Writes the ground truth of the last step (all but the header's stamps, which the
+    /// publisher sets; the camera frame id is set here).
+    pub fn write_truth(&self, truth: &mut TruthFrame) {
+        truth.header.camera_frame_id = self.last_frame_id.unwrap_or(0);
+        truth.sim_time_ns = (self.time_s * 1e9).round() as u64;
+        truth.seed = self.setup.config.seed;
+        let ball = &self.physics.ball;
+        truth.ball.position = [ball.position.x, ball.position.y, ball.position.z].map(|v| v as f32);
+        truth.ball.velocity = [ball.velocity.x, ball.velocity.y, ball.velocity.z].map(|v| v as f32);
+        let held_by = match ball.motion {
+            crate::physics::BallMotion::Held { robot } => Some(robot),
+            _ => None,
+        };
+        for (index, robot) in self.physics.robots.iter().enumerate() {
+            let Some(slot) = (match robot.team {
+                TeamColor::Yellow => truth.yellow.get_mut(robot.id as usize),
+                TeamColor::Blue => truth.blue.get_mut(robot.id as usize),
+            }) else {
+                continue;
+            };
+            *slot = TruthRobot {
+                present: 1,
+                heading: robot.heading as f32,
+                position: [robot.position.x as f32, robot.position.y as f32],
+                velocity: [robot.velocity.x as f32, robot.velocity.y as f32],
+                angular_velocity: robot.angular_velocity as f32,
+                wheel_speeds: robot.wheel_speeds(&self.setup.robot).map(|w| w as f32),
+                holds_ball: flag(held_by == Some(index)),
+            };
+        }
+    }
+
+    /// Writes the referee message (all but the header).
+    pub fn write_referee(&self, referee: &mut RefereeFrame) {
+        self.referee.write(referee);
+    }
+
+    /// Writes the venue: field, ball model and the cameras (all but the header).
+    pub fn write_geometry(
+        &self,
+        geometry: &mut GeometryFrame,
+        cameras: &[field::camera::CameraModel],
+    ) {
+        geometry.field = self.setup.field.size;
+        geometry.ball_model = self.setup.config.ball.frame();
+        geometry.camera_count = cameras.len().min(geometry.cameras.len()) as u32;
+        for (slot, camera) in geometry.cameras.iter_mut().zip(cameras) {
+            *slot = camera.calibration();
+        }
+    }
+
+    /// Writes a `WorldFrame` in our frame from the truth plus `noise`, as a perfect
+    /// tracker with noisy vision would (for headless experiments).
+    pub fn write_world(&self, noise: &WorldNoise, rng: &mut impl Rng, world: &mut WorldFrame) {
+        let frame = OurFrame::defending(self.our_side());
+        let mut gauss = |sigma: f64| {
+            // Sum of uniforms: cheap, bounded and close enough to a normal distribution.
+            let sum: f64 = (0..4).map(|_| rng.random::<f64>() - 0.5).sum();
+            sum * sigma * 3f64.sqrt()
+        };
+        world.header.camera_frame_id = self.last_frame_id.unwrap_or(0);
+        world.predicted_time_ns = (self.time_s * 1e9) as u64;
+        world.our_color = self.setup.our_color as u32;
+        let ball = &self.physics.ball;
+        let at = frame.point(ball.position.xy());
+        let velocity = frame.vector(ball.velocity.xy());
+        world.ball = ipc_types::BallState {
+            valid: 1,
+            reserved: 0,
+            position: [
+                (at.x + gauss(noise.position_m)) as f32,
+                (at.y + gauss(noise.position_m)) as f32,
+                ball.position.z as f32,
+            ],
+            velocity: [
+                (velocity.x + gauss(noise.velocity_m_s)) as f32,
+                (velocity.y + gauss(noise.velocity_m_s)) as f32,
+                ball.velocity.z as f32,
+            ],
+        };
+        for robot in &self.physics.robots {
+            let slots = if robot.team == self.setup.our_color {
+                &mut world.ours
+            } else {
+                &mut world.theirs
+            };
+            let Some(slot) = slots.get_mut(robot.id as usize) else {
+                continue;
+            };
+            let at = frame.point(robot.position);
+            let velocity = frame.vector(robot.velocity);
+            *slot = ipc_types::RobotState {
+                valid: 1,
+                heading: field::wrap_angle(frame.heading(robot.heading) + gauss(noise.heading_rad))
+                    as f32,
+                position: [
+                    (at.x + gauss(noise.position_m)) as f32,
+                    (at.y + gauss(noise.position_m)) as f32,
+                ],
+                velocity: [
+                    (velocity.x + gauss(noise.velocity_m_s)) as f32,
+                    (velocity.y + gauss(noise.velocity_m_s)) as f32,
+                ],
+                angular_velocity: robot.angular_velocity as f32,
+                reserved: 0,
+            };
+        }
+    }
+}
+
+fn point(xy: [f32; 2]) -> Point2<f64> {
+    Point2::new(f64::from(xy[0]), f64::from(xy[1]))
+}
+
+fn no_kick() -> Kick {
+    Kick {
+        flat_speed: 0.0,
+        chip_speed: 0.0,
+        trigger: KickTrigger::StandDown,
+    }
+}
+
+/// A radio command as the robot's firmware takes it.
+fn decode(command: &RobotCommand) -> (Setpoint, Kick, f64) {
+    let setpoint = match DriveMode::from_repr(command.drive_mode) {
+        Some(DriveMode::WheelSpeeds) => Setpoint::Wheels(command.wheel_speeds.map(f64::from)),
+        _ => Setpoint::Body(BodyVelocity {
+            forward: f64::from(command.velocity[0]),
+            left: f64::from(command.velocity[1]),
+            angular: f64::from(command.angular_velocity),
+        }),
+    };
+    let kick = Kick {
+        flat_speed: f64::from(command.kick_speed),
+        chip_speed: f64::from(command.chip_speed),
+        trigger: KickTrigger::from_repr(command.kick_trigger).unwrap_or_default(),
+    };
+    (setpoint, kick, f64::from(command.dribbler))
+}
+
+/// Where robot `id` of a team of `count` on `side` stands for a kickoff.
+fn formation(field: &Field, side: Side, id: u32, goalkeeper: u32, count: u32) -> Point2<f64> {
+    let inward = -side.sign();
+    if id == goalkeeper {
+        return field.goal_center(side) + nalgebra::Vector2::new(inward * 0.15, 0.0);
+    }
+    let field_players = count.saturating_sub(1).max(1);
+    let index = if id > goalkeeper { id - 1 } else { id };
+    let row = index % 3;
+    let column = index / 3;
+    let columns = field_players.div_ceil(3);
+    let depth = field.half_length() * (0.25 + 0.5 * f64::from(column) / f64::from(columns.max(1)));
+    let y = (f64::from(row) - 1.0) * field.half_width() * 0.5;
+    Point2::new(-inward * depth, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bytemuck::Zeroable;
+    use field::FieldConfig;
+    use std::hash::{DefaultHasher, Hasher};
+
+    fn setup(seed: u64) -> Setup {
+        Setup {
+            field: FieldConfig::default().field(),
+            robot: RobotModel::default(),
+            our_color: TeamColor::Yellow,
+            tick_s: 1.0 / 60.0,
+            config: SimConfig {
+                seed,
+                referee: RefereeConfig {
+                    half_duration_s: 60.0,
+                    ..RefereeConfig::default()
+                },
+                ..SimConfig::default()
+            },
+        }
+    }
+
+    /// Hash over every truth frame of a half in which both teams are basic teams.
+    fn half_hash(seed: u64) -> u64 {
+        let mut simulation = Simulation::new(setup(seed), 0);
+        let ours = BasicTeam::new(TeamColor::Yellow);
+        let mut hasher = DefaultHasher::new();
+        let mut truth = TruthFrame::zeroed();
+        while simulation.referee().stage() != ipc_types::RefereeStage::NormalHalfTime {
+            let radio = basic_radio(&simulation, &ours);
+            simulation.step(Some(&radio));
+            simulation.write_truth(&mut truth);
+            hasher.write(bytemuck::bytes_of(&truth));
+            assert!(simulation.time_s() < 200.0, "the half never ended");
+        }
+        hasher.finish()
+    }
+
+    /// Our team played by another basic team, through the radio frame.
+    fn basic_radio(simulation: &Simulation, team: &BasicTeam) -> RadioFrame {
+        let physics = simulation.physics();
+        let referee = simulation.referee();
+        let situation = Situation {
+            command: referee.command(),
+            in_play: referee.in_play(),
+            own_side: simulation.our_side(),
+            goalkeeper: 0,
+            ball: physics.ball.position.xy(),
+        };
+        let seen: Vec<SeenRobot> = physics
+            .robots
+            .iter()
+            .filter(|r| r.team == team.color)
+            .map(|r| SeenRobot {
+                id: r.id,
+                position: r.position,
+                heading: r.heading,
+            })
+            .collect();
+        let mut radio = RadioFrame::zeroed();
+        for order in team.orders(&simulation.setup().field, &situation, &seen) {
+            radio.robots[order.id as usize] = RobotCommand {
+                active: 1,
+                velocity: [order.velocity.forward as f32, order.velocity.left as f32],
+                angular_velocity: order.velocity.angular as f32,
+                kick_speed: order.kick.flat_speed as f32,
+                kick_trigger: order.kick.trigger as u32,
+                ..RobotCommand::default()
+            };
+        }
+        radio
+    }
+
+    #[test]
+    fn a_half_is_bit_identical_for_one_seed_and_differs_for_another() {
+        let first = half_hash(7);
+        assert_eq!(first, half_hash(7));
+        assert_ne!(first, half_hash(8));
+    }
+
+    #[test]
+    fn a_match_is_played() {
+        let mut simulation = Simulation::new(setup(3), 0);
+        let ours = BasicTeam::new(TeamColor::Yellow);
+        let mut commands = std::collections::HashSet::new();
+        for _ in 0..60 * 60 {
+            let radio = basic_radio(&simulation, &ours);
+            simulation.step(Some(&radio));
+            commands.insert(simulation.referee().command());
+        }
+        assert!(
+            commands.contains(&RefereeCommand::NormalStart),
+            "{commands:?}"
+        );
+        let moved = simulation.physics().ball.position.xy().coords.norm();
+        assert!(
+            moved > 0.1
+                || simulation.referee().score(TeamColor::Yellow)
+                    + simulation.referee().score(TeamColor::Blue)
+                    > 0
+        );
+    }
+
+    #[test]
+    fn resume_continues_exactly() {
+        let mut simulation = Simulation::new(setup(5), 1_000_000);
+        for _ in 0..400 {
+            simulation.step(None);
+        }
+        let mut truth = TruthFrame::zeroed();
+        let mut referee = RefereeFrame::zeroed();
+        simulation.write_truth(&mut truth);
+        simulation.write_referee(&mut referee);
+        let mut resumed = Simulation::resume(setup(5), &truth, &referee);
+        assert_eq!(resumed.step(None), 400);
+        let mut again = TruthFrame::zeroed();
+        resumed.write_truth(&mut again);
+        assert_eq!(again.sim_time_ns, truth.sim_time_ns + 16_666_667);
+        assert_eq!(
+            resumed.referee().score(TeamColor::Blue),
+            simulation.referee().score(TeamColor::Blue)
+        );
+        assert_eq!(resumed.referee().command(), simulation.referee().command());
+        let present = |t: &TruthFrame| {
+            t.yellow
+                .iter()
+                .chain(&t.blue)
+                .filter(|r| r.present != 0)
+                .count()
+        };
+        assert_eq!(present(&again), present(&truth));
+    }
+
+    #[test]
+    fn our_robots_obey_the_radio_and_stop_without_it() {
+        let mut config = setup(1);
+        config.config.no_opponent = true;
+        let mut simulation = Simulation::new(config, 0);
+        let mut radio = RadioFrame::zeroed();
+        radio.robots[1] = RobotCommand {
+            active: 1,
+            velocity: [1.0, 0.0],
+            ..RobotCommand::default()
+        };
+        // HALT at the very start: robots must not move.
+        simulation.step(Some(&radio));
+        assert_eq!(simulation.referee().command(), RefereeCommand::Halt);
+        while simulation.referee().command() == RefereeCommand::Halt {
+            simulation.step(Some(&radio));
+        }
+        for _ in 0..60 {
+            simulation.step(Some(&radio));
+        }
+        let robot = simulation
+            .physics()
+            .robots
+            .iter()
+            .find(|r| r.id == 1)
+            .expect("robot 1");
+        assert!(
+            (robot.body_velocity().forward - 1.0).abs() < 0.05,
+            "{:?}",
+            robot.body_velocity()
+        );
+        for _ in 0..30 {
+            simulation.step(None);
+        }
+        let robot = simulation
+            .physics()
+            .robots
+            .iter()
+            .find(|r| r.id == 1)
+            .expect("robot 1");
+        assert!(
+            robot.velocity.norm() < 0.05,
+            "still moving: {}",
+            robot.velocity
+        );
+    }
+
+    #[test]
+    fn world_frame_is_in_our_frame() {
+        let mut config = setup(2);
+        config.our_color = TeamColor::Blue;
+        config.config.referee.blue_on_positive_half = true;
+        let simulation = Simulation::new(config, 0);
+        let mut world = WorldFrame::zeroed();
+        let mut rng = Pcg64Mcg::seed_from_u64(1);
+        let exact = WorldNoise {
+            position_m: 0.0,
+            heading_rad: 0.0,
+            velocity_m_s: 0.0,
+        };
+        simulation.write_world(&exact, &mut rng, &mut world);
+        // Blue defends the positive half, so in our frame our goalkeeper is at negative x.
+        let keeper = world.ours[0];
+        assert_eq!(keeper.valid, 1);
+        assert!(keeper.position[0] < -4.0, "{:?}", keeper.position);
+        assert!(world.theirs[0].position[0] > 4.0);
+        assert_eq!(world.our_color, TeamColor::Blue as u32);
+    }
+}
