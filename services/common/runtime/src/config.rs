@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result, bail};
 pub use field::{Division, FieldConfig};
-pub use robot_model::RobotModel;
 use ipc_types::TeamColor;
+pub use robot_model::RobotModel;
 use serde::{Deserialize, Serialize};
 
 /// The whole match configuration.
