@@ -31,6 +31,7 @@
 pub use prost::Message;
 
 pub mod log_file;
+pub mod udp;
 
 /// Vision: detection frames, geometry and the wrapper packet that
 /// ssl-vision, grSim and the ER-Force simulator multicast
