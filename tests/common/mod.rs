@@ -389,3 +389,60 @@ pub fn output_topic(stage: StageId) -> Option<&'static str> {
         StageId::Logger => None,
     }
 }
+
+/// One stage binary started alone under a prefix of its own, with `config` (TOML);
+/// killed and cleaned up on drop.
+pub struct LoneStage {
+    pub prefix: Prefix,
+    child: Child,
+    dir: PathBuf,
+}
+
+impl LoneStage {
+    /// Starts `binary` with `config`.
+    pub fn start(binary: &str, name: &str, config: &str) -> Self {
+        let prefix = unique_prefix(name);
+        let dir = std::env::temp_dir().join(format!("ssl-test-{prefix}"));
+        std::fs::create_dir_all(&dir).expect("test directory");
+        let path = dir.join("match.toml");
+        std::fs::write(&path, config).expect("config");
+        let mut command = Command::new(bin_dir().join(binary));
+        command
+            .args(["--prefix", prefix.as_str()])
+            .arg("--config")
+            .arg(&path)
+            .stdin(Stdio::null());
+        // SAFETY: only prctl, which is async-signal-safe, runs between fork and exec.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut command, || {
+                nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM)?;
+                Ok(())
+            });
+        }
+        let child = command.spawn().expect("start the stage");
+        Self { prefix, child, dir }
+    }
+
+    /// True while the process runs.
+    pub fn running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for LoneStage {
+    fn drop(&mut self) {
+        send_signal(self.child.id(), nix::sys::signal::Signal::SIGTERM);
+        let _ = self.child.wait();
+        let _ = self.prefix.remove_dead_nodes();
+        let _ = self.prefix.remove_leftovers();
+        for file in self.prefix.shm_files() {
+            let _ = std::fs::remove_file(file);
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Four UDP ports of this test process's own (from its process id and `slot`).
+pub fn own_ports(slot: u16) -> u16 {
+    20_000 + (std::process::id() % 4_000) as u16 * 10 + slot * 4
+}

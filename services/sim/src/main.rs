@@ -2,6 +2,7 @@
 //! robots, steps the world, and publishes the camera frame, the ground truth and the
 //! referee state; the geometry is kept available to every stage that joins.
 
+use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -11,10 +12,14 @@ use clap::Parser;
 use field::camera::CameraModel;
 use ipc_types::{
     CameraFrame, FrameHeader, GeometryFrame, RadioFrame, RefereeFrame, SimSnapshot, StageId,
-    TruthFrame,
+    TeamColor, TruthFrame,
 };
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
 use runtime::{Context, Handler, Input, MatchConfig, Output, StageArgs, Wake, topics};
+use sim::league::{self, LeagueConfig, LeagueError, NetworkCommand};
 use sim::{Setup, SimConfig, Simulation};
+use ssl_proto::udp;
 
 #[derive(Parser)]
 #[command(about = "The built-in world: physics, both teams, referee and camera")]
@@ -27,8 +32,92 @@ struct Args {
     resume: Option<PathBuf>,
 }
 
+/// The league-protocol mode's sockets.
+struct League {
+    config: LeagueConfig,
+    vision: (UdpSocket, SocketAddr),
+    grsim: UdpSocket,
+    commands: [(TeamColor, UdpSocket); 2],
+    rng: Pcg64Mcg,
+    buffer: Vec<u8>,
+    packets: u32,
+}
+
+impl League {
+    fn open(config: &LeagueConfig, seed: u64) -> Result<Self> {
+        let interface = config.interface;
+        let listen = |port: u16| {
+            udp::unicast_receiver(SocketAddr::from((interface, port)))
+                .with_context(|| format!("listening on {interface}:{port}"))
+        };
+        Ok(Self {
+            vision: udp::multicast_sender(udp::MulticastAddress {
+                group: config.vision_group,
+                port: config.vision_port,
+                interface,
+            })
+            .context("opening the vision sender")?,
+            grsim: listen(config.grsim_port)?,
+            commands: [
+                (TeamColor::Blue, listen(config.blue_port)?),
+                (TeamColor::Yellow, listen(config.yellow_port)?),
+            ],
+            rng: Pcg64Mcg::seed_from_u64(seed),
+            buffer: vec![0; udp::MAX_DATAGRAM],
+            packets: 0,
+            config: config.clone(),
+        })
+    }
+
+    /// Applies every command datagram that arrived; a bad one is rejected and counted.
+    fn receive(&mut self, ctx: &mut Context, simulation: &mut Simulation) -> Result<()> {
+        let mut received: Vec<Result<(TeamColor, Vec<NetworkCommand>), LeagueError>> = Vec::new();
+        udp::drain(&self.grsim, &mut self.buffer, |datagram| {
+            received.push(league::grsim_commands(datagram));
+        })?;
+        for (team, socket) in &self.commands {
+            udp::drain(socket, &mut self.buffer, |datagram| {
+                received.push(league::simulation_commands(datagram).map(|c| (*team, c)));
+            })?;
+        }
+        for packet in received {
+            match packet {
+                Ok((team, commands)) => simulation.obey_network(team, &commands),
+                Err(error) => ctx.reject(&error.into()),
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends what the cameras see now, and now and then the geometry.
+    fn send(&mut self, simulation: &Simulation, cameras: &[CameraModel]) -> Result<()> {
+        let now = runtime::clock::unix_us() as f64 / 1e6;
+        let (socket, to) = &self.vision;
+        for camera in cameras {
+            let packet = league::detection_packet(
+                simulation,
+                camera,
+                self.packets,
+                (now, now),
+                self.config.position_noise_m,
+                &mut self.rng,
+            );
+            socket.send_to(&league::encode(&packet), to)?;
+        }
+        if self.packets.is_multiple_of(self.config.geometry_every.max(1)) {
+            socket.send_to(
+                &league::encode(&league::geometry_packet(simulation, cameras)),
+                to,
+            )?;
+        }
+        self.packets = self.packets.wrapping_add(1);
+        Ok(())
+    }
+}
+
 struct SimStage {
     simulation: Simulation,
+    league: Option<League>,
     cameras: Vec<CameraModel>,
     radio: Input<RadioFrame>,
     last_radio: Option<u64>,
@@ -47,8 +136,14 @@ impl Handler for SimStage {
             .latest()?
             .filter(|radio| Some(radio.header.publish_time_ns) != self.last_radio);
         self.last_radio = radio.map(|r| r.header.publish_time_ns).or(self.last_radio);
+        if let Some(league) = &mut self.league {
+            league.receive(ctx, &mut self.simulation)?;
+        }
         let frame_id = self.simulation.step(radio);
         ctx.begin_source(frame_id, capture_time_ns);
+        if let Some(league) = &mut self.league {
+            league.send(&self.simulation, &self.cameras)?;
+        }
         self.geometry.update_connections()?;
         self.referee
             .publish(ctx, |referee| self.simulation.write_referee(referee))?;
@@ -110,8 +205,14 @@ fn main() -> ExitCode {
             simulation.write_geometry(frame, &cameras)
         })?;
         stage.wake_every(Duration::from_nanos(camera.deadline_ns()));
+        let league_config = &simulation.setup().config.league;
+        let league = league_config
+            .enabled
+            .then(|| League::open(league_config, simulation.setup().config.seed))
+            .transpose()?;
         Ok(SimStage {
             simulation,
+            league,
             cameras,
             radio: stage.subscribe(&topics::RADIO)?,
             last_radio: None,

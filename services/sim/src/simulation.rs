@@ -16,6 +16,7 @@ use robot_model::{BodyVelocity, RobotModel, Setpoint};
 use serde::{Deserialize, Serialize};
 
 use crate::basic_team::{BasicTeam, SeenRobot, Situation};
+use crate::league::{Drive, NetworkCommand};
 use crate::physics::{BallModel, Event, Kick, Physics, Robot};
 use crate::referee::{GameController, RefereeConfig};
 
@@ -34,6 +35,8 @@ pub struct SimConfig {
     pub referee: RefereeConfig,
     /// No opponent on the field (an empty field for experiments).
     pub no_opponent: bool,
+    /// The league's protocols, as grSim speaks them.
+    pub league: crate::league::LeagueConfig,
 }
 
 /// Everything a simulation is built from.
@@ -82,6 +85,8 @@ pub struct Simulation {
     last_frame_id: Option<u64>,
     time_s: f64,
     events: Vec<Event>,
+    /// Until when each colour (yellow, blue) is driven from the network instead.
+    network_until_s: [f64; 2],
 }
 
 impl Simulation {
@@ -130,6 +135,7 @@ impl Simulation {
             last_frame_id: None,
             time_s: 0.0,
             events: Vec::new(),
+            network_until_s: [f64::NEG_INFINITY; 2],
         }
     }
 
@@ -236,21 +242,65 @@ impl Simulation {
     }
 
     fn obey(&mut self, radio: &RadioFrame) {
-        let model = self.setup.robot.clone();
-        let halted = self.referee.command() == RefereeCommand::Halt;
+        let our_color = self.setup.our_color;
         for (id, command) in radio.robots.iter().enumerate() {
-            if command.active == 0 {
-                continue;
+            if command.active != 0 {
+                let (setpoint, kick, dribbler) = decode(command);
+                self.command_robot(our_color, id as u32, setpoint, kick, dribbler);
             }
-            let Some(robot) = self.physics.robot_mut(self.setup.our_color, id as u32) else {
-                continue;
+        }
+    }
+
+    /// Applies commands that arrived over the league's protocols for `team`'s robots;
+    /// while they keep coming, the basic team does not drive that colour.
+    pub fn obey_network(&mut self, team: TeamColor, commands: &[NetworkCommand]) {
+        self.network_until_s[team as usize] =
+            self.time_s + robot_model::Firmware::COMMAND_TIMEOUT_S;
+        for command in commands {
+            let heading = self
+                .physics
+                .robots
+                .iter()
+                .find(|r| r.team == team && r.id == command.id)
+                .map_or(0.0, |r| r.heading);
+            let setpoint = match command.drive {
+                Drive::Body(body) => Setpoint::Body(body),
+                Drive::Wheels(wheels) => Setpoint::Wheels(wheels),
+                Drive::Global([x, y, angular]) => {
+                    let local = nalgebra::Rotation2::new(-heading) * nalgebra::Vector2::new(x, y);
+                    Setpoint::Body(BodyVelocity {
+                        forward: local.x,
+                        left: local.y,
+                        angular,
+                    })
+                }
             };
-            let (setpoint, kick, dribbler) = if halted {
-                (Setpoint::Body(BodyVelocity::default()), no_kick(), 0.0)
-            } else {
-                decode(command)
-            };
-            robot.command(&model, setpoint, kick, dribbler);
+            self.command_robot(team, command.id, setpoint, command.kick, command.dribbler);
+        }
+    }
+
+    /// One robot's command; HALT overrides it with a stop.
+    fn command_robot(
+        &mut self,
+        team: TeamColor,
+        id: u32,
+        setpoint: Setpoint,
+        kick: Kick,
+        dribbler: f64,
+    ) {
+        let model = &self.setup.robot;
+        let Some(robot) = self.physics.robot_mut(team, id) else {
+            return;
+        };
+        if self.referee.command() == RefereeCommand::Halt {
+            robot.command(
+                model,
+                Setpoint::Body(BodyVelocity::default()),
+                no_kick(),
+                0.0,
+            );
+        } else {
+            robot.command(model, setpoint, kick, dribbler);
         }
     }
 
@@ -259,6 +309,9 @@ impl Simulation {
             return;
         };
         let color = opponent.color;
+        if self.network_until_s[color as usize] >= self.time_s {
+            return;
+        }
         let goalkeeper = match color {
             TeamColor::Yellow => self.setup.config.referee.yellow_goalkeeper,
             TeamColor::Blue => self.setup.config.referee.blue_goalkeeper,
@@ -282,11 +335,14 @@ impl Simulation {
             })
             .collect();
         let orders = opponent.orders(&self.setup.field, &situation, &seen);
-        let model = self.setup.robot.clone();
         for order in orders {
-            if let Some(robot) = self.physics.robot_mut(color, order.id) {
-                robot.command(&model, Setpoint::Body(order.velocity), order.kick, 0.0);
-            }
+            self.command_robot(
+                color,
+                order.id,
+                Setpoint::Body(order.velocity),
+                order.kick,
+                0.0,
+            );
         }
     }
 

@@ -28,7 +28,7 @@
 //! Use [`prost::Message`] (re-exported here as [`Message`]) for `decode`
 //! and `encode_to_vec`.
 
-pub use prost::Message;
+pub use prost::{DecodeError, Message};
 
 pub mod log_file;
 pub mod udp;
