@@ -187,7 +187,7 @@ impl RenderSettings {
 }
 
 /// Renders camera frames of one camera.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Renderer {
     camera: CameraModel,
     robot: RobotModel,
@@ -202,6 +202,17 @@ pub struct Renderer {
     /// The field at the current lux level, RGB8.
     background: Vec<u8>,
     noise: NoiseTable,
+}
+
+impl std::fmt::Debug for Renderer {
+    /// The camera and settings; not the megabytes of background and noise.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("camera", &self.camera)
+            .field("patterns", &self.patterns.set())
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Renderer {

@@ -72,6 +72,7 @@ impl DiscHull {
     }
 
     /// Signed distance from `point` to the hull's edge, pixels (negative inside).
+    #[inline]
     pub(crate) fn distance(&self, point: Point2<f64>) -> f64 {
         let to_a = || (point - self.a).norm() - self.radius_a;
         let to_b = || (point - self.b).norm() - self.radius_b;

@@ -115,6 +115,7 @@ impl Sprite for RobotSprite {
         self.body.extent()
     }
 
+    #[inline]
     fn shade(&self, pixel: Point2<f64>, under: [f64; 3]) -> [f64; 3] {
         let front = pixel.coords.dot(&self.forward) - self.front_limit;
         if front >= 0.5 {
