@@ -19,6 +19,7 @@ use rand_pcg::Pcg64Mcg;
 use runtime::{Context, Handler, Input, MatchConfig, Output, StageArgs, Wake, topics};
 use sim::league::{self, LeagueConfig, LeagueError, NetworkCommand};
 use sim::{Setup, SimConfig, Simulation};
+use sim_camera::Renderer;
 use ssl_proto::udp;
 
 #[derive(Parser)]
@@ -104,7 +105,10 @@ impl League {
             );
             socket.send_to(&league::encode(&packet), to)?;
         }
-        if self.packets.is_multiple_of(self.config.geometry_every.max(1)) {
+        if self
+            .packets
+            .is_multiple_of(self.config.geometry_every.max(1))
+        {
             socket.send_to(
                 &league::encode(&league::geometry_packet(simulation, cameras)),
                 to,
@@ -119,6 +123,7 @@ struct SimStage {
     simulation: Simulation,
     league: Option<League>,
     cameras: Vec<CameraModel>,
+    renderers: Vec<Renderer>,
     radio: Input<RadioFrame>,
     last_radio: Option<u64>,
     camera: Output<CameraFrame>,
@@ -149,11 +154,11 @@ impl Handler for SimStage {
             .publish(ctx, |referee| self.simulation.write_referee(referee))?;
         self.truth
             .publish(ctx, |truth| self.simulation.write_truth(truth))?;
-        for camera in &self.cameras {
-            self.camera.publish(ctx, |image| {
-                image.camera_id = camera.camera_id;
-                image.set_rgb8_layout(camera.width, camera.height);
-            })?;
+        let scene = self.simulation.scene();
+        for renderer in &self.renderers {
+            // Rendered in place, in the shared-memory sample vision reads.
+            self.camera
+                .publish(ctx, |image| renderer.render(&scene, frame_id, image))?;
         }
         Ok(())
     }
@@ -195,11 +200,25 @@ fn main() -> ExitCode {
         let camera = &config.camera;
         let cameras = CameraModel::layout(
             &simulation.setup().field,
-            1,
+            camera.count,
             camera.width,
             camera.height,
             camera.height_m,
         );
+        let patterns = config.game.patterns.table();
+        let renderers = cameras
+            .iter()
+            .map(|camera| {
+                Renderer::new(
+                    &simulation.setup().field,
+                    camera,
+                    &simulation.setup().robot,
+                    &patterns,
+                    &simulation.setup().config.camera,
+                )
+            })
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(|e| anyhow::anyhow!("in section [sim.camera]: {e}"))?;
         let mut geometry = stage.publish(&topics::GEOMETRY)?;
         geometry.send(FrameHeader::default(), |frame| {
             simulation.write_geometry(frame, &cameras)
@@ -214,6 +233,7 @@ fn main() -> ExitCode {
             simulation,
             league,
             cameras,
+            renderers,
             radio: stage.subscribe(&topics::RADIO)?,
             last_radio: None,
             camera: stage.publish(&topics::CAMERA)?,

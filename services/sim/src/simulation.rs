@@ -37,6 +37,8 @@ pub struct SimConfig {
     pub no_opponent: bool,
     /// The league's protocols, as grSim speaks them.
     pub league: crate::league::LeagueConfig,
+    /// How the camera renders: lighting, noise, blur.
+    pub camera: sim_camera::RenderSettings,
 }
 
 /// Everything a simulation is built from.
@@ -346,12 +348,37 @@ impl Simulation {
         }
     }
 
+    /// What the camera sees move: both teams and the ball.
+    pub fn scene(&self) -> sim_camera::Scene {
+        let ball = &self.physics.ball;
+        sim_camera::Scene {
+            robots: self
+                .physics
+                .robots
+                .iter()
+                .map(|robot| sim_camera::SceneRobot {
+                    team: robot.team,
+                    id: robot.id,
+                    position: robot.position,
+                    heading: robot.heading,
+                    velocity: robot.velocity,
+                    angular_velocity: robot.angular_velocity,
+                })
+                .collect(),
+            ball: Some(sim_camera::SceneBall {
+                position: ball.position,
+                velocity: ball.velocity,
+            }),
+        }
+    }
+
     /// Writes the ground truth of the last step (all but the header's stamps, which the
     /// publisher sets; the camera frame id is set here).
     pub fn write_truth(&self, truth: &mut TruthFrame) {
         truth.header.camera_frame_id = self.last_frame_id.unwrap_or(0);
         truth.sim_time_ns = (self.time_s * 1e9).round() as u64;
         truth.seed = self.setup.config.seed;
+        truth.luminance_lux = self.setup.config.camera.luminance_lux as f32;
         let ball = &self.physics.ball;
         truth.ball.position = [ball.position.x, ball.position.y, ball.position.z].map(|v| v as f32);
         truth.ball.velocity = [ball.velocity.x, ball.velocity.y, ball.velocity.z].map(|v| v as f32);

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result, bail};
 pub use field::{Division, FieldConfig};
 use ipc_types::TeamColor;
+pub use patterns::PatternSet;
 pub use robot_model::RobotModel;
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +39,8 @@ pub struct MatchConfig {
 pub struct GameConfig {
     /// Our team colour.
     pub team_color: TeamColor,
+    /// The robots' butterfly pattern table: `paper` (12 ids) or `standard` (16).
+    pub patterns: PatternSet,
 }
 
 /// The built-in world's camera.
@@ -50,8 +53,10 @@ pub struct CameraConfig {
     pub height: u32,
     /// Frames per second; its period is the pipeline's deadline.
     pub fps: f64,
-    /// Height of the camera above the field, m.
+    /// Height of the cameras above the field, m.
     pub height_m: f64,
+    /// Cameras: 1 over the whole field, or 2 each over a half (for Division A).
+    pub count: u32,
 }
 
 impl Default for CameraConfig {
@@ -61,6 +66,7 @@ impl Default for CameraConfig {
             height: 1024,
             fps: 60.0,
             height_m: 4.0,
+            count: 1,
         }
     }
 }
@@ -154,6 +160,9 @@ impl MatchConfig {
         }
         if !(camera.fps.is_finite() && (1.0..=1000.0).contains(&camera.fps)) {
             bail!("camera.fps = {} is outside 1..=1000", camera.fps);
+        }
+        if !(1..=2).contains(&camera.count) {
+            bail!("camera.count = {} must be 1 or 2", camera.count);
         }
         if !(camera.height_m.is_finite() && (1.0..=20.0).contains(&camera.height_m)) {
             bail!("camera.height_m = {} is outside 1..=20", camera.height_m);
