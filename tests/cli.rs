@@ -56,6 +56,16 @@ fn bad_config_key_is_named() {
         ],
         "widht",
     );
+    std::fs::write(&config, "[sim.referee]\nhalf_duraton_s = 10.0\n").expect("config");
+    fails_with(
+        &["match", "--config", config.to_str().expect("utf-8 path")],
+        "half_duraton_s",
+    );
+    std::fs::write(&config, "[sim.camera]\nnoise_sigma = 99.0\n").expect("config");
+    fails_with(
+        &["match", "--config", config.to_str().expect("utf-8 path")],
+        "noise_sigma",
+    );
     std::fs::write(&config, "[supervisor]\nheartbeat_timeout_ms = 10\n").expect("config");
     fails_with(
         &["match", "--config", config.to_str().expect("utf-8 path")],
@@ -87,4 +97,16 @@ fn no_running_supervisor_is_said_so() {
         &["restart", "vision", "--prefix", prefix.as_str()],
         "no supervisor is running on prefix",
     );
+}
+
+#[test]
+fn readme_configuration_example_is_accepted() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .expect("README.md");
+    let start = readme.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let end = start + readme[start..].find("```").expect("end of the block");
+    let config = runtime::MatchConfig::parse(&readme[start..end], "README.md").expect("valid");
+    let sim: sim::SimConfig = config.section("sim").expect("valid [sim]");
+    assert_eq!(sim.referee.half_duration_s, 300.0);
+    assert_eq!(config.supervisor.stop_timeout_ms, 900);
 }

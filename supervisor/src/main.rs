@@ -183,6 +183,11 @@ fn play(args: MatchArgs) -> Result<()> {
         supervisor.bin_dir = Some(bin_dir);
     }
     config.validate().context("in the flags")?;
+    // Each stage library checks its own section, so a typo fails here, not in a child.
+    let sim: sim::SimConfig = config.section("sim")?;
+    sim.camera
+        .validate()
+        .map_err(|e| anyhow!("in section [sim.camera]: {e}"))?;
 
     let prefix = Prefix::new(&config.supervisor.prefix)?;
     let live = !config.supervisor.headless && std::io::stdout().is_terminal();

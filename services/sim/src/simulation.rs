@@ -348,6 +348,49 @@ impl Simulation {
         }
     }
 
+    /// Radio commands that make our team play like the basic team: self-play, for
+    /// experiments and benchmarks that need both teams moving.
+    pub fn basic_team_radio(&self) -> RadioFrame {
+        let team = BasicTeam::new(self.setup.our_color);
+        let goalkeeper = match team.color {
+            TeamColor::Yellow => self.setup.config.referee.yellow_goalkeeper,
+            TeamColor::Blue => self.setup.config.referee.blue_goalkeeper,
+        };
+        let situation = Situation {
+            command: self.referee.command(),
+            in_play: self.referee.in_play(),
+            own_side: self.our_side(),
+            goalkeeper,
+            ball: self.physics.ball.position.xy(),
+        };
+        let seen: Vec<SeenRobot> = self
+            .physics
+            .robots
+            .iter()
+            .filter(|r| r.team == team.color)
+            .map(|r| SeenRobot {
+                id: r.id,
+                position: r.position,
+                heading: r.heading,
+            })
+            .collect();
+        let mut radio: RadioFrame = bytemuck::Zeroable::zeroed();
+        radio.team_color = team.color as u32;
+        for order in team.orders(&self.setup.field, &situation, &seen) {
+            if let Some(slot) = radio.robots.get_mut(order.id as usize) {
+                *slot = RobotCommand {
+                    active: 1,
+                    velocity: [order.velocity.forward as f32, order.velocity.left as f32],
+                    angular_velocity: order.velocity.angular as f32,
+                    kick_speed: order.kick.flat_speed as f32,
+                    kick_trigger: order.kick.trigger as u32,
+                    ..RobotCommand::default()
+                };
+            }
+        }
+        radio
+    }
+
     /// What the camera sees move: both teams and the ball.
     pub fn scene(&self) -> sim_camera::Scene {
         let ball = &self.physics.ball;
@@ -553,55 +596,22 @@ mod tests {
         }
     }
 
-    /// Hash over every truth frame of a half in which both teams are basic teams.
+    /// Hash over every truth frame of a full (default, five-minute) first half in which
+    /// both teams are basic teams.
     fn half_hash(seed: u64) -> u64 {
-        let mut simulation = Simulation::new(setup(seed), 0);
-        let ours = BasicTeam::new(TeamColor::Yellow);
+        let mut full = setup(seed);
+        full.config.referee = RefereeConfig::default();
+        let mut simulation = Simulation::new(full, 0);
         let mut hasher = DefaultHasher::new();
         let mut truth = TruthFrame::zeroed();
         while simulation.referee().stage() != ipc_types::RefereeStage::NormalHalfTime {
-            let radio = basic_radio(&simulation, &ours);
+            let radio = simulation.basic_team_radio();
             simulation.step(Some(&radio));
             simulation.write_truth(&mut truth);
             hasher.write(bytemuck::bytes_of(&truth));
-            assert!(simulation.time_s() < 200.0, "the half never ended");
+            assert!(simulation.time_s() < 400.0, "the half never ended");
         }
         hasher.finish()
-    }
-
-    /// Our team played by another basic team, through the radio frame.
-    fn basic_radio(simulation: &Simulation, team: &BasicTeam) -> RadioFrame {
-        let physics = simulation.physics();
-        let referee = simulation.referee();
-        let situation = Situation {
-            command: referee.command(),
-            in_play: referee.in_play(),
-            own_side: simulation.our_side(),
-            goalkeeper: 0,
-            ball: physics.ball.position.xy(),
-        };
-        let seen: Vec<SeenRobot> = physics
-            .robots
-            .iter()
-            .filter(|r| r.team == team.color)
-            .map(|r| SeenRobot {
-                id: r.id,
-                position: r.position,
-                heading: r.heading,
-            })
-            .collect();
-        let mut radio = RadioFrame::zeroed();
-        for order in team.orders(&simulation.setup().field, &situation, &seen) {
-            radio.robots[order.id as usize] = RobotCommand {
-                active: 1,
-                velocity: [order.velocity.forward as f32, order.velocity.left as f32],
-                angular_velocity: order.velocity.angular as f32,
-                kick_speed: order.kick.flat_speed as f32,
-                kick_trigger: order.kick.trigger as u32,
-                ..RobotCommand::default()
-            };
-        }
-        radio
     }
 
     #[test]
@@ -614,10 +624,9 @@ mod tests {
     #[test]
     fn a_match_is_played() {
         let mut simulation = Simulation::new(setup(3), 0);
-        let ours = BasicTeam::new(TeamColor::Yellow);
         let mut commands = std::collections::HashSet::new();
         for _ in 0..60 * 60 {
-            let radio = basic_radio(&simulation, &ours);
+            let radio = simulation.basic_team_radio();
             simulation.step(Some(&radio));
             commands.insert(simulation.referee().command());
         }
