@@ -172,10 +172,16 @@ impl BasicTeam {
                 let shot = (their_goal - ball)
                     .try_normalize(1e-9)
                     .unwrap_or_else(|| Vector2::new(-situation.own_side.sign(), 0.0));
-                let behind = ball - shot * 0.25;
+                // Near a line the spot behind the ball may be off the field: approach
+                // from inside instead, and kick along that line.
+                let behind = field.clamp_inside(ball - shot * 0.25, 0.1);
+                let approach = (ball - behind).try_normalize(1e-9).unwrap_or(shot);
+                let to_ball = ball - robot.position;
                 let aligned = (robot.position - behind).norm() < 0.08
-                    || ((ball - robot.position).norm() < 0.3
-                        && (ball - robot.position).normalize().dot(&shot) > 0.97);
+                    || (to_ball.norm() < 0.35
+                        && to_ball
+                            .try_normalize(1e-9)
+                            .is_some_and(|d| d.dot(&approach) > 0.95));
                 let may_play = situation.in_play
                     || (ours
                         && matches!(
@@ -185,7 +191,7 @@ impl BasicTeam {
                                 | Command::DirectFreeBlue
                         ));
                 if may_play && aligned {
-                    ball + shot * 0.2
+                    ball + approach * 0.2
                 } else {
                     behind
                 }
@@ -203,7 +209,8 @@ impl BasicTeam {
         };
         let heading = match role {
             Role::Attacker => {
-                let d = their_goal - target;
+                let d =
+                    ball - field.clamp_inside(ball - (their_goal - ball).normalize() * 0.25, 0.1);
                 d.y.atan2(d.x)
             }
             _ => face_ball(target),
@@ -240,10 +247,7 @@ impl BasicTeam {
         // Only the goalkeeper enters the own defense area; nobody the other one.
         if role != Role::GoalKeeper {
             for side in [Side::Negative, Side::Positive] {
-                if field.in_defense_area(side, target, ROBOT_CLEARANCE) {
-                    target.x = side.sign()
-                        * (field.half_length() - f64::from(field.size.defense_area_depth) - 0.15);
-                }
+                target = field.outside_defense_area(side, target, ROBOT_CLEARANCE);
             }
         }
         (field.clamp_inside(target, 0.1), heading)
@@ -438,6 +442,29 @@ mod tests {
         );
         assert_eq!(orders[3].kick.trigger, KickTrigger::OnBreakBeam);
         assert_eq!(orders[0].kick.trigger, KickTrigger::StandDown);
+    }
+
+    #[test]
+    fn attacker_takes_a_kick_from_the_touch_line_from_inside_the_field() {
+        let field = FieldConfig::default().field();
+        let team = BasicTeam::new(TeamColor::Blue);
+        let ball = Point2::new(1.73, 2.8);
+        let s = situation(ball, Command::ForceStart);
+        let (behind, heading) = team.target(&field, &s, Role::Attacker, &at(3, 0.0, 0.0));
+        assert!(field.contains(behind) && behind.y <= 2.9, "{behind}");
+        // Once there, it drives through the ball along the same line.
+        let arrived = SeenRobot {
+            id: 3,
+            position: behind,
+            heading,
+        };
+        let (through, _) = team.target(&field, &s, Role::Attacker, &arrived);
+        let along = (through - ball).normalize();
+        let facing = Vector2::new(heading.cos(), heading.sin());
+        assert!(
+            along.dot(&facing) > 0.999,
+            "drives {along} but faces {facing}"
+        );
     }
 
     #[test]

@@ -134,7 +134,6 @@ struct SimStage {
 
 impl Handler for SimStage {
     fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
-        let capture_time_ns = runtime::clock::monotonic_ns();
         // Only a radio frame not applied before is a new command.
         let radio = self
             .radio
@@ -145,7 +144,9 @@ impl Handler for SimStage {
             league.receive(ctx, &mut self.simulation)?;
         }
         let frame_id = self.simulation.step(radio);
-        ctx.begin_source(frame_id, capture_time_ns);
+        // The image shows the world as this step left it: that is its capture; rendering
+        // it is the camera's readout, part of the latency.
+        ctx.begin_source(frame_id, runtime::clock::monotonic_ns());
         if let Some(league) = &mut self.league {
             league.send(&self.simulation, &self.cameras)?;
         }

@@ -43,6 +43,9 @@ pub struct RefereeConfig {
     pub placing_teams: Vec<TeamColor>,
     /// Time a team has to place the ball before the simulator does it, s.
     pub placement_timeout_s: f64,
+    /// A ball in play that does not move for this long restarts the game, s (the
+    /// league's "no progress in game").
+    pub no_progress_s: f64,
 }
 
 impl Default for RefereeConfig {
@@ -59,6 +62,7 @@ impl Default for RefereeConfig {
             blue_goalkeeper: 0,
             placing_teams: Vec::new(),
             placement_timeout_s: 15.0,
+            no_progress_s: 10.0,
         }
     }
 }
@@ -89,6 +93,8 @@ pub struct GameController {
     designated: Option<Point2<f64>>,
     restart_ball: Point2<f64>,
     in_play: bool,
+    /// Where the ball in play last moved, and when.
+    progress: (Point2<f64>, u64),
     now_us: u64,
     epoch_us: u64,
 }
@@ -153,6 +159,7 @@ impl GameController {
             designated: Some(Point2::origin()),
             restart_ball: Point2::origin(),
             in_play: false,
+            progress: (Point2::origin(), 0),
             now_us: 0,
             epoch_us,
         }
@@ -194,6 +201,7 @@ impl GameController {
                 }
                 _ => false,
             },
+            progress: (Point2::origin(), now_us),
             now_us,
             epoch_us: frame.packet_timestamp_us.saturating_sub(now_us),
         }
@@ -315,10 +323,36 @@ impl GameController {
                 }
             }
         }
+        if self.in_play {
+            self.check_progress(ball);
+        }
         if self.stage_time_left_us <= 0 {
             return self.end_of_stage();
         }
         self.advance(ball)
+    }
+
+    /// A ball in play that lies still too long: STOP, then a free kick for the defenders
+    /// if it lies in a defense area, else FORCE_START where it lies.
+    fn check_progress(&mut self, ball: Point2<f64>) {
+        let (at, since_us) = self.progress;
+        if (ball - at).norm() > TAKEN_DISTANCE {
+            self.progress = (ball, self.now_us);
+            return;
+        }
+        if (self.now_us - since_us) as f64 / 1e6 < self.config.no_progress_s {
+            return;
+        }
+        let defended = [Side::Negative, Side::Positive]
+            .into_iter()
+            .find(|&side| self.field.in_defense_area(side, ball, 0.0));
+        let next = match defended {
+            Some(side) => free_kick(self.defender_of(side)),
+            None => Command::ForceStart,
+        };
+        self.in_play = false;
+        self.designated = Some(self.free_kick_spot(ball).map(|c| f64::from(c as f32)));
+        self.issue(Command::Stop, Some(next));
     }
 
     fn end_of_stage(&mut self) -> Option<Point2<f64>> {
@@ -375,6 +409,9 @@ impl GameController {
                 self.restart_ball = spot;
                 self.issue(next, None);
                 self.designated = None;
+                if next == Command::ForceStart {
+                    self.start_play(spot);
+                }
                 Some(spot)
             }
             (_, Command::BallPlacementYellow | Command::BallPlacementBlue) => {
@@ -405,19 +442,24 @@ impl GameController {
                 if !self.in_play =>
             {
                 if (ball - self.restart_ball).norm() > TAKEN_DISTANCE {
-                    self.in_play = true;
+                    self.start_play(ball);
                 } else if since >= self.config.restart_timeout_s {
-                    self.in_play = true;
+                    self.start_play(ball);
                     self.issue(Command::ForceStart, None);
                 }
                 None
             }
-            (_, Command::ForceStart) => {
-                self.in_play = true;
+            (_, Command::ForceStart) if !self.in_play => {
+                self.start_play(ball);
                 None
             }
             _ => None,
         }
+    }
+
+    fn start_play(&mut self, ball: Point2<f64>) {
+        self.in_play = true;
+        self.progress = (ball, self.now_us);
     }
 
     /// Writes the referee message (all but the header).
@@ -566,6 +608,29 @@ mod tests {
         // Not taken in time: FORCE_START.
         assert!(game.until(Command::ForceStart, 11.0));
         assert!(game.referee.in_play());
+    }
+
+    #[test]
+    fn a_ball_lying_still_restarts_the_game() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        // Still in the field: STOP, then FORCE_START where it lies.
+        game.ball = Point2::new(1.0, 1.0);
+        assert!(game.until(Command::Stop, 11.0));
+        assert!(game.until(Command::ForceStart, 3.0));
+        assert_eq!(game.ball, Point2::new(1.0, 1.0));
+        assert!(game.referee.in_play());
+        // In blue's defense area (the negative half in the first half): blue's free kick,
+        // from outside the area.
+        game.ball = Point2::new(-4.2, 0.3);
+        assert!(game.until(Command::Stop, 11.0));
+        assert!(game.until(Command::DirectFreeBlue, 3.0));
+        let field = FieldConfig::default().field();
+        assert!(
+            !field.in_defense_area(Side::Negative, game.ball, 0.1),
+            "{}",
+            game.ball
+        );
     }
 
     #[test]

@@ -336,6 +336,27 @@ impl Field {
         inward >= -margin && inward <= depth && point.y.abs() <= half_width
     }
 
+    /// `point`, or if it lies in the defense area on `side` grown by `margin`, the
+    /// nearest point on that grown area's edge inside the field.
+    pub fn outside_defense_area(&self, side: Side, point: Point2<f64>, margin: f64) -> Point2<f64> {
+        if !self.in_defense_area(side, point, margin) {
+            return point;
+        }
+        let depth = f64::from(self.size.defense_area_depth) + margin;
+        let half_width = f64::from(self.size.defense_area_width) / 2.0 + margin;
+        let front_x = side.sign() * (self.half_length() - depth);
+        let to_front = (point.x - front_x).abs();
+        let to_side = half_width - point.y.abs();
+        if to_front <= to_side {
+            Point2::new(front_x, point.y)
+        } else {
+            Point2::new(
+                point.x,
+                half_width.copysign(if point.y == 0.0 { 1.0 } else { point.y }),
+            )
+        }
+    }
+
     /// The penalty mark on `side`.
     pub fn penalty_mark(&self, side: Side) -> Point2<f64> {
         Point2::new(
@@ -440,6 +461,29 @@ mod tests {
         assert_eq!(same.point(Point2::new(1.0, 2.0)), Point2::new(1.0, 2.0));
         assert_eq!(wrap_angle(3.0 * std::f64::consts::PI), std::f64::consts::PI);
         assert!((wrap_angle(-0.25) + 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn nearest_point_outside_a_defense_area() {
+        let field = FieldConfig::default().field();
+        let outside = Point2::new(0.0, 0.0);
+        assert_eq!(
+            field.outside_defense_area(Side::Positive, outside, 0.1),
+            outside
+        );
+        // Close to the side edge: out sideways.
+        let near_side = field.outside_defense_area(Side::Positive, Point2::new(4.075, 1.055), 0.1);
+        assert!(
+            (near_side - Point2::new(4.075, 1.1)).norm() < 1e-12,
+            "{near_side}"
+        );
+        // Close to the front edge: out forward.
+        let near_front = field.outside_defense_area(Side::Negative, Point2::new(-3.45, -0.2), 0.1);
+        assert!(
+            (near_front - Point2::new(-3.4, -0.2)).norm() < 1e-12,
+            "{near_front}"
+        );
+        assert!(!field.in_defense_area(Side::Negative, near_front, 0.1 - 1e-9));
     }
 
     #[test]
