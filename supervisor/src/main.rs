@@ -76,6 +76,9 @@ struct MatchArgs {
     /// Directory of the stage binaries (default: the supervisor's own).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Run every stage under SCHED_FIFO (priority 20; needs CAP_SYS_NICE).
+    #[arg(long)]
+    realtime: bool,
 }
 
 fn main() -> ExitCode {
@@ -182,6 +185,9 @@ fn play(args: MatchArgs) -> Result<()> {
     if let Some(bin_dir) = args.bin_dir {
         supervisor.bin_dir = Some(bin_dir);
     }
+    if args.realtime && supervisor.realtime_priority == 0 {
+        supervisor.realtime_priority = 20;
+    }
     config.validate().context("in the flags")?;
     // Each stage library checks its own section, so a typo fails here, not in a child.
     let sim: sim::SimConfig = config.section("sim")?;
@@ -210,6 +216,9 @@ fn play(args: MatchArgs) -> Result<()> {
             .context("the supervisor binary has no directory")?,
     };
     build_stages_when_run_by_cargo(&bin_dir)?;
+    if config.supervisor.realtime_priority > 0 {
+        process::run_realtime(config.supervisor.realtime_priority)?;
+    }
     let report_path = config.supervisor.report.clone();
     let deadline_ms = config.camera.deadline_ns() as f64 / 1e6;
     let prefix_name = prefix.to_string();

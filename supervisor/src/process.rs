@@ -143,6 +143,24 @@ impl StageProcess {
     }
 }
 
+/// Puts the supervisor, and so every stage it starts (the policy is inherited), under
+/// SCHED_FIFO at `priority`.
+pub fn run_realtime(priority: u32) -> Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority as i32,
+    };
+    // SAFETY: sched_setscheduler only reads `param`, which outlives the call.
+    let result = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if result != 0 {
+        let error = std::io::Error::last_os_error();
+        bail!(
+            "cannot run under SCHED_FIFO at priority {priority}: {error} \
+             (realtime scheduling needs CAP_SYS_NICE: run as root, or `setcap cap_sys_nice+ep` the supervisor)"
+        );
+    }
+    Ok(())
+}
+
 /// Says how a process ended, for logs and the table.
 pub fn describe_exit(status: ExitStatus) -> String {
     use std::os::unix::process::ExitStatusExt;

@@ -150,17 +150,18 @@ impl Handler for SimStage {
         if let Some(league) = &mut self.league {
             league.send(&self.simulation, &self.cameras)?;
         }
-        self.geometry.update_connections()?;
-        self.referee
-            .publish(ctx, |referee| self.simulation.write_referee(referee))?;
-        self.truth
-            .publish(ctx, |truth| self.simulation.write_truth(truth))?;
+        // The camera first: it is what the pipeline waits for. Rendered in place, in
+        // the shared-memory sample vision reads.
         let scene = self.simulation.scene();
         for renderer in &self.renderers {
-            // Rendered in place, in the shared-memory sample vision reads.
             self.camera
                 .publish(ctx, |image| renderer.render(&scene, frame_id, image))?;
         }
+        self.truth
+            .publish(ctx, |truth| self.simulation.write_truth(truth))?;
+        self.referee
+            .publish(ctx, |referee| self.simulation.write_referee(referee))?;
+        self.geometry.update_connections()?;
         Ok(())
     }
 }

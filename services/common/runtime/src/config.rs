@@ -102,6 +102,10 @@ pub struct SupervisorConfig {
     pub crash_loop_restarts: u32,
     /// Window for counting restarts.
     pub crash_loop_window_s: u64,
+    /// Runs every stage under SCHED_FIFO at this priority (1..=99; 0 is off,
+    /// `--realtime` sets 20): scheduling outliers, not IPC, set the worst case on two
+    /// cores. Needs CAP_SYS_NICE.
+    pub realtime_priority: u32,
     /// How long a stage may take to exit after SIGTERM before it is killed. A stop has
     /// two phases (the simulator, then the rest), so Ctrl-C ends the match within
     /// twice this plus 0.1 s.
@@ -121,6 +125,7 @@ impl Default for SupervisorConfig {
             restart_backoff_max_ms: 5_000,
             crash_loop_restarts: 5,
             crash_loop_window_s: 30,
+            realtime_priority: 0,
             stop_timeout_ms: 900,
         }
     }
@@ -180,6 +185,12 @@ impl MatchConfig {
             bail!(
                 "supervisor.heartbeat_timeout_ms = {} is shorter than the 1 s heartbeat plus margin (at least 1500)",
                 supervisor.heartbeat_timeout_ms
+            );
+        }
+        if supervisor.realtime_priority > 99 {
+            bail!(
+                "supervisor.realtime_priority = {} is outside 0..=99",
+                supervisor.realtime_priority
             );
         }
         if !(1..=950).contains(&supervisor.stop_timeout_ms) {
