@@ -40,6 +40,8 @@ pub enum StageState {
     CrashLoop = 3,
     /// Stopped by the supervisor.
     Stopped = 4,
+    /// Not part of this match's configuration (e.g. vision with network vision).
+    Off = 5,
 }
 
 /// One stage as the supervisor sees it.

@@ -61,16 +61,20 @@ pub struct Accounting {
     end_to_end: Histogram<u64>,
     end_to_end_on_time: u64,
     deadline_ns: u64,
+    source: StageId,
 }
 
 impl Accounting {
-    /// Empty accounts, judging end-to-end latency against `deadline_ns`.
-    pub fn new(deadline_ns: u64) -> Self {
+    /// Empty accounts, judging end-to-end latency against `deadline_ns`; camera frames
+    /// are counted where `source` (the simulator, or the tracker for network vision)
+    /// first handles them.
+    pub fn new(deadline_ns: u64, source: StageId) -> Self {
         Self {
             stages: BTreeMap::new(),
             end_to_end: new_histogram(),
             end_to_end_on_time: 0,
             deadline_ns,
+            source,
         }
     }
 
@@ -115,9 +119,9 @@ impl Accounting {
         self.stages.get(&stage)
     }
 
-    /// Camera frames the simulator published, from its first to its last frame id.
+    /// Camera frames of the match, from the first to the last frame id the source saw.
     pub fn frames(&self) -> u64 {
-        self.camera_ids(StageId::Sim)
+        self.camera_ids(self.source)
             .map_or(0, |(first, last)| last - first + 1)
     }
 
@@ -127,7 +131,7 @@ impl Accounting {
     /// judged (later ones may still be on their way); once the pipeline is drained at
     /// the end, every published frame is.
     pub fn deadline_misses(&self, drained: bool) -> u64 {
-        let Some((first, last)) = self.camera_ids(StageId::Sim) else {
+        let Some((first, last)) = self.camera_ids(self.source) else {
             return 0;
         };
         let judged_last = if drained {
@@ -246,7 +250,7 @@ mod tests {
 
     #[test]
     fn every_frame_through_means_no_misses() {
-        let mut accounts = Accounting::new(16_666_667);
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
         accounts
             .merge(StageId::Sim, &interval(StageId::Sim, 0..=59, 0))
             .expect("valid");
@@ -262,7 +266,7 @@ mod tests {
 
     #[test]
     fn lost_and_late_frames_are_misses() {
-        let mut accounts = Accounting::new(16_666_667);
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
         accounts
             .merge(StageId::Sim, &interval(StageId::Sim, 0..=99, 0))
             .expect("valid");
@@ -276,13 +280,13 @@ mod tests {
 
     #[test]
     fn nothing_published_nothing_missed() {
-        let accounts = Accounting::new(16_666_667);
+        let accounts = Accounting::new(16_666_667, StageId::Sim);
         assert_eq!((accounts.frames(), accounts.deadline_misses(true)), (0, 0));
     }
 
     #[test]
     fn corrupt_stats_are_refused_whole() {
-        let mut accounts = Accounting::new(16_666_667);
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
         let mut frame = interval(StageId::Vision, 0..=9, 0);
         frame.processing_ns.bytes[..8].fill(0xFF);
         assert!(accounts.merge(StageId::Vision, &frame).is_err());

@@ -79,6 +79,15 @@ struct MatchArgs {
     /// Run every stage under SCHED_FIFO (priority 20; needs CAP_SYS_NICE).
     #[arg(long)]
     realtime: bool,
+    /// The world: the built-in simulator, or an external one.
+    #[arg(long, value_enum)]
+    world: Option<runtime::config::WorldSource>,
+    /// Detections from our camera and vision stage, or ssl-vision packets.
+    #[arg(long, value_enum)]
+    vision: Option<runtime::config::VisionSource>,
+    /// The referee: the simulator's game controller, or one on the network.
+    #[arg(long, value_enum)]
+    referee: Option<runtime::config::RefereeInput>,
 }
 
 fn main() -> ExitCode {
@@ -171,6 +180,15 @@ fn play(args: MatchArgs) -> Result<()> {
         Some(path) => MatchConfig::load(path)?,
         None => MatchConfig::default(),
     };
+    if let Some(world) = args.world {
+        config.game.world = world;
+    }
+    if let Some(vision) = args.vision {
+        config.game.vision = vision;
+    }
+    if let Some(referee) = args.referee {
+        config.game.referee = referee;
+    }
     let supervisor = &mut config.supervisor;
     if let Some(duration) = args.duration {
         supervisor.duration_s = duration;

@@ -123,7 +123,7 @@ impl Supervisor {
         let dir = run_dir(&prefix);
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
-        let stages: Vec<StageId> = StageId::iter().collect();
+        let stages = config.game.stages();
         launcher.check_binaries(&stages)?;
 
         if let Some((_, pid)) = prefix
@@ -145,12 +145,22 @@ impl Supervisor {
         let truth = Input::open(&node, &topics::TRUTH)?;
         let referee = Input::open(&node, &topics::REFEREE)?;
         let deadline_ns = config.camera.deadline_ns();
+        let source = config.game.source_stage();
+        let slots = StageId::iter()
+            .map(|id| {
+                let mut slot = Slot::new(id);
+                if !stages.contains(&id) {
+                    slot.state = StageState::Off;
+                }
+                slot
+            })
+            .collect();
         Ok(Self {
             config,
             prefix,
             launcher,
-            slots: stages.into_iter().map(Slot::new).collect(),
-            accounting: Accounting::new(deadline_ns),
+            slots,
+            accounting: Accounting::new(deadline_ns, source),
             events: VecDeque::new(),
             started: Instant::now(),
             sim_started: None,
@@ -210,12 +220,15 @@ impl Supervisor {
         pump: &mut impl FnMut() -> Result<bool>,
         show: &mut impl FnMut(&ControlResponse, &[String]),
     ) -> Result<()> {
-        for stage in DOWNSTREAM_FIRST {
+        let downstream = self.enabled(&DOWNSTREAM_FIRST);
+        for &stage in &downstream {
             self.spawn(stage)?;
         }
-        self.await_ready(&DOWNSTREAM_FIRST, pump)?;
-        self.spawn(StageId::Sim)?;
-        self.await_ready(&[StageId::Sim], pump)?;
+        self.await_ready(&downstream, pump)?;
+        if self.is_enabled(StageId::Sim) {
+            self.spawn(StageId::Sim)?;
+            self.await_ready(&[StageId::Sim], pump)?;
+        }
         self.sim_started = Some(Instant::now());
         info!("match started under prefix {}", self.prefix);
 
@@ -280,6 +293,19 @@ impl Supervisor {
                 );
             }
         }
+    }
+
+    fn is_enabled(&self, stage: StageId) -> bool {
+        self.slots[stage as usize].state != StageState::Off
+    }
+
+    /// The stages of `stages` this match runs, in the same order.
+    fn enabled(&self, stages: &[StageId]) -> Vec<StageId> {
+        stages
+            .iter()
+            .copied()
+            .filter(|&stage| self.is_enabled(stage))
+            .collect()
     }
 
     fn handle_everything(&mut self) {
@@ -358,6 +384,9 @@ impl Supervisor {
     fn request_restart(&mut self, stage: StageId) {
         let timeout = Duration::from_millis(self.config.supervisor.stop_timeout_ms);
         let slot = &mut self.slots[stage as usize];
+        if slot.state == StageState::Off {
+            return;
+        }
         match &slot.process {
             Some(process) => {
                 process.terminate();

@@ -40,6 +40,10 @@ pub struct LeagueConfig {
     pub vision_group: Ipv4Addr,
     /// Port of the vision packets (simulators use 10020; ssl-vision 10006).
     pub vision_port: u16,
+    /// Multicast group of the referee packets.
+    pub referee_group: Ipv4Addr,
+    /// Port of the referee packets (the game controller's 10003).
+    pub referee_port: u16,
     /// Port for grSim packets.
     pub grsim_port: u16,
     /// Port for the simulation protocol's blue robot commands.
@@ -59,6 +63,8 @@ impl Default for LeagueConfig {
             interface: Ipv4Addr::LOCALHOST,
             vision_group: Ipv4Addr::new(224, 5, 23, 2),
             vision_port: 10020,
+            referee_group: Ipv4Addr::new(224, 5, 23, 1),
+            referee_port: 10003,
             grsim_port: 20011,
             blue_port: 10301,
             yellow_port: 10302,
@@ -435,6 +441,46 @@ pub fn encode(packet: &SslWrapperPacket) -> Vec<u8> {
     packet.encode_to_vec()
 }
 
+/// The built-in referee's state as the game controller's `Referee` message.
+pub fn referee_packet(frame: &ipc_types::RefereeFrame) -> ssl_proto::referee::Referee {
+    use ssl_proto::referee::{Point, Referee, TeamInfo};
+    let team = |info: &ipc_types::TeamInfo, name: &str| TeamInfo {
+        name: name.to_owned(),
+        score: info.score,
+        red_cards: info.red_cards,
+        yellow_card_times: Vec::new(),
+        yellow_cards: info.yellow_cards,
+        timeouts: info.timeouts,
+        timeout_time: info.timeout_time_us,
+        goalkeeper: info.goalkeeper,
+        foul_counter: Some(info.foul_counter),
+        ball_placement_failures: Some(info.ball_placement_failures),
+        can_place_ball: Some(info.can_place_ball != 0),
+        max_allowed_bots: Some(info.max_allowed_bots),
+        ..TeamInfo::default()
+    };
+    Referee {
+        packet_timestamp: frame.packet_timestamp_us,
+        stage: frame.stage as i32,
+        stage_time_left: Some(frame.stage_time_left_us),
+        command: frame.command as i32,
+        command_counter: frame.command_counter,
+        command_timestamp: frame.command_timestamp_us,
+        yellow: team(&frame.yellow, "yellow"),
+        blue: team(&frame.blue, "blue"),
+        designated_position: (frame.has_designated_position != 0).then(|| Point {
+            x: frame.designated_position[0] * 1000.0,
+            y: frame.designated_position[1] * 1000.0,
+        }),
+        blue_team_on_positive_half: Some(frame.blue_team_on_positive_half != 0),
+        next_command: (frame.next_command != ipc_types::NO_COMMAND)
+            .then_some(frame.next_command as i32),
+        current_action_time_remaining: Some(frame.action_time_remaining_us),
+        source_identifier: Some("ssl-stack simulator".to_owned()),
+        ..Referee::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -588,6 +634,25 @@ mod tests {
                 angular: -1.0
             })
         );
+    }
+
+    #[test]
+    fn referee_packet_carries_the_game_state() {
+        let mut simulation = simulation();
+        for _ in 0..120 {
+            simulation.step(None);
+        }
+        let mut frame = bytemuck::Zeroable::zeroed();
+        simulation.write_referee(&mut frame);
+        let bytes = referee_packet(&frame).encode_to_vec();
+        let packet = ssl_proto::referee::Referee::decode(bytes.as_slice()).expect("decodes");
+        assert_eq!(packet.command, frame.command as i32);
+        assert_eq!(packet.stage, frame.stage as i32);
+        assert_eq!(packet.yellow.max_allowed_bots, Some(6));
+        assert_eq!(packet.blue_team_on_positive_half, Some(false));
+        assert_eq!(packet.command_counter, frame.command_counter);
+        let spot = packet.designated_position.expect("the kickoff spot");
+        assert_eq!((spot.x, spot.y), (0.0, 0.0));
     }
 
     #[test]

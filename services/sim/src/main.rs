@@ -16,11 +16,12 @@ use ipc_types::{
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
+use runtime::config::{RefereeInput, VisionSource};
 use runtime::{Context, Handler, Input, MatchConfig, Output, StageArgs, Wake, topics};
 use sim::league::{self, LeagueConfig, LeagueError, NetworkCommand};
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
-use ssl_proto::udp;
+use ssl_proto::{Message, udp};
 
 #[derive(Parser)]
 #[command(about = "The built-in world: physics, both teams, referee and camera")]
@@ -37,6 +38,7 @@ struct Args {
 struct League {
     config: LeagueConfig,
     vision: (UdpSocket, SocketAddr),
+    referee: (UdpSocket, SocketAddr),
     grsim: UdpSocket,
     commands: [(TeamColor, UdpSocket); 2],
     rng: Pcg64Mcg,
@@ -58,6 +60,12 @@ impl League {
                 interface,
             })
             .context("opening the vision sender")?,
+            referee: udp::multicast_sender(udp::MulticastAddress {
+                group: config.referee_group,
+                port: config.referee_port,
+                interface,
+            })
+            .context("opening the referee sender")?,
             grsim: listen(config.grsim_port)?,
             commands: [
                 (TeamColor::Blue, listen(config.blue_port)?),
@@ -90,15 +98,25 @@ impl League {
         Ok(())
     }
 
-    /// Sends what the cameras see now, and now and then the geometry.
-    fn send(&mut self, simulation: &Simulation, cameras: &[CameraModel]) -> Result<()> {
+    /// Sends what the cameras see now and the referee's state, and now and then the
+    /// geometry. The packets are numbered by camera frame id.
+    fn send(
+        &mut self,
+        simulation: &Simulation,
+        cameras: &[CameraModel],
+        frame_id: u64,
+    ) -> Result<()> {
         let now = runtime::clock::unix_us() as f64 / 1e6;
+        let mut referee = bytemuck::Zeroable::zeroed();
+        simulation.write_referee(&mut referee);
+        let (socket, to) = &self.referee;
+        socket.send_to(&league::referee_packet(&referee).encode_to_vec(), to)?;
         let (socket, to) = &self.vision;
         for camera in cameras {
             let packet = league::detection_packet(
                 simulation,
                 camera,
-                self.packets,
+                frame_id as u32,
                 (now, now),
                 self.config.position_noise_m,
                 &mut self.rng,
@@ -126,9 +144,11 @@ struct SimStage {
     renderers: Vec<Renderer>,
     radio: Input<RadioFrame>,
     last_radio: Option<u64>,
-    camera: Output<CameraFrame>,
+    /// The camera topic, unless vision comes from the network (35 MB of samples saved).
+    camera: Option<Output<CameraFrame>>,
     truth: Output<TruthFrame>,
-    referee: Output<RefereeFrame>,
+    /// The referee topic, unless the referee comes from the network (one publisher).
+    referee: Option<Output<RefereeFrame>>,
     geometry: Output<GeometryFrame>,
 }
 
@@ -148,19 +168,21 @@ impl Handler for SimStage {
         // it is the camera's readout, part of the latency.
         ctx.begin_source(frame_id, runtime::clock::monotonic_ns());
         if let Some(league) = &mut self.league {
-            league.send(&self.simulation, &self.cameras)?;
+            league.send(&self.simulation, &self.cameras, frame_id)?;
         }
         // The camera first: it is what the pipeline waits for. Rendered in place, in
         // the shared-memory sample vision reads.
-        let scene = self.simulation.scene();
-        for renderer in &self.renderers {
-            self.camera
-                .publish(ctx, |image| renderer.render(&scene, frame_id, image))?;
+        if let Some(camera) = &mut self.camera {
+            let scene = self.simulation.scene();
+            for renderer in &self.renderers {
+                camera.publish(ctx, |image| renderer.render(&scene, frame_id, image))?;
+            }
         }
         self.truth
             .publish(ctx, |truth| self.simulation.write_truth(truth))?;
-        self.referee
-            .publish(ctx, |referee| self.simulation.write_referee(referee))?;
+        if let Some(referee) = &mut self.referee {
+            referee.publish(ctx, |referee| self.simulation.write_referee(referee))?;
+        }
         self.geometry.update_connections()?;
         Ok(())
     }
@@ -208,8 +230,11 @@ fn main() -> ExitCode {
             camera.height_m,
         );
         let patterns = config.game.patterns.table();
+        // With network vision there is no camera: nobody would look at its frames.
+        let camera_frames = config.game.vision == VisionSource::Camera;
         let renderers = cameras
             .iter()
+            .filter(|_| camera_frames)
             .map(|camera| {
                 Renderer::new(
                     &simulation.setup().field,
@@ -227,9 +252,13 @@ fn main() -> ExitCode {
         })?;
         stage.wake_every(Duration::from_nanos(camera.deadline_ns()));
         let league_config = &simulation.setup().config.league;
-        let league = league_config
-            .enabled
+        let network = config.game.vision == VisionSource::Network
+            || config.game.referee == RefereeInput::Network;
+        let league = (league_config.enabled || network)
             .then(|| League::open(league_config, simulation.setup().config.seed))
+            .transpose()?;
+        let referee = (config.game.referee == RefereeInput::Sim)
+            .then(|| stage.publish(&topics::REFEREE))
             .transpose()?;
         Ok(SimStage {
             simulation,
@@ -238,9 +267,11 @@ fn main() -> ExitCode {
             renderers,
             radio: stage.subscribe(&topics::RADIO)?,
             last_radio: None,
-            camera: stage.publish(&topics::CAMERA)?,
+            camera: camera_frames
+                .then(|| stage.publish(&topics::CAMERA))
+                .transpose()?,
             truth: stage.publish(&topics::TRUTH)?,
-            referee: stage.publish(&topics::REFEREE)?,
+            referee,
             geometry,
         })
     })

@@ -33,7 +33,7 @@ pub struct MatchConfig {
     pub sim: toml::Table,
 }
 
-/// Who we are.
+/// Who we are, and where the world, the vision and the referee come from.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GameConfig {
@@ -41,6 +41,69 @@ pub struct GameConfig {
     pub team_color: TeamColor,
     /// The robots' butterfly pattern table: `paper` (12 ids) or `standard` (16).
     pub patterns: PatternSet,
+    /// The world: the built-in simulator, or an external one (grSim, the ER-Force
+    /// simulator, a real field).
+    pub world: WorldSource,
+    /// Detections from our vision stage on camera frames, or ssl-vision packets.
+    pub vision: VisionSource,
+    /// The referee: the simulator's built-in game controller, or one on the network.
+    pub referee: RefereeInput,
+}
+
+/// Where the world is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum WorldSource {
+    /// The built-in simulator (`sim`).
+    #[default]
+    Sim,
+    /// Outside this stack: no simulator runs.
+    External,
+}
+
+/// Where detections come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum VisionSource {
+    /// Our vision stage on camera frames.
+    #[default]
+    Camera,
+    /// `SSL_WrapperPacket`s on the network, into the tracker; no camera, no vision stage.
+    Network,
+}
+
+/// Where the referee's state comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RefereeInput {
+    /// The simulator's game controller, on the `referee` topic.
+    #[default]
+    Sim,
+    /// A game controller's `Referee` packets, which the tracker publishes on the topic.
+    Network,
+}
+
+impl GameConfig {
+    /// The stages this configuration runs.
+    pub fn stages(&self) -> Vec<ipc_types::StageId> {
+        use strum::IntoEnumIterator;
+        ipc_types::StageId::iter()
+            .filter(|stage| match stage {
+                ipc_types::StageId::Sim => self.world == WorldSource::Sim,
+                ipc_types::StageId::Vision => self.vision == VisionSource::Camera,
+                _ => true,
+            })
+            .collect()
+    }
+
+    /// The stage whose frames are the camera frames of the match: the simulator with
+    /// the built-in world, else the tracker (network vision).
+    pub fn source_stage(&self) -> ipc_types::StageId {
+        match self.world {
+            WorldSource::Sim => ipc_types::StageId::Sim,
+            WorldSource::External => ipc_types::StageId::Tracker,
+        }
+    }
 }
 
 /// The built-in world's camera.
@@ -173,6 +236,14 @@ impl MatchConfig {
             bail!("camera.height_m = {} is outside 1..=20", camera.height_m);
         }
         self.field.validate().map_err(anyhow::Error::msg)?;
+        let game = &self.game;
+        if game.world == WorldSource::External
+            && (game.vision != VisionSource::Network || game.referee != RefereeInput::Network)
+        {
+            bail!(
+                "match.world = \"external\" needs match.vision = \"network\" and match.referee = \"network\""
+            );
+        }
         let supervisor = &self.supervisor;
         crate::Prefix::new(&supervisor.prefix).context("supervisor.prefix")?;
         if !(supervisor.duration_s.is_finite() && supervisor.duration_s >= 0.0) {
@@ -294,6 +365,30 @@ mod tests {
             MatchConfig::parse("[supervisor]\nprefix = \"a b\"\n", "t").expect_err("prefix")
         );
         assert!(error.contains("supervisor.prefix"), "{error}");
+    }
+
+    #[test]
+    fn sources_choose_the_stages() {
+        use ipc_types::StageId;
+        let config = MatchConfig::parse(
+            "[match]\nvision = \"network\"\nreferee = \"network\"\n",
+            "t",
+        )
+        .expect("valid");
+        assert!(!config.game.stages().contains(&StageId::Vision));
+        assert!(config.game.stages().contains(&StageId::Sim));
+        let external = MatchConfig::parse(
+            "[match]\nworld = \"external\"\nvision = \"network\"\nreferee = \"network\"\n",
+            "t",
+        )
+        .expect("valid");
+        assert_eq!(external.game.stages().len(), 5);
+        assert_eq!(external.game.source_stage(), StageId::Tracker);
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[match]\nworld = \"external\"\n", "t").expect_err("no vision")
+        );
+        assert!(error.contains("match.world"), "{error}");
     }
 
     #[test]
