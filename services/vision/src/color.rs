@@ -1,0 +1,204 @@
+//! The seven colour classes of the paper's classifier (section 3.1: six colours of
+//! interest and the background) and the HSV space the network reads.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// What a pixel is, as the classifier sees it. The discriminant is the byte a colour
+/// table stores and the index of the network's output.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ColorClass {
+    /// The ball.
+    Orange = 0,
+    /// The yellow team's centre dot.
+    Yellow = 1,
+    /// The blue team's centre dot.
+    Blue = 2,
+    /// A green identification dot.
+    Green = 3,
+    /// A pink identification dot.
+    Pink = 4,
+    /// Cyan, a colour of interest in the paper that today's patterns do not use.
+    Cyan = 5,
+    /// Anything else: carpet, lines, robot tops, walls.
+    #[default]
+    Background = 6,
+}
+
+impl ColorClass {
+    /// Number of classes.
+    pub const COUNT: usize = 7;
+
+    /// Every class, in discriminant order.
+    pub const ALL: [Self; Self::COUNT] = [
+        Self::Orange,
+        Self::Yellow,
+        Self::Blue,
+        Self::Green,
+        Self::Pink,
+        Self::Cyan,
+        Self::Background,
+    ];
+
+    /// The class stored as `byte`, or `None` for a byte that is no class.
+    pub fn from_index(byte: u8) -> Option<Self> {
+        Self::ALL.get(usize::from(byte)).copied()
+    }
+
+    /// The byte a colour table stores for this class.
+    pub fn index(self) -> u8 {
+        self as u8
+    }
+
+    /// The class's name in sample files: lower case.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Orange => "orange",
+            Self::Yellow => "yellow",
+            Self::Blue => "blue",
+            Self::Green => "green",
+            Self::Pink => "pink",
+            Self::Cyan => "cyan",
+            Self::Background => "background",
+        }
+    }
+}
+
+impl fmt::Display for ColorClass {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no colour class.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown colour class {0:?} (expected one of orange, yellow, blue, green, pink, cyan, background)"
+)]
+pub struct UnknownClass(pub String);
+
+impl FromStr for ColorClass {
+    type Err = UnknownClass;
+
+    /// Reads a class name as [`ColorClass::name`] writes it, in any case.
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|class| class.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| UnknownClass(name.to_owned()))
+    }
+}
+
+/// A colour in HSV: hue in degrees, saturation and value in 0..=1.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Hsv {
+    /// Hue, degrees in `0..360` (0 for greys).
+    pub h_deg: f32,
+    /// Saturation, 0..=1 (0 for greys and black).
+    pub s: f32,
+    /// Value (the largest channel), 0..=1.
+    pub v: f32,
+}
+
+impl Hsv {
+    /// The HSV of an 8-bit RGB pixel.
+    pub fn from_rgb(rgb: [u8; 3]) -> Self {
+        Self::from_rgb_f32(rgb.map(f32::from))
+    }
+
+    /// The HSV of an RGB colour with channels on the 0..=255 scale, not necessarily
+    /// whole (a colour table's bin centres lie between the integers).
+    pub fn from_rgb_f32([r, g, b]: [f32; 3]) -> Self {
+        let max = r.max(g).max(b);
+        let min = r.min(g).min(b);
+        let chroma = max - min;
+        let v = max / 255.0;
+        if chroma <= 0.0 || max <= 0.0 {
+            return Self {
+                h_deg: 0.0,
+                s: 0.0,
+                v,
+            };
+        }
+        let sector = if max == r {
+            (g - b) / chroma
+        } else if max == g {
+            (b - r) / chroma + 2.0
+        } else {
+            (r - g) / chroma + 4.0
+        };
+        let mut h_deg = 60.0 * sector;
+        if h_deg < 0.0 {
+            h_deg += 360.0;
+        }
+        if h_deg >= 360.0 {
+            h_deg -= 360.0;
+        }
+        Self {
+            h_deg,
+            s: chroma / max,
+            v,
+        }
+    }
+
+    /// Network inputs: hue, saturation and value each scaled to 0..=1.
+    pub fn normalized(self) -> [f64; 3] {
+        [
+            f64::from(self.h_deg) / 360.0,
+            f64::from(self.s),
+            f64::from(self.v),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn classes_round_trip_through_bytes_and_names() {
+        for (i, class) in ColorClass::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(class.index()), i);
+            assert_eq!(ColorClass::from_index(class.index()), Some(class));
+            assert_eq!(class.name().parse(), Ok(class));
+            assert_eq!(class.to_string().to_uppercase().parse(), Ok(class));
+        }
+        assert_eq!(ColorClass::from_index(7), None);
+        let error = "purple".parse::<ColorClass>().expect_err("no such class");
+        assert!(error.to_string().contains("purple"), "{error}");
+    }
+
+    #[test]
+    fn hsv_of_primaries_and_greys() {
+        let close = |a: Hsv, h: f32, s: f32, v: f32| {
+            (a.h_deg - h).abs() < 1e-3 && (a.s - s).abs() < 1e-6 && (a.v - v).abs() < 1e-6
+        };
+        assert!(close(Hsv::from_rgb([255, 0, 0]), 0.0, 1.0, 1.0));
+        assert!(close(Hsv::from_rgb([0, 255, 0]), 120.0, 1.0, 1.0));
+        assert!(close(Hsv::from_rgb([0, 0, 255]), 240.0, 1.0, 1.0));
+        assert!(close(Hsv::from_rgb([255, 0, 255]), 300.0, 1.0, 1.0));
+        assert!(close(Hsv::from_rgb([255, 0, 1]), 359.7647, 1.0, 1.0));
+        assert!(close(Hsv::from_rgb([0, 0, 0]), 0.0, 0.0, 0.0));
+        assert!(close(Hsv::from_rgb([51, 51, 51]), 0.0, 0.0, 0.2));
+        // The renderer's orange ball at 1000 lux.
+        let ball = Hsv::from_rgb([235, 102, 15]);
+        assert!(
+            (ball.h_deg - 23.727).abs() < 1e-2 && ball.s > 0.9,
+            "{ball:?}"
+        );
+    }
+
+    #[test]
+    fn hue_stays_below_360_for_every_pixel() {
+        for r in (0..=255).step_by(5) {
+            for g in (0..=255).step_by(5) {
+                for b in (0..=255).step_by(5) {
+                    let hsv = Hsv::from_rgb([r, g, b]);
+                    assert!((0.0..360.0).contains(&hsv.h_deg), "{r} {g} {b}: {hsv:?}");
+                    assert!((0.0..=1.0).contains(&hsv.s) && (0.0..=1.0).contains(&hsv.v));
+                }
+            }
+        }
+    }
+}

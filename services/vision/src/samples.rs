@@ -1,0 +1,181 @@
+//! Labelled colour samples: what the classifier learns from (paper section 7.1: 70
+//! samples from the live image, 35 at 1000 lux and 35 at 600 lux), and the text file
+//! a team keeps them in, so that a real camera can be calibrated with the same tools
+//! as the simulated one.
+//!
+//! # File format
+//!
+//! UTF-8 text, one sample a line: the pixel's red, green and blue (each a whole
+//! number 0..=255) and its class name (`orange`, `yellow`, `blue`, `green`, `pink`,
+//! `cyan` or `background`, any case), separated by spaces or tabs. A `#` starts a
+//! comment that runs to the end of the line; blank lines are ignored.
+//!
+//! ```text
+//! # ball at 1000 lux
+//! 235 102 15 orange
+//! 51 107 56 background   # carpet
+//! ```
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::color::{ColorClass, Hsv};
+
+/// One pixel and what it shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sample {
+    /// The pixel, 8-bit RGB.
+    pub rgb: [u8; 3],
+    /// What it is.
+    pub class: ColorClass,
+}
+
+impl Sample {
+    /// The sample's colour in HSV.
+    pub fn hsv(&self) -> Hsv {
+        Hsv::from_rgb(self.rgb)
+    }
+}
+
+/// Why a sample file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum SampleError {
+    /// A line does not hold a sample.
+    #[error("sample line {line}: {problem}")]
+    Line {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The file could not be read or written.
+    #[error("sample file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+}
+
+/// Reads samples in the [module's format](self); errors name the line and the
+/// problem.
+pub fn parse_samples(text: &str) -> Result<Vec<Sample>, SampleError> {
+    let mut samples = Vec::new();
+    for (index, line) in text.lines().enumerate() {
+        let content = line.split('#').next().unwrap_or_default().trim();
+        if content.is_empty() {
+            continue;
+        }
+        let error = |problem: String| SampleError::Line {
+            line: index + 1,
+            problem,
+        };
+        let fields: Vec<&str> = content.split_whitespace().collect();
+        let [r, g, b, class] = fields[..] else {
+            return Err(error(format!(
+                "expected `r g b class`, found {} field(s) in {content:?}",
+                fields.len()
+            )));
+        };
+        let mut rgb = [0u8; 3];
+        for ((slot, text), channel) in rgb.iter_mut().zip([r, g, b]).zip(["red", "green", "blue"]) {
+            *slot = text.parse().map_err(|_| {
+                error(format!(
+                    "{channel} value {text:?} is not a whole number 0..=255"
+                ))
+            })?;
+        }
+        let class = class.parse().map_err(|e| error(format!("{e}")))?;
+        samples.push(Sample { rgb, class });
+    }
+    Ok(samples)
+}
+
+/// Writes samples in the [module's format](self), one a line, after a comment line
+/// `# comment` if `comment` is not empty.
+pub fn format_samples(samples: &[Sample], comment: &str) -> String {
+    let mut text = String::new();
+    for line in comment.lines() {
+        let _ = writeln!(text, "# {line}");
+    }
+    for sample in samples {
+        let [r, g, b] = sample.rgb;
+        let _ = writeln!(text, "{r} {g} {b} {}", sample.class);
+    }
+    text
+}
+
+/// Reads a sample file.
+pub fn read_samples(path: &Path) -> Result<Vec<Sample>, SampleError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SampleError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    parse_samples(&text)
+}
+
+/// Writes a sample file (see [`format_samples`]).
+pub fn write_samples(path: &Path, samples: &[Sample], comment: &str) -> Result<(), SampleError> {
+    std::fs::write(path, format_samples(samples, comment)).map_err(|source| SampleError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_what_it_writes() {
+        let samples = vec![
+            Sample {
+                rgb: [235, 102, 15],
+                class: ColorClass::Orange,
+            },
+            Sample {
+                rgb: [0, 255, 7],
+                class: ColorClass::Background,
+            },
+        ];
+        let text = format_samples(&samples, "two samples\nat 1000 lux");
+        assert!(text.starts_with("# two samples\n# at 1000 lux\n"), "{text}");
+        assert_eq!(parse_samples(&text).expect("valid"), samples);
+    }
+
+    #[test]
+    fn comments_blank_lines_and_case() {
+        let text = "\n# header\n  12 34 56\tPink  # a dot\n\n7 8 9 CYAN\n";
+        let samples = parse_samples(text).expect("valid");
+        assert_eq!(samples.len(), 2);
+        assert_eq!(samples[0].rgb, [12, 34, 56]);
+        assert_eq!(samples[0].class, ColorClass::Pink);
+        assert_eq!(samples[1].class, ColorClass::Cyan);
+    }
+
+    #[test]
+    fn errors_name_the_line_and_the_problem() {
+        let cases = [
+            ("1 2 3 orange\n1 2 orange\n", "line 2", "3 field"),
+            ("# c\n\n1 2 256 blue\n", "line 3", "blue value \"256\""),
+            ("-1 2 3 blue\n", "line 1", "red value \"-1\""),
+            ("1 x 3 blue\n", "line 1", "green value \"x\""),
+            ("1 2 3 purple\n", "line 1", "\"purple\""),
+            ("1 2 3 blue extra\n", "line 1", "5 field"),
+        ];
+        for (text, line, problem) in cases {
+            let error = parse_samples(text).expect_err(text).to_string();
+            assert!(error.contains(line) && error.contains(problem), "{error}");
+        }
+    }
+
+    #[test]
+    fn missing_file_is_named() {
+        let error = read_samples(Path::new("/nonexistent/samples.txt")).expect_err("missing");
+        assert!(
+            error.to_string().contains("/nonexistent/samples.txt"),
+            "{error}"
+        );
+    }
+}
