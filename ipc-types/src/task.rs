@@ -92,7 +92,9 @@ pub struct RobotTask {
     pub target_position: [f32; 2],
     /// Heading to hold at the target.
     pub target_heading: f32,
-    /// Direction to approach the target from (with [`task_flags::APPROACH_ANGLE`]).
+    /// Direction of travel when arriving at the target, rad (with
+    /// [`task_flags::APPROACH_ANGLE`]): the path enters the target through a 20° opening
+    /// on the side it comes from.
     pub approach_angle: f32,
     /// Speed limit.
     pub max_speed: f32,

@@ -209,6 +209,7 @@ fn play(args: MatchArgs) -> Result<()> {
     config.validate().context("in the flags")?;
     // Each stage library checks its own section, so a typo fails here, not in a child.
     let sim: sim::SimConfig = config.section("sim")?;
+    let _: planner::PlannerConfig = config.section("planner")?;
     sim.camera
         .validate()
         .map_err(|e| anyhow!("in section [sim.camera]: {e}"))?;

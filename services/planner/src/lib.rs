@@ -1,6 +1,15 @@
 //! Planner: each robot's task to a collision-free path and the path to a drive command
-//! (paper sections 4 and 5: ERRT with a KD-tree, waypoint cache, angle of approach,
-//! omnidirectional drive control).
-//!
-//! Not implemented yet: the stage forwards each task frame's header in an empty
-//! `CommandFrame` (no robot is commanded) and an empty `DebugFrame`.
+//! (paper sections 4 and 5). [`errt`] grows the ERRT (a KD-tree for nearest nodes, a
+//! waypoint cache, a heuristic map, straight-line smoothing); [`obstacles`] holds what
+//! a robot must avoid, the angle-of-approach gate included; [`control`] follows the
+//! path with PID loops under speed and acceleration limits; [`TeamPlanner`] does it
+//! for the whole team each frame.
+
+#![forbid(unsafe_code)]
+
+pub mod control;
+pub mod errt;
+pub mod obstacles;
+mod team;
+
+pub use team::{PlannerConfig, RobotPlanStats, TeamPlanner};

@@ -31,6 +31,18 @@ pub struct MatchConfig {
     pub supervisor: SupervisorConfig,
     /// The simulator's own settings, read by the `sim` library ([`MatchConfig::section`]).
     pub sim: toml::Table,
+    /// The vision stage's settings, read by the `vision` library.
+    pub vision: toml::Table,
+    /// The tracker's settings, read by the `tracker` library.
+    pub tracker: toml::Table,
+    /// The strategy's settings, read by the `strategy` library.
+    pub strategy: toml::Table,
+    /// The planner's settings, read by the `planner` library.
+    pub planner: toml::Table,
+    /// The radio's settings, read by the `radio` library.
+    pub radio: toml::Table,
+    /// The logger's settings, read by the `logger` library.
+    pub logger: toml::Table,
 }
 
 /// Who we are, and where the world, the vision and the referee come from.
@@ -283,6 +295,12 @@ impl MatchConfig {
     pub fn section<T: serde::de::DeserializeOwned>(&self, name: &str) -> Result<T> {
         let table = match name {
             "sim" => &self.sim,
+            "vision" => &self.vision,
+            "tracker" => &self.tracker,
+            "strategy" => &self.strategy,
+            "planner" => &self.planner,
+            "radio" => &self.radio,
+            "logger" => &self.logger,
             other => bail!("no configuration section [{other}]"),
         };
         T::deserialize(toml::Value::Table(table.clone()))

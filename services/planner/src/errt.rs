@@ -1,0 +1,315 @@
+//! ERRT path planning (paper sections 5.1 and 5.2, after Bruce and Veloso's ERRT): a
+//! rapidly-exploring random tree grown from the robot, its nearest-node search in a
+//! KD-tree, each extension aimed at the goal with probability p, at a point of the
+//! previous path (the waypoint cache) with probability q, and elsewhere at a random
+//! point, optionally drawn from the strategy's heuristic map; extensions at most l
+//! long; the path then replaced by the fewest straight lines that avoid the obstacles.
+
+use ipc_types::{HEURISTIC_MAP_HEIGHT, HEURISTIC_MAP_WIDTH, HeuristicMap};
+use kiddo::{MutableKdTree, SquaredEuclidean};
+use nalgebra::{Point2, Vector2};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+use crate::obstacles::Obstacles;
+
+/// The planner's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ErrtConfig {
+    /// p: probability of extending toward the goal.
+    pub goal_probability: f64,
+    /// q: probability of extending toward a waypoint-cache point (once there is one).
+    pub cache_probability: f64,
+    /// l: longest extension, m (half a robot).
+    pub step_m: f64,
+    /// Extensions tried at most before the best partial path is returned.
+    pub max_iterations: usize,
+    /// Points kept in the waypoint cache (the paper uses 50 to 100).
+    pub cache_size: usize,
+    /// Whether the waypoint cache is used at all.
+    pub use_cache: bool,
+    /// A node this close to the goal reaches it, m.
+    pub goal_tolerance_m: f64,
+}
+
+impl Default for ErrtConfig {
+    fn default() -> Self {
+        Self {
+            goal_probability: 0.2,
+            cache_probability: 0.7,
+            step_m: 0.09,
+            max_iterations: 2_000,
+            cache_size: 60,
+            use_cache: true,
+            goal_tolerance_m: 0.005,
+        }
+    }
+}
+
+/// A plan: the path from the robot, and what it took.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Plan {
+    /// Waypoints from the robot's position to the goal (or as near as it got).
+    pub path: Vec<Point2<f64>>,
+    /// Whether the path ends at the goal.
+    pub reached: bool,
+    /// Nodes of the tree when it stopped.
+    pub tree_nodes: usize,
+    /// Extensions tried.
+    pub iterations: usize,
+}
+
+impl Plan {
+    /// Length of the path, m.
+    pub fn length(&self) -> f64 {
+        self.path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+    }
+}
+
+/// Where random targets come from: the field's free area, biased by the strategy's
+/// heuristic map when one is given.
+pub struct Sampler {
+    min: Point2<f64>,
+    max: Point2<f64>,
+    /// Cumulative weights over the map's cells, if a map is used.
+    cumulative: Option<Vec<u32>>,
+}
+
+impl Sampler {
+    /// Uniform over the rectangle from `min` to `max`, or by `map`'s weights over it.
+    pub fn new(min: Point2<f64>, max: Point2<f64>, map: Option<&HeuristicMap>) -> Self {
+        let cumulative = map.filter(|m| m.valid != 0).and_then(|m| {
+            let mut total = 0u32;
+            let sums: Vec<u32> = m
+                .weights
+                .iter()
+                .map(|&w| {
+                    total += u32::from(w);
+                    total
+                })
+                .collect();
+            (total > 0).then_some(sums)
+        });
+        Self {
+            min,
+            max,
+            cumulative,
+        }
+    }
+
+    /// A random point.
+    pub fn sample(&self, rng: &mut Pcg64Mcg) -> Point2<f64> {
+        let (u, v) = (rng.random::<f64>(), rng.random::<f64>());
+        let Some(cumulative) = &self.cumulative else {
+            return Point2::new(
+                self.min.x + u * (self.max.x - self.min.x),
+                self.min.y + v * (self.max.y - self.min.y),
+            );
+        };
+        let total = cumulative.last().copied().unwrap_or(1);
+        let pick = rng.random_range(0..total);
+        let cell = cumulative.partition_point(|&sum| sum <= pick);
+        let (column, row) = (cell % HEURISTIC_MAP_WIDTH, cell / HEURISTIC_MAP_WIDTH);
+        let cell_w = (self.max.x - self.min.x) / HEURISTIC_MAP_WIDTH as f64;
+        let cell_h = (self.max.y - self.min.y) / HEURISTIC_MAP_HEIGHT as f64;
+        Point2::new(
+            self.min.x + (column as f64 + u) * cell_w,
+            self.min.y + (row as f64 + v) * cell_h,
+        )
+    }
+}
+
+/// A planner's reusable state; one per robot, with its waypoint cache.
+#[derive(Default)]
+pub struct Errt {
+    /// Tree nodes: position and parent index (the root is its own parent).
+    nodes: Vec<(Point2<f64>, usize)>,
+    cache: Vec<Point2<f64>>,
+}
+
+/// The random numbers of the plan for `robot_id` in camera frame `frame_id`, so any plan
+/// can be reproduced.
+pub fn plan_rng(frame_id: u64, robot_id: u32) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(frame_id.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ u64::from(robot_id))
+}
+
+impl Errt {
+    /// A planner with an empty waypoint cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The waypoint cache.
+    pub fn cache(&self) -> &[Point2<f64>] {
+        &self.cache
+    }
+
+    /// Edges of the last tree, for viewers.
+    pub fn tree_edges(&self) -> impl Iterator<Item = (Point2<f64>, Point2<f64>)> + '_ {
+        self.nodes
+            .iter()
+            .skip(1)
+            .map(|&(point, parent)| (self.nodes[parent].0, point))
+    }
+
+    /// Plans from `start` to `goal` around `obstacles`.
+    pub fn plan(
+        &mut self,
+        config: &ErrtConfig,
+        start: Point2<f64>,
+        goal: Point2<f64>,
+        obstacles: &Obstacles,
+        sampler: &Sampler,
+        rng: &mut Pcg64Mcg,
+    ) -> Plan {
+        self.nodes.clear();
+        self.nodes.push((start, 0));
+        if obstacles.segment_free(start, goal) {
+            self.nodes.push((goal, 0));
+            let plan = Plan {
+                path: vec![start, goal],
+                reached: true,
+                tree_nodes: 2,
+                iterations: 0,
+            };
+            self.remember(config, &plan.path);
+            return plan;
+        }
+        let mut tree: MutableKdTree<f64, 2> = MutableKdTree::default();
+        let _ = tree.add(&[start.x, start.y], 0);
+        let mut closest = (0usize, (goal - start).norm());
+        let mut reached = None;
+        let use_cache = config.use_cache && !self.cache.is_empty();
+        // With an angle of approach only a sliver of the plane sees the goal through the
+        // opening: half the goal-directed extensions aim just outside it, on the line.
+        let entry = obstacles.gate.map(|gate| {
+            gate.goal - direction(gate.direction) * (gate.radius + config.step_m / 4.0)
+        });
+        let mut iterations = 0;
+        while iterations < config.max_iterations {
+            iterations += 1;
+            let roll = rng.random::<f64>();
+            let target = if roll < config.goal_probability {
+                match entry {
+                    Some(entry) if rng.random::<bool>() => entry,
+                    _ => goal,
+                }
+            } else if use_cache && roll < config.goal_probability + config.cache_probability {
+                self.cache[rng.random_range(0..self.cache.len())]
+            } else {
+                sampler.sample(rng)
+            };
+            let nearest = tree
+                .query(&[target.x, target.y])
+                .nearest_one::<SquaredEuclidean<f64>>()
+                .execute()
+                .item as usize;
+            let from = self.nodes[nearest].0;
+            let toward = target - from;
+            let distance = toward.norm();
+            if distance < 1e-9 {
+                continue;
+            }
+            let new = if distance > config.step_m {
+                from + toward * (config.step_m / distance)
+            } else {
+                target
+            };
+            if !obstacles.segment_free(from, new) {
+                continue;
+            }
+            let index = self.nodes.len();
+            self.nodes.push((new, nearest));
+            let _ = tree.add(&[new.x, new.y], index as u32);
+            let to_goal = (goal - new).norm();
+            if to_goal < closest.1 {
+                closest = (index, to_goal);
+            }
+            if (to_goal <= config.goal_tolerance_m || to_goal <= config.step_m)
+                && obstacles.segment_free(new, goal)
+            {
+                self.nodes.push((goal, index));
+                reached = Some(self.nodes.len() - 1);
+                break;
+            }
+        }
+        let end = reached.unwrap_or(closest.0);
+        let path = self.smooth(self.branch(end), obstacles);
+        if reached.is_some() {
+            self.remember(config, &path);
+        }
+        Plan {
+            path,
+            reached: reached.is_some(),
+            tree_nodes: self.nodes.len(),
+            iterations,
+        }
+    }
+
+    /// The path from the root to node `end`.
+    fn branch(&self, end: usize) -> Vec<Point2<f64>> {
+        let mut path = vec![self.nodes[end].0];
+        let mut index = end;
+        while index != 0 {
+            index = self.nodes[index].1;
+            path.push(self.nodes[index].0);
+        }
+        path.reverse();
+        path
+    }
+
+    /// The path replaced by the fewest straight lines that stay free, greedily from the
+    /// start: each waypoint jumps to the farthest later one it sees.
+    fn smooth(&self, path: Vec<Point2<f64>>, obstacles: &Obstacles) -> Vec<Point2<f64>> {
+        let mut smooth = vec![path[0]];
+        let mut at = 0;
+        while at + 1 < path.len() {
+            let mut next = at + 1;
+            for candidate in (at + 2..path.len()).rev() {
+                if obstacles.segment_free(path[at], path[candidate]) {
+                    next = candidate;
+                    break;
+                }
+            }
+            smooth.push(path[next]);
+            at = next;
+        }
+        smooth
+    }
+
+    /// Refills the waypoint cache with points evenly spread along `path`.
+    fn remember(&mut self, config: &ErrtConfig, path: &[Point2<f64>]) {
+        if !config.use_cache || path.len() < 2 {
+            return;
+        }
+        let length: f64 = path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        self.cache.clear();
+        let count = config.cache_size.max(2);
+        let mut segment = 0;
+        let mut walked = 0.0;
+        for i in 0..count {
+            let at = length * i as f64 / (count - 1) as f64;
+            while segment + 2 < path.len()
+                && walked + (path[segment + 1] - path[segment]).norm() < at
+            {
+                walked += (path[segment + 1] - path[segment]).norm();
+                segment += 1;
+            }
+            let (a, b) = (path[segment], path[segment + 1]);
+            let span = (b - a).norm();
+            let t = if span > 0.0 {
+                ((at - walked) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            self.cache.push(a + (b - a) * t);
+        }
+    }
+}
+
+/// A unit vector at `angle`.
+pub fn direction(angle: f64) -> Vector2<f64> {
+    Vector2::new(angle.cos(), angle.sin())
+}

@@ -1,0 +1,261 @@
+//! Where a robot may not go (paper section 5.2, the tree's expansion metric): other
+//! robots as circles, the defense areas the rules forbid, the field's walls, the ball
+//! when the task asks to keep away, and the angle-of-approach gate around the goal.
+//!
+//! The planned robot is a point: every shape is already grown by its hull radius.
+
+use nalgebra::{Point2, Vector2};
+
+/// A region the robot's centre may not enter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A disc.
+    Circle {
+        /// Centre.
+        center: Point2<f64>,
+        /// Radius, the robot's hull included.
+        radius: f64,
+    },
+    /// An axis-aligned rectangle.
+    Rect {
+        /// Lower-left corner.
+        min: Point2<f64>,
+        /// Upper-right corner.
+        max: Point2<f64>,
+    },
+}
+
+impl Shape {
+    fn contains(&self, point: Point2<f64>) -> bool {
+        match *self {
+            Self::Circle { center, radius } => (point - center).norm_squared() < radius * radius,
+            Self::Rect { min, max } => {
+                point.x > min.x && point.x < max.x && point.y > min.y && point.y < max.y
+            }
+        }
+    }
+
+    fn blocks(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        match *self {
+            Self::Circle { center, radius } => distance_to_segment(center, a, b) < radius,
+            Self::Rect { min, max } => segment_hits_rect(a, b, min, max),
+        }
+    }
+}
+
+/// The angle-of-approach constraint (paper section 5.2): a virtual circle around the
+/// goal that the path may only enter through an opening, so the robot arrives moving
+/// in the wanted direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApproachGate {
+    /// The goal point, the circle's centre.
+    pub goal: Point2<f64>,
+    /// Radius of the circle (about half a robot's radius).
+    pub radius: f64,
+    /// Direction of travel when arriving, rad; the opening faces the other way.
+    pub direction: f64,
+    /// Half the opening's angle, rad (10° for the paper's 20° opening).
+    pub half_opening: f64,
+}
+
+impl ApproachGate {
+    /// True if the segment may cross the circle: it does not reach it, starts inside
+    /// it, or enters it through the opening.
+    fn admits(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        let r2 = self.radius * self.radius;
+        if (a - self.goal).norm_squared() <= r2 {
+            return true;
+        }
+        let Some(entry) = first_entry(a, b, self.goal, self.radius) else {
+            return true;
+        };
+        let from = entry - self.goal;
+        let opening = Vector2::new(-self.direction.cos(), -self.direction.sin());
+        from.normalize().dot(&opening) >= self.half_opening.cos()
+    }
+}
+
+/// Everything one robot must avoid now.
+#[derive(Clone, Debug, Default)]
+pub struct Obstacles {
+    /// Regions to stay out of.
+    pub shapes: Vec<Shape>,
+    /// The region the robot's centre must stay in (inside the walls), if limited.
+    pub bounds: Option<(Point2<f64>, Point2<f64>)>,
+    /// The angle-of-approach gate, if the task asks for one.
+    pub gate: Option<ApproachGate>,
+}
+
+impl Obstacles {
+    /// True if the robot's centre may be at `point`.
+    pub fn point_free(&self, point: Point2<f64>) -> bool {
+        if let Some((min, max)) = self.bounds
+            && !(point.x >= min.x && point.x <= max.x && point.y >= min.y && point.y <= max.y)
+        {
+            return false;
+        }
+        !self.shapes.iter().any(|shape| shape.contains(point))
+    }
+
+    /// True if the robot's centre may move straight from `a` to `b`.
+    pub fn segment_free(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        // The bounds are convex: both ends inside means the whole segment is.
+        if !self.point_free(b) {
+            return false;
+        }
+        if self.bounds.is_some() && !self.point_free_bounds(a) {
+            return false;
+        }
+        if self.shapes.iter().any(|shape| shape.blocks(a, b)) {
+            return false;
+        }
+        self.gate.is_none_or(|gate| gate.admits(a, b))
+    }
+
+    fn point_free_bounds(&self, point: Point2<f64>) -> bool {
+        self.bounds.is_none_or(|(min, max)| {
+            point.x >= min.x && point.x <= max.x && point.y >= min.y && point.y <= max.y
+        })
+    }
+
+    /// The free point nearest `point` found on rings of growing radius around it (`point`
+    /// itself if free), or `None` within `reach`.
+    pub fn nearest_free(&self, point: Point2<f64>, reach: f64) -> Option<Point2<f64>> {
+        if self.point_free(point) {
+            return Some(point);
+        }
+        let step = 0.02;
+        let mut radius = step;
+        while radius <= reach {
+            let around = (std::f64::consts::TAU * radius / step).ceil().max(8.0) as usize;
+            let best = (0..around)
+                .map(|i| {
+                    let angle = std::f64::consts::TAU * i as f64 / around as f64;
+                    point + Vector2::new(angle.cos(), angle.sin()) * radius
+                })
+                .find(|&candidate| self.point_free(candidate));
+            if best.is_some() {
+                return best;
+            }
+            radius += step;
+        }
+        None
+    }
+}
+
+/// Distance from `point` to the segment `a`-`b`.
+pub fn distance_to_segment(point: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
+    let along = b - a;
+    let length2 = along.norm_squared();
+    let t = if length2 > 0.0 {
+        ((point - a).dot(&along) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + along * t - point).norm()
+}
+
+/// True if the segment passes through the open rectangle (the slab method).
+fn segment_hits_rect(a: Point2<f64>, b: Point2<f64>, min: Point2<f64>, max: Point2<f64>) -> bool {
+    let d = b - a;
+    let (mut enter, mut leave) = (0.0_f64, 1.0_f64);
+    for axis in 0..2 {
+        if d[axis].abs() < 1e-12 {
+            if a[axis] <= min[axis] || a[axis] >= max[axis] {
+                return false;
+            }
+        } else {
+            let t1 = (min[axis] - a[axis]) / d[axis];
+            let t2 = (max[axis] - a[axis]) / d[axis];
+            enter = enter.max(t1.min(t2));
+            leave = leave.min(t1.max(t2));
+            if enter >= leave {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Where the segment `a`-`b`, starting outside the circle, first enters it.
+fn first_entry(
+    a: Point2<f64>,
+    b: Point2<f64>,
+    center: Point2<f64>,
+    radius: f64,
+) -> Option<Point2<f64>> {
+    let d = b - a;
+    let f = a - center;
+    let (qa, qb, qc) = (d.dot(&d), 2.0 * f.dot(&d), f.dot(&f) - radius * radius);
+    if qa < 1e-18 {
+        return None;
+    }
+    let discriminant = qb * qb - 4.0 * qa * qc;
+    if discriminant < 0.0 {
+        return None;
+    }
+    let t = (-qb - discriminant.sqrt()) / (2.0 * qa);
+    (0.0..=1.0).contains(&t).then(|| a + d * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    #[test]
+    fn circles_block_segments_that_pass_close() {
+        let obstacles = Obstacles {
+            shapes: vec![Shape::Circle {
+                center: p(1.0, 0.0),
+                radius: 0.2,
+            }],
+            ..Obstacles::default()
+        };
+        assert!(!obstacles.segment_free(p(0.0, 0.0), p(2.0, 0.1)));
+        assert!(obstacles.segment_free(p(0.0, 0.5), p(2.0, 0.5)));
+        assert!(!obstacles.point_free(p(1.1, 0.0)));
+    }
+
+    #[test]
+    fn rects_and_bounds() {
+        let obstacles = Obstacles {
+            shapes: vec![Shape::Rect {
+                min: p(-1.0, -1.0),
+                max: p(1.0, 1.0),
+            }],
+            bounds: Some((p(-3.0, -3.0), p(3.0, 3.0))),
+            gate: None,
+        };
+        assert!(!obstacles.segment_free(p(-2.0, 0.0), p(2.0, 0.0)));
+        assert!(obstacles.segment_free(p(-2.0, 1.5), p(2.0, 1.5)));
+        assert!(!obstacles.segment_free(p(0.0, 2.0), p(0.0, 3.5)));
+        assert_eq!(
+            obstacles.nearest_free(p(0.9, 0.0), 0.5).map(|q| q.x >= 1.0),
+            Some(true)
+        );
+    }
+
+    #[test]
+    fn the_gate_admits_only_through_its_opening() {
+        // Arrive travelling +x: the opening faces -x.
+        let obstacles = Obstacles {
+            gate: Some(ApproachGate {
+                goal: p(0.0, 0.0),
+                radius: 0.05,
+                direction: 0.0,
+                half_opening: 10f64.to_radians(),
+            }),
+            ..Obstacles::default()
+        };
+        assert!(obstacles.segment_free(p(-1.0, 0.0), p(0.0, 0.0)));
+        assert!(obstacles.segment_free(p(-1.0, 0.1), p(0.0, 0.0)));
+        assert!(!obstacles.segment_free(p(1.0, 0.0), p(0.0, 0.0)));
+        assert!(!obstacles.segment_free(p(0.0, 1.0), p(0.0, 0.0)));
+        // Passing by without touching the circle is fine.
+        assert!(obstacles.segment_free(p(1.0, 0.2), p(-1.0, 0.2)));
+    }
+}

@@ -1,0 +1,262 @@
+//! The ERRT on random scenes: every path is free and starts at the robot, and the goal
+//! is reached wherever a grid search says it is reachable.
+
+use std::collections::VecDeque;
+
+use nalgebra::Point2;
+use planner::errt::{Errt, ErrtConfig, Sampler, plan_rng};
+use planner::obstacles::{ApproachGate, Obstacles, Shape};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+const HALF_X: f64 = 2.5;
+const HALF_Y: f64 = 2.0;
+
+fn bounds() -> (Point2<f64>, Point2<f64>) {
+    (Point2::new(-HALF_X, -HALF_Y), Point2::new(HALF_X, HALF_Y))
+}
+
+/// A scene: scattered robots, and in half the scenes a wall across the middle with one
+/// narrow gap.
+fn scene(seed: u64) -> (Obstacles, Point2<f64>, Point2<f64>) {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut shapes = Vec::new();
+    for _ in 0..rng.random_range(3..14) {
+        shapes.push(Shape::Circle {
+            center: Point2::new(rng.random_range(-2.0..2.0), rng.random_range(-1.8..1.8)),
+            radius: rng.random_range(0.15..0.35),
+        });
+    }
+    if seed.is_multiple_of(2) {
+        let gap_center = rng.random_range(-1.5..1.5);
+        let gap = rng.random_range(0.06..0.3);
+        shapes.push(Shape::Rect {
+            min: Point2::new(-0.05, -HALF_Y - 1.0),
+            max: Point2::new(0.05, gap_center - gap / 2.0),
+        });
+        shapes.push(Shape::Rect {
+            min: Point2::new(-0.05, gap_center + gap / 2.0),
+            max: Point2::new(0.05, HALF_Y + 1.0),
+        });
+    }
+    let obstacles = Obstacles {
+        shapes,
+        bounds: Some(bounds()),
+        gate: None,
+    };
+    let mut free_point = |x0: f64, x1: f64| loop {
+        let p = Point2::new(rng.random_range(x0..x1), rng.random_range(-1.9..1.9));
+        if obstacles.point_free(p) {
+            break p;
+        }
+    };
+    let start = free_point(-2.4, -0.5);
+    let goal = free_point(0.5, 2.4);
+    (obstacles, start, goal)
+}
+
+/// Whether `goal` can be reached from `start` on a 2 cm grid of free points, moving to
+/// neighbours along free segments.
+fn reachable(obstacles: &Obstacles, start: Point2<f64>, goal: Point2<f64>) -> bool {
+    let cell = 0.02;
+    let (nx, ny) = ((2.0 * HALF_X / cell) as i32, (2.0 * HALF_Y / cell) as i32);
+    let at = |i: i32, j: i32| {
+        Point2::new(
+            -HALF_X + (i as f64 + 0.5) * cell,
+            -HALF_Y + (j as f64 + 0.5) * cell,
+        )
+    };
+    let index = |p: Point2<f64>| {
+        (
+            ((p.x + HALF_X) / cell).floor() as i32,
+            ((p.y + HALF_Y) / cell).floor() as i32,
+        )
+    };
+    let (si, sj) = index(start);
+    let (gi, gj) = index(goal);
+    let mut seen = vec![false; (nx * ny) as usize];
+    let mut queue = VecDeque::from([(si, sj)]);
+    if !obstacles.segment_free(start, at(si, sj)) {
+        return false;
+    }
+    seen[(sj * nx + si) as usize] = true;
+    while let Some((i, j)) = queue.pop_front() {
+        if (i, j) == (gi, gj) {
+            return obstacles.segment_free(at(i, j), goal);
+        }
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            let (ni, nj) = (i + di, j + dj);
+            if ni < 0 || nj < 0 || ni >= nx || nj >= ny || seen[(nj * nx + ni) as usize] {
+                continue;
+            }
+            if obstacles.segment_free(at(i, j), at(ni, nj)) {
+                seen[(nj * nx + ni) as usize] = true;
+                queue.push_back((ni, nj));
+            }
+        }
+    }
+    false
+}
+
+#[test]
+fn paths_are_free_and_reach_reachable_goals() {
+    let config = ErrtConfig::default();
+    let (min, max) = bounds();
+    let sampler = Sampler::new(min, max, None);
+    let (mut reachable_scenes, mut reached) = (0, 0);
+    for seed in 0..1_000u64 {
+        let (obstacles, start, goal) = scene(seed);
+        let mut errt = Errt::new();
+        // Plan a few frames in a row, as at 60 Hz, so the waypoint cache plays its part.
+        let mut plan = Default::default();
+        for frame in 0..3 {
+            plan = errt.plan(
+                &config,
+                start,
+                goal,
+                &obstacles,
+                &sampler,
+                &mut plan_rng(frame, seed as u32),
+            );
+        }
+        let path = &plan.path;
+        assert_eq!(
+            path[0], start,
+            "scene {seed}: the path does not start at the robot"
+        );
+        for pair in path.windows(2) {
+            assert!(
+                obstacles.segment_free(pair[0], pair[1]),
+                "scene {seed}: segment {} -> {} collides",
+                pair[0],
+                pair[1]
+            );
+        }
+        if reachable(&obstacles, start, goal) {
+            reachable_scenes += 1;
+            if plan.reached {
+                reached += 1;
+                assert_eq!(*path.last().expect("path"), goal, "scene {seed}");
+            }
+        }
+    }
+    let rate = reached as f64 / reachable_scenes as f64;
+    assert!(
+        reachable_scenes > 500,
+        "only {reachable_scenes} reachable scenes"
+    );
+    assert!(
+        rate >= 0.95,
+        "reached {reached} of {reachable_scenes} reachable goals"
+    );
+}
+
+#[test]
+fn plans_are_reproducible_from_frame_and_robot() {
+    let config = ErrtConfig::default();
+    let (min, max) = bounds();
+    let sampler = Sampler::new(min, max, None);
+    let (obstacles, start, goal) = scene(4);
+    let a = Errt::new().plan(
+        &config,
+        start,
+        goal,
+        &obstacles,
+        &sampler,
+        &mut plan_rng(7, 3),
+    );
+    let b = Errt::new().plan(
+        &config,
+        start,
+        goal,
+        &obstacles,
+        &sampler,
+        &mut plan_rng(7, 3),
+    );
+    assert_eq!(a, b);
+}
+
+#[test]
+fn the_final_segment_enters_through_the_approach_opening() {
+    let config = ErrtConfig::default();
+    let (min, max) = bounds();
+    let sampler = Sampler::new(min, max, None);
+    let half_opening = 10f64.to_radians();
+    for (seed, direction_deg) in (0..40u64).zip((0..40).map(|i| i as f64 * 9.0)) {
+        let direction = direction_deg.to_radians();
+        let goal = Point2::new(0.5, 0.2);
+        let gate = ApproachGate {
+            goal,
+            radius: 0.045,
+            direction,
+            half_opening,
+        };
+        let obstacles = Obstacles {
+            shapes: vec![Shape::Circle {
+                center: Point2::new(-0.4, 0.0),
+                radius: 0.25,
+            }],
+            bounds: Some(bounds()),
+            gate: Some(gate),
+        };
+        let start = Point2::new(-1.5, -0.3);
+        let plan = Errt::new().plan(
+            &config,
+            start,
+            goal,
+            &obstacles,
+            &sampler,
+            &mut plan_rng(seed, 0),
+        );
+        assert!(plan.reached, "approach {direction_deg}° not reached");
+        // Where the path first crosses into the circle must lie within the opening,
+        // which faces away from the direction of travel.
+        let entry = plan
+            .path
+            .windows(2)
+            .find_map(|pair| crossing(pair[0], pair[1], goal, gate.radius))
+            .expect("the path enters the circle");
+        let from_goal = (entry - goal).normalize();
+        let opening = -nalgebra::Vector2::new(direction.cos(), direction.sin());
+        assert!(
+            from_goal.dot(&opening) >= (half_opening + 1e-6).cos(),
+            "approach {direction_deg}°: enters at {:.1}° off the opening",
+            from_goal.dot(&opening).clamp(-1.0, 1.0).acos().to_degrees()
+        );
+    }
+}
+
+/// Where the segment `a`-`b`, starting outside the circle, first crosses into it.
+fn crossing(
+    a: Point2<f64>,
+    b: Point2<f64>,
+    center: Point2<f64>,
+    radius: f64,
+) -> Option<Point2<f64>> {
+    if (a - center).norm() <= radius {
+        return None;
+    }
+    let steps = 10_000;
+    (0..=steps)
+        .map(|i| a + (b - a) * (i as f64 / steps as f64))
+        .find(|p| (p - center).norm() <= radius)
+}
+
+#[test]
+fn the_heuristic_map_biases_random_targets() {
+    let mut map: ipc_types::HeuristicMap = bytemuck::Zeroable::zeroed();
+    map.valid = 1;
+    // Only the top-right cell has weight.
+    let last = ipc_types::HEURISTIC_MAP_WIDTH * ipc_types::HEURISTIC_MAP_HEIGHT - 1;
+    map.weights[last] = 255;
+    let (min, max) = bounds();
+    let sampler = Sampler::new(min, max, Some(&map));
+    let mut rng = Pcg64Mcg::seed_from_u64(1);
+    for _ in 0..100 {
+        let p = sampler.sample(&mut rng);
+        assert!(
+            p.x > HALF_X - 5.0 / 64.0 * 1.01 && p.y > HALF_Y - 4.0 / 48.0 * 1.01,
+            "{p}"
+        );
+    }
+}
