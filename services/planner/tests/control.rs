@@ -42,11 +42,7 @@ fn drive_to(target: Point2<f64>, heading: f64, obstacle_free: bool) -> (f64, f64
         velocity_m_s: 0.0,
     };
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
-    let (mut world, mut commands, mut debug) = (
-        WorldFrame::zeroed(),
-        CommandFrame::zeroed(),
-        DebugFrame::zeroed(),
-    );
+    let (mut world, mut commands) = (WorldFrame::zeroed(), CommandFrame::zeroed());
     let start = {
         simulation.write_world(&exact, &mut rng, &mut world);
         Point2::new(
