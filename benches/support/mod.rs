@@ -6,15 +6,22 @@ use std::path::PathBuf;
 
 use runtime::stats::LatencySummary;
 
-/// `target/bench/<name>.json`, next to the binaries the benchmark measures.
-pub fn write_json(name: &str, value: &serde_json::Value) -> PathBuf {
+pub mod chart;
+
+/// `target/bench`, next to the binaries the benchmarks measure.
+pub fn bench_dir() -> PathBuf {
     let target = crate::common::bin_dir()
         .parent()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("target"));
     let dir = target.join("bench");
     std::fs::create_dir_all(&dir).expect("create target/bench");
-    let path = dir.join(format!("{name}.json"));
+    dir
+}
+
+/// `target/bench/<name>.json`.
+pub fn write_json(name: &str, value: &serde_json::Value) -> PathBuf {
+    let path = bench_dir().join(format!("{name}.json"));
     let text = serde_json::to_string_pretty(value).expect("serialize results");
     std::fs::write(&path, text).expect("write results");
     println!("results written to {}", path.display());

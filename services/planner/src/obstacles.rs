@@ -118,28 +118,48 @@ impl Obstacles {
         })
     }
 
-    /// The free point nearest `point` found on rings of growing radius around it (`point`
-    /// itself if free), or `None` within `reach`.
-    pub fn nearest_free(&self, point: Point2<f64>, reach: f64) -> Option<Point2<f64>> {
-        if self.point_free(point) {
-            return Some(point);
-        }
-        let step = 0.02;
-        let mut radius = step;
-        while radius <= reach {
-            let around = (std::f64::consts::TAU * radius / step).ceil().max(8.0) as usize;
-            let best = (0..around)
-                .map(|i| {
-                    let angle = std::f64::consts::TAU * i as f64 / around as f64;
-                    point + Vector2::new(angle.cos(), angle.sin()) * radius
-                })
-                .find(|&candidate| self.point_free(candidate));
-            if best.is_some() {
-                return best;
+    /// A free point near `point` (`point` itself if free): pushed out of every shape it
+    /// is in through that shape's nearest edge and back inside the bounds, a few times
+    /// over for overlapping shapes; `None` if that does not free it.
+    pub fn nearest_free(&self, point: Point2<f64>) -> Option<Point2<f64>> {
+        const CLEAR: f64 = 1e-3;
+        let mut at = point;
+        for _ in 0..8 {
+            if self.point_free(at) {
+                return Some(at);
             }
-            radius += step;
+            if let Some((min, max)) = self.bounds {
+                at = Point2::new(at.x.clamp(min.x, max.x), at.y.clamp(min.y, max.y));
+            }
+            for shape in &self.shapes {
+                if !shape.contains(at) {
+                    continue;
+                }
+                at = match *shape {
+                    Shape::Circle { center, radius } => {
+                        let out = (at - center)
+                            .try_normalize(1e-12)
+                            .unwrap_or_else(|| Vector2::new(1.0, 0.0));
+                        center + out * (radius + CLEAR)
+                    }
+                    Shape::Rect { min, max } => {
+                        let exits = [
+                            (at.x - min.x, Point2::new(min.x - CLEAR, at.y)),
+                            (max.x - at.x, Point2::new(max.x + CLEAR, at.y)),
+                            (at.y - min.y, Point2::new(at.x, min.y - CLEAR)),
+                            (max.y - at.y, Point2::new(at.x, max.y + CLEAR)),
+                        ];
+                        // The nearest edge that leads back into the bounds.
+                        exits
+                            .iter()
+                            .filter(|(_, exit)| self.point_free_bounds(*exit))
+                            .min_by(|a, b| a.0.total_cmp(&b.0))
+                            .map_or(at, |&(_, exit)| exit)
+                    }
+                };
+            }
         }
-        None
+        self.point_free(at).then_some(at)
     }
 }
 
@@ -234,9 +254,39 @@ mod tests {
         assert!(obstacles.segment_free(p(-2.0, 1.5), p(2.0, 1.5)));
         assert!(!obstacles.segment_free(p(0.0, 2.0), p(0.0, 3.5)));
         assert_eq!(
-            obstacles.nearest_free(p(0.9, 0.0), 0.5).map(|q| q.x >= 1.0),
+            obstacles.nearest_free(p(0.9, 0.0)).map(|q| q.x > 1.0),
             Some(true)
         );
+        // Deep inside: out through the nearest edge that stays inside the bounds.
+        let corner = Obstacles {
+            shapes: vec![Shape::Rect {
+                min: p(-4.0, -1.0),
+                max: p(-1.0, 1.0),
+            }],
+            bounds: Some((p(-3.0, -3.0), p(3.0, 3.0))),
+            gate: None,
+        };
+        let out = corner.nearest_free(p(-2.9, 0.1)).expect("a way out");
+        assert!(
+            corner.point_free(out) && (out.y - 1.0).abs() < 0.01,
+            "{out}"
+        );
+        // Between two overlapping circles.
+        let pair = Obstacles {
+            shapes: vec![
+                Shape::Circle {
+                    center: p(0.0, 0.0),
+                    radius: 0.3,
+                },
+                Shape::Circle {
+                    center: p(0.4, 0.0),
+                    radius: 0.3,
+                },
+            ],
+            ..Obstacles::default()
+        };
+        let out = pair.nearest_free(p(0.2, 0.01)).expect("a way out");
+        assert!(pair.point_free(out), "{out}");
     }
 
     #[test]

@@ -34,6 +34,10 @@ pub struct PlannerConfig {
     pub approach_opening_deg: f64,
     /// The robot whose search tree goes to the debug frame, if any.
     pub debug_tree_robot: Option<u32>,
+    /// Keeps following the last frame's path while it stays free and leads to the same
+    /// goal, instead of growing a new tree (beyond the paper: most frames then cost a
+    /// few segment checks).
+    pub reuse_path: bool,
 }
 
 impl Default for PlannerConfig {
@@ -46,6 +50,7 @@ impl Default for PlannerConfig {
             approach_radius_m: 0.045,
             approach_opening_deg: 20.0,
             debug_tree_robot: None,
+            reuse_path: true,
         }
     }
 }
@@ -65,6 +70,36 @@ pub struct RobotPlanStats {
 struct RobotPlanner {
     errt: Errt,
     controller: MotionController,
+    /// The last path that reached its goal.
+    last: Option<Vec<Point2<f64>>>,
+}
+
+impl RobotPlanner {
+    /// The last path again, from `start` to `goal`, if it still leads there freely:
+    /// from the robot straight to the farthest of its waypoints in sight, then on.
+    fn reuse(&self, start: Point2<f64>, goal: Point2<f64>, obstacles: &Obstacles) -> Option<Plan> {
+        let last = self.last.as_ref()?;
+        if (*last.last()? - goal).norm() > 0.01 {
+            return None;
+        }
+        let from = (1..last.len())
+            .rev()
+            .find(|&k| obstacles.segment_free(start, last[k]))?;
+        if !last[from..]
+            .windows(2)
+            .all(|w| obstacles.segment_free(w[0], w[1]))
+        {
+            return None;
+        }
+        let mut path = vec![start];
+        path.extend_from_slice(&last[from..]);
+        Some(Plan {
+            path,
+            reached: true,
+            tree_nodes: 0,
+            iterations: 0,
+        })
+    }
 }
 
 /// Plans for every robot of our team.
@@ -95,6 +130,7 @@ impl TeamPlanner {
             .map(|_| RobotPlanner {
                 errt: Errt::new(),
                 controller: MotionController::new(config.control.clone(), model.clone()),
+                last: None,
             })
             .collect();
         Self {
@@ -198,28 +234,39 @@ impl TeamPlanner {
             if task.active == 0 || state.valid == 0 {
                 commands.robots[id] = RobotCommand::default();
                 self.robots[id].controller.reset();
+                self.robots[id].last = None;
                 continue;
             }
             let started = Instant::now();
             let obstacles = self.obstacles(world, id, task);
             let robot = pose(state);
-            let reach = 1.0;
             let start = obstacles
-                .nearest_free(robot.position, reach)
+                .nearest_free(robot.position)
                 .unwrap_or(robot.position);
             let goal = obstacles
-                .nearest_free(point(task.target_position), reach)
+                .nearest_free(point(task.target_position))
                 .unwrap_or(start);
-            let mut rng = plan_rng(frame_id, id as u32);
             let planner = &mut self.robots[id];
-            let mut plan = planner.errt.plan(
-                &self.config.errt,
-                start,
-                goal,
-                &obstacles,
-                &sampler,
-                &mut rng,
-            );
+            let reused = self
+                .config
+                .reuse_path
+                .then(|| planner.reuse(start, goal, &obstacles))
+                .flatten();
+            let mut plan = match reused {
+                Some(plan) => plan,
+                None => {
+                    let mut rng = plan_rng(frame_id, id as u32);
+                    planner.errt.plan(
+                        &self.config.errt,
+                        start,
+                        goal,
+                        &obstacles,
+                        &sampler,
+                        &mut rng,
+                    )
+                }
+            };
+            planner.last = plan.reached.then(|| plan.path.clone());
             if start != robot.position {
                 // Escaping an obstacle the robot ended up in: go to the free point first.
                 plan.path.insert(0, robot.position);
