@@ -1,6 +1,34 @@
-//! Tracker: detections to the filtered world in our frame, predicted forward by the
-//! system latency (Kalman filters per robot and for the ball; the league's vision and
-//! referee packets as alternative inputs).
+//! The tracker: detections to the world the strategy plays on.
 //!
-//! Not implemented yet: the stage forwards each detection frame's header in an empty
-//! `WorldFrame` stamped with our colour.
+//! Vision reports, per camera and image, where it saw the ball and each robot, with
+//! noise, misses and false positives, in the field-fixed frame with teams by colour.
+//! The strategy needs one believable state per object, with velocities, in our frame
+//! (x toward the opponent goal, our robots in `ours`), and as it will be when its
+//! commands act, not when the camera saw it. So:
+//!
+//! - [`RobotFilter`] and [`BallFilter`] are Kalman filters (constant velocity for
+//!   robots with a wrapped heading; the league's two-phase deceleration and kick
+//!   detection for the ball), always in the field-fixed frame;
+//! - [`Tracker`] gates outliers, merges cameras, confirms and drops tracks, picks the
+//!   ball among candidates, and writes the [`ipc_types::WorldFrame`] in our frame,
+//!   predicted by the configured latency;
+//! - [`league`] turns the league's vision and referee datagrams into the same inputs,
+//!   rejecting anything malformed or nonsensical.
+//!
+//! Everything here is pure: the stage binary owns sockets and shared memory.
+
+#![forbid(unsafe_code)]
+
+mod ball_filter;
+mod config;
+mod detections;
+mod kalman;
+pub mod league;
+mod robot_filter;
+mod tracker;
+
+pub use ball_filter::{BallEstimate, BallFilter, BallMatch, BallPhase, BallSettings, TwoPhase};
+pub use config::{ConfigError, TrackerConfig};
+pub use detections::{BallDetection, Detections, RobotDetection};
+pub use robot_filter::{Outcome, RobotEstimate, RobotFilter, RobotSettings};
+pub use tracker::{DEFAULT_BALL_MODEL, Tracker, TrackerStats};

@@ -1,0 +1,701 @@
+//! The league's packets as pure conversions: ssl-vision's `SSL_WrapperPacket` to
+//! detections (and geometry) in metres on our clock, the game controller's `Referee`
+//! to a [`RefereeFrame`]. The stage owns the sockets; this only judges bytes.
+//!
+//! Datagrams come from the network, so every value used is checked and a packet with
+//! anything nonsensical is rejected whole, with an error naming the value: a tracker
+//! fed half-believable data is worse than one that skips a frame. Values the stack does
+//! not use (field lines, team names, game events) are not checked. Required proto2
+//! fields missing on the wire decode as zero (prost does not check them); the checks
+//! below reject the zeros that make no sense (an empty field, no packet timestamp).
+
+use std::ops::RangeInclusive;
+
+use field::Field;
+use ipc_types::{
+    BallModel, CameraCalibration, FieldSize, GeometryFrame, MAX_BALLS, MAX_CAMERAS, MAX_ROBOTS,
+    NO_COMMAND, RefereeCommand, RefereeFrame, RefereeSource, RefereeStage, TeamInfo, flag,
+};
+use nalgebra::Point2;
+use ssl_proto::Message;
+use ssl_proto::referee::{Referee, TeamInfo as WireTeamInfo};
+use ssl_proto::vision::{
+    SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslGeometryData, SslWrapperPacket,
+};
+
+use crate::{BallDetection, Detections, RobotDetection};
+
+/// The largest payload a UDP datagram over IPv4 can carry, bytes.
+pub const MAX_DATAGRAM_BYTES: usize = 65_507;
+/// `t_sent` may precede `t_capture` by this much (clocks read in a different order), s.
+pub const MAX_SEND_BEFORE_CAPTURE_S: f64 = 1e-3;
+/// Vision taking longer than this from capture to sending is not believed, s.
+pub const MAX_VISION_DELAY_S: f64 = 1.0;
+/// Positions farther than this outside the boundary walls are absurd, m.
+pub const COORDINATE_MARGIN_M: f64 = 1.0;
+/// Heights (ball or robot) outside this range are absurd, m.
+const HEIGHT_RANGE_M: RangeInclusive<f64> = -1.0..=10.0;
+/// Field dimensions at or beyond this are absurd, m.
+const MAX_LENGTH_M: f64 = 100.0;
+
+/// Why a datagram was rejected; names what was wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PacketError {
+    /// Larger than any UDP datagram.
+    #[error("datagram of {bytes} bytes exceeds the {MAX_DATAGRAM_BYTES} a UDP datagram can carry")]
+    Oversized {
+        /// Its length.
+        bytes: usize,
+    },
+    /// Not the message at all (truncated, wrong wire types, bad lengths).
+    #[error("malformed {message}: {source}")]
+    Malformed {
+        /// The message expected.
+        message: &'static str,
+        /// What prost said.
+        source: ssl_proto::DecodeError,
+    },
+    /// A value that must be there is not.
+    #[error("{field} is missing")]
+    Missing {
+        /// Which.
+        field: &'static str,
+    },
+    /// NaN or infinite.
+    #[error("{field} is not a finite number")]
+    NotFinite {
+        /// Which value, e.g. `detection.balls[0].x`.
+        field: String,
+    },
+    /// A number outside what makes sense.
+    #[error("{field} = {value} {expected}")]
+    OutOfRange {
+        /// Which value.
+        field: String,
+        /// The value, in the wire's units.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// More objects than can exist.
+    #[error("{count} {what} is more than the {max} there can be")]
+    TooMany {
+        /// What was counted.
+        what: &'static str,
+        /// How many came.
+        count: usize,
+        /// How many there can be.
+        max: usize,
+    },
+    /// An enum value this version does not know.
+    #[error("{field} = {value} is not a known value")]
+    Unknown {
+        /// Which.
+        field: &'static str,
+        /// The number on the wire.
+        value: i32,
+    },
+}
+
+/// A vision datagram's content.
+#[derive(Clone, Debug)]
+pub struct VisionPacket {
+    /// One camera's detections, in metres, capture time on our clock.
+    pub detections: Option<Detections>,
+    /// Geometry, in metres, ready to publish (header zero). A ball model the packet did
+    /// not carry is all zero, which `Tracker::set_geometry` declines.
+    pub geometry: Option<GeometryFrame>,
+}
+
+/// Accepted and rejected packets so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PacketCounts {
+    /// Packets decoded.
+    pub accepted: u64,
+    /// Packets rejected.
+    pub rejected: u64,
+}
+
+impl PacketCounts {
+    fn count<T>(&mut self, result: &Result<T, PacketError>) {
+        match result {
+            Ok(_) => self.accepted += 1,
+            Err(_) => self.rejected += 1,
+        }
+    }
+}
+
+/// Decodes vision datagrams and counts them. Its limits follow the field: the one it
+/// was made with, then the latest geometry it accepted (the number of robots a team
+/// fields, which geometry does not carry, stays from the first).
+#[derive(Clone, Debug)]
+pub struct VisionDecoder {
+    field: Field,
+    counts: PacketCounts,
+}
+
+impl VisionDecoder {
+    /// A decoder for `field`.
+    pub fn new(field: &Field) -> Self {
+        Self {
+            field: field.clone(),
+            counts: PacketCounts::default(),
+        }
+    }
+
+    /// One datagram received at `receive_time_ns` (`CLOCK_MONOTONIC`).
+    pub fn decode(
+        &mut self,
+        bytes: &[u8],
+        receive_time_ns: u64,
+    ) -> Result<VisionPacket, PacketError> {
+        let result = vision_packet(bytes, receive_time_ns, &self.field);
+        self.counts.count(&result);
+        if let Ok(VisionPacket {
+            geometry: Some(geometry),
+            ..
+        }) = &result
+        {
+            self.field = Field::new(geometry.field);
+        }
+        result
+    }
+
+    /// Packets so far.
+    pub fn counts(&self) -> PacketCounts {
+        self.counts
+    }
+
+    /// The field whose limits apply.
+    pub fn field(&self) -> &Field {
+        &self.field
+    }
+}
+
+/// Decodes referee datagrams and counts them.
+#[derive(Clone, Debug)]
+pub struct RefereeDecoder {
+    field: Field,
+    counts: PacketCounts,
+}
+
+impl RefereeDecoder {
+    /// A decoder for `field` (bounds the designated position; gives the robots a team
+    /// may field when the referee does not say).
+    pub fn new(field: &Field) -> Self {
+        Self {
+            field: field.clone(),
+            counts: PacketCounts::default(),
+        }
+    }
+
+    /// One datagram, as a frame ready to publish (header zero).
+    pub fn decode(&mut self, bytes: &[u8]) -> Result<RefereeFrame, PacketError> {
+        let result = referee_packet(bytes, &self.field);
+        self.counts.count(&result);
+        result
+    }
+
+    /// Packets so far.
+    pub fn counts(&self) -> PacketCounts {
+        self.counts
+    }
+
+    /// Uses another field's limits from now on.
+    pub fn set_field(&mut self, field: &Field) {
+        self.field = field.clone();
+    }
+}
+
+/// An `SSL_WrapperPacket` received at `receive_time_ns`: its detections with the capture
+/// time moved to our clock (`receive - (t_sent - t_capture)`), and its geometry.
+/// Positions must lie within [`COORDINATE_MARGIN_M`] of `field`'s walls.
+pub fn vision_packet(
+    bytes: &[u8],
+    receive_time_ns: u64,
+    field: &Field,
+) -> Result<VisionPacket, PacketError> {
+    check_size(bytes)?;
+    let packet = SslWrapperPacket::decode(bytes).map_err(|source| PacketError::Malformed {
+        message: "SSL_WrapperPacket",
+        source,
+    })?;
+    if packet.detection.is_none() && packet.geometry.is_none() {
+        return Err(PacketError::Missing {
+            field: "SSL_WrapperPacket.detection or .geometry",
+        });
+    }
+    Ok(VisionPacket {
+        detections: packet
+            .detection
+            .as_ref()
+            .map(|frame| detections(frame, receive_time_ns, field))
+            .transpose()?,
+        geometry: packet
+            .geometry
+            .as_ref()
+            .map(|geometry| geometry_frame(geometry, &field.size))
+            .transpose()?,
+    })
+}
+
+/// A `Referee` message as a frame (header zero, source network).
+pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, PacketError> {
+    check_size(bytes)?;
+    let referee = Referee::decode(bytes).map_err(|source| PacketError::Malformed {
+        message: "Referee",
+        source,
+    })?;
+    if referee.packet_timestamp == 0 {
+        return Err(PacketError::Missing {
+            field: "packet_timestamp",
+        });
+    }
+    let stage = known("stage", referee.stage, RefereeStage::from_repr)?;
+    let command = known("command", referee.command, RefereeCommand::from_repr)?;
+    let next_command = match referee.next_command {
+        Some(next) => known("next_command", next, RefereeCommand::from_repr)? as u32,
+        None => NO_COMMAND,
+    };
+    let designated = referee
+        .designated_position
+        .map(|point| position(point.x, point.y, field, || "designated_position".to_owned()))
+        .transpose()?;
+    let mut frame: RefereeFrame = bytemuck::Zeroable::zeroed();
+    frame.packet_timestamp_us = referee.packet_timestamp;
+    frame.command_timestamp_us = referee.command_timestamp;
+    frame.stage_time_left_us = referee.stage_time_left.unwrap_or(0);
+    frame.action_time_remaining_us = referee.current_action_time_remaining.unwrap_or(0);
+    frame.stage = stage as u32;
+    frame.command = command as u32;
+    frame.command_counter = referee.command_counter;
+    frame.next_command = next_command;
+    if let Some(point) = designated {
+        frame.designated_position = [point.x as f32, point.y as f32];
+        frame.has_designated_position = 1;
+    }
+    frame.blue_team_on_positive_half = flag(referee.blue_team_on_positive_half.unwrap_or(false));
+    frame.source = RefereeSource::Network as u32;
+    frame.yellow = team_info(&referee.yellow, "yellow", field)?;
+    frame.blue = team_info(&referee.blue, "blue", field)?;
+    Ok(frame)
+}
+
+fn check_size(bytes: &[u8]) -> Result<(), PacketError> {
+    if bytes.len() > MAX_DATAGRAM_BYTES {
+        return Err(PacketError::Oversized { bytes: bytes.len() });
+    }
+    Ok(())
+}
+
+fn known<T>(field: &'static str, value: i32, from: fn(u32) -> Option<T>) -> Result<T, PacketError> {
+    u32::try_from(value)
+        .ok()
+        .and_then(from)
+        .ok_or(PacketError::Unknown { field, value })
+}
+
+fn team_info(
+    team: &WireTeamInfo,
+    name: &'static str,
+    field: &Field,
+) -> Result<TeamInfo, PacketError> {
+    if team.goalkeeper as usize >= MAX_ROBOTS {
+        return Err(PacketError::OutOfRange {
+            field: format!("{name}.goalkeeper"),
+            value: f64::from(team.goalkeeper),
+            expected: "is not a robot id (0..=15)",
+        });
+    }
+    let max_allowed_bots = team.max_allowed_bots.unwrap_or(field.size.robots_per_team);
+    if max_allowed_bots as usize > MAX_ROBOTS {
+        return Err(PacketError::OutOfRange {
+            field: format!("{name}.max_allowed_bots"),
+            value: f64::from(max_allowed_bots),
+            expected: "is more than the 16 robots a team can have",
+        });
+    }
+    Ok(TeamInfo {
+        score: team.score,
+        red_cards: team.red_cards,
+        yellow_cards: team.yellow_cards,
+        timeouts: team.timeouts,
+        timeout_time_us: team.timeout_time,
+        goalkeeper: team.goalkeeper,
+        foul_counter: team.foul_counter.unwrap_or(0),
+        ball_placement_failures: team.ball_placement_failures.unwrap_or(0),
+        // Game controllers before the field existed let every team place the ball.
+        can_place_ball: flag(team.can_place_ball.unwrap_or(true)),
+        max_allowed_bots,
+    })
+}
+
+/// A value checked to be finite and in `range`; `field` names it if not.
+fn checked(
+    value: f64,
+    range: RangeInclusive<f64>,
+    expected: &'static str,
+    field: impl FnOnce() -> String,
+) -> Result<f64, PacketError> {
+    if !value.is_finite() {
+        Err(PacketError::NotFinite { field: field() })
+    } else if !range.contains(&value) {
+        Err(PacketError::OutOfRange {
+            field: field(),
+            value,
+            expected,
+        })
+    } else {
+        Ok(value)
+    }
+}
+
+/// A position in millimetres on the wire, in metres, within reach of the field.
+fn position(
+    x_mm: f32,
+    y_mm: f32,
+    field: &Field,
+    name: impl Fn() -> String,
+) -> Result<Point2<f64>, PacketError> {
+    let (half_x, half_y) = field.wall_extent();
+    let reach =
+        |half: f64| -(half + COORDINATE_MARGIN_M) * 1e3..=(half + COORDINATE_MARGIN_M) * 1e3;
+    let beyond = "mm lies far outside the field";
+    let x = checked(f64::from(x_mm), reach(half_x), beyond, || {
+        format!("{}.x", name())
+    })?;
+    let y = checked(f64::from(y_mm), reach(half_y), beyond, || {
+        format!("{}.y", name())
+    })?;
+    Ok(Point2::new(x / 1e3, y / 1e3))
+}
+
+fn finite(value: f32, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
+    checked(f64::from(value), f64::MIN..=f64::MAX, "", name)
+}
+
+fn confidence(value: f32, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
+    checked(
+        f64::from(value),
+        0.0..=1.0,
+        "is not a confidence in 0..=1",
+        name,
+    )
+}
+
+fn height_mm(value: Option<f32>, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
+    let range = HEIGHT_RANGE_M.start() * 1e3..=HEIGHT_RANGE_M.end() * 1e3;
+    value.map_or(Ok(0.0), |mm| {
+        checked(f64::from(mm), range, "mm is not a plausible height", name).map(|mm| mm / 1e3)
+    })
+}
+
+fn count(what: &'static str, count: usize, max: usize) -> Result<(), PacketError> {
+    if count > max {
+        return Err(PacketError::TooMany { what, count, max });
+    }
+    Ok(())
+}
+
+fn detections(
+    frame: &SslDetectionFrame,
+    receive_time_ns: u64,
+    field: &Field,
+) -> Result<Detections, PacketError> {
+    let times = 0.0..=f64::MAX;
+    let t_capture = checked(
+        frame.t_capture,
+        times.clone(),
+        "is a time before 1970",
+        || "detection.t_capture".to_owned(),
+    )?;
+    let t_sent = checked(frame.t_sent, times.clone(), "is a time before 1970", || {
+        "detection.t_sent".to_owned()
+    })?;
+    if let Some(camera) = frame.t_capture_camera {
+        checked(camera, times, "is a time before 1970", || {
+            "detection.t_capture_camera".to_owned()
+        })?;
+    }
+    let delay_s = checked(
+        t_sent - t_capture,
+        -MAX_SEND_BEFORE_CAPTURE_S..=MAX_VISION_DELAY_S,
+        "s from capture to sending is not believable",
+        || "detection.t_sent - detection.t_capture".to_owned(),
+    )?
+    .max(0.0);
+    let delay_ns = (delay_s * 1e9).round() as u64;
+    let capture_time_ns =
+        receive_time_ns
+            .checked_sub(delay_ns)
+            .ok_or_else(|| PacketError::OutOfRange {
+                field: "receive_time_ns".to_owned(),
+                value: receive_time_ns as f64,
+                expected: "is earlier than vision's processing delay",
+            })?;
+    if frame.camera_id as usize >= MAX_CAMERAS {
+        return Err(PacketError::OutOfRange {
+            field: "detection.camera_id".to_owned(),
+            value: f64::from(frame.camera_id),
+            expected: "is not a camera id (0..=7)",
+        });
+    }
+    count("balls", frame.balls.len(), MAX_BALLS)?;
+    count("yellow robots", frame.robots_yellow.len(), MAX_ROBOTS)?;
+    count("blue robots", frame.robots_blue.len(), MAX_ROBOTS)?;
+    let balls = frame
+        .balls
+        .iter()
+        .enumerate()
+        .map(|(i, ball)| self::ball(ball, field, &|| format!("detection.balls[{i}]")))
+        .collect::<Result<_, _>>()?;
+    let robots = |list: &[SslDetectionRobot], colour: &str| -> Result<Vec<_>, PacketError> {
+        let mut robots = Vec::with_capacity(list.len());
+        for (i, robot) in list.iter().enumerate() {
+            if let Some(robot) =
+                self::robot(robot, field, &|| format!("detection.robots_{colour}[{i}]"))?
+            {
+                robots.push(robot);
+            }
+        }
+        Ok(robots)
+    };
+    Ok(Detections {
+        camera_id: frame.camera_id,
+        capture_time_ns,
+        balls,
+        yellow: robots(&frame.robots_yellow, "yellow")?,
+        blue: robots(&frame.robots_blue, "blue")?,
+    })
+}
+
+fn ball(
+    ball: &SslDetectionBall,
+    field: &Field,
+    name: &dyn Fn() -> String,
+) -> Result<BallDetection, PacketError> {
+    let confidence = confidence(ball.confidence, || format!("{}.confidence", name()))?;
+    let position = position(ball.x, ball.y, field, name)?;
+    let height = height_mm(ball.z, || format!("{}.z", name()))?;
+    finite(ball.pixel_x, || format!("{}.pixel_x", name()))?;
+    finite(ball.pixel_y, || format!("{}.pixel_y", name()))?;
+    Ok(BallDetection {
+        position,
+        height,
+        confidence,
+    })
+}
+
+/// A robot detection; `None` for one without an id (vision saw a robot but not its
+/// pattern), which is legal but cannot be tracked.
+fn robot(
+    robot: &SslDetectionRobot,
+    field: &Field,
+    name: &dyn Fn() -> String,
+) -> Result<Option<RobotDetection>, PacketError> {
+    let confidence = confidence(robot.confidence, || format!("{}.confidence", name()))?;
+    let position = position(robot.x, robot.y, field, name)?;
+    let turn = std::f64::consts::TAU;
+    let heading = robot
+        .orientation
+        .map(|heading| {
+            checked(
+                f64::from(heading),
+                -turn..=turn,
+                "rad is not an angle within a turn",
+                || format!("{}.orientation", name()),
+            )
+        })
+        .transpose()?;
+    height_mm(robot.height, || format!("{}.height", name()))?;
+    finite(robot.pixel_x, || format!("{}.pixel_x", name()))?;
+    finite(robot.pixel_y, || format!("{}.pixel_y", name()))?;
+    let Some(id) = robot.robot_id else {
+        return Ok(None);
+    };
+    if id as usize >= MAX_ROBOTS {
+        return Err(PacketError::OutOfRange {
+            field: format!("{}.robot_id", name()),
+            value: f64::from(id),
+            expected: "is not a robot id (0..=15)",
+        });
+    }
+    Ok(Some(RobotDetection {
+        id,
+        position,
+        heading: heading.map(field::wrap_angle),
+        confidence,
+    }))
+}
+
+/// Geometry in metres; dimensions the packet leaves out come from `fallback`.
+fn geometry_frame(
+    geometry: &SslGeometryData,
+    fallback: &FieldSize,
+) -> Result<GeometryFrame, PacketError> {
+    let wire = &geometry.field;
+    let length = |value: i32, name: &'static str, min_mm: f64| {
+        checked(
+            f64::from(value),
+            min_mm..=MAX_LENGTH_M * 1e3,
+            "mm is not a plausible field dimension",
+            || format!("geometry.field.{name}"),
+        )
+        .map(|mm| (mm / 1e3) as f32)
+    };
+    let optional = |value: Option<i32>, name: &'static str, fallback: f32| {
+        value.map_or(Ok(fallback), |value| length(value, name, 0.0))
+    };
+    let radius = |value: Option<f32>, name: &'static str, fallback: f32| {
+        value.map_or(Ok(fallback), |mm| {
+            checked(
+                f64::from(mm),
+                0.0..=1e3,
+                "mm is not a plausible radius",
+                || format!("geometry.field.{name}"),
+            )
+            .map(|mm| (mm / 1e3) as f32)
+        })
+    };
+    let size = FieldSize {
+        field_length: length(wire.field_length, "field_length", 1.0)?,
+        field_width: length(wire.field_width, "field_width", 1.0)?,
+        goal_width: length(wire.goal_width, "goal_width", 1.0)?,
+        goal_depth: length(wire.goal_depth, "goal_depth", 0.0)?,
+        goal_height: optional(wire.goal_height, "goal_height", fallback.goal_height)?,
+        boundary_width: length(wire.boundary_width, "boundary_width", 0.0)?,
+        defense_area_depth: optional(
+            wire.penalty_area_depth,
+            "penalty_area_depth",
+            fallback.defense_area_depth,
+        )?,
+        defense_area_width: optional(
+            wire.penalty_area_width,
+            "penalty_area_width",
+            fallback.defense_area_width,
+        )?,
+        center_circle_radius: optional(
+            wire.center_circle_radius,
+            "center_circle_radius",
+            fallback.center_circle_radius,
+        )?,
+        line_thickness: optional(
+            wire.line_thickness,
+            "line_thickness",
+            fallback.line_thickness,
+        )?,
+        goal_center_to_penalty_mark: optional(
+            wire.goal_center_to_penalty_mark,
+            "goal_center_to_penalty_mark",
+            fallback.goal_center_to_penalty_mark,
+        )?,
+        ball_radius: radius(wire.ball_radius, "ball_radius", fallback.ball_radius)?,
+        max_robot_radius: radius(
+            wire.max_robot_radius,
+            "max_robot_radius",
+            fallback.max_robot_radius,
+        )?,
+        robots_per_team: fallback.robots_per_team,
+    };
+    count("camera calibrations", geometry.calib.len(), MAX_CAMERAS)?;
+    let mut frame: GeometryFrame = bytemuck::Zeroable::zeroed();
+    frame.field = size;
+    frame.ball_model = ball_model(geometry)?;
+    frame.camera_count = geometry.calib.len() as u32;
+    for (i, (calibration, slot)) in geometry.calib.iter().zip(&mut frame.cameras).enumerate() {
+        *slot = camera(calibration, i)?;
+    }
+    Ok(frame)
+}
+
+fn ball_model(geometry: &SslGeometryData) -> Result<BallModel, PacketError> {
+    let mut model = BallModel::default();
+    let Some(models) = &geometry.models else {
+        return Ok(model);
+    };
+    let deceleration = |value: f64, name: &'static str| {
+        checked(
+            value,
+            -100e3..=-1e-3,
+            "mm/s² is not a deceleration (negative, at most 100 m/s²)",
+            || format!("geometry.models.straight_two_phase.{name}"),
+        )
+        .map(|mm| (mm / 1e3) as f32)
+    };
+    let fraction = |value: f64, name: &'static str| {
+        checked(value, 0.0..=1.0, "is not a fraction in 0..=1", || {
+            format!("geometry.models.{name}")
+        })
+        .map(|value| value as f32)
+    };
+    if let Some(straight) = &models.straight_two_phase {
+        model.acc_slide = deceleration(straight.acc_slide, "acc_slide")?;
+        model.acc_roll = deceleration(straight.acc_roll, "acc_roll")?;
+        model.k_switch = fraction(straight.k_switch, "straight_two_phase.k_switch")?;
+    }
+    if let Some(chip) = &models.chip_fixed_loss {
+        model.chip_damping_xy_first_hop = fraction(
+            chip.damping_xy_first_hop,
+            "chip_fixed_loss.damping_xy_first_hop",
+        )?;
+        model.chip_damping_xy_other_hops = fraction(
+            chip.damping_xy_other_hops,
+            "chip_fixed_loss.damping_xy_other_hops",
+        )?;
+        model.chip_damping_z = fraction(chip.damping_z, "chip_fixed_loss.damping_z")?;
+    }
+    Ok(model)
+}
+
+fn camera(
+    calibration: &ssl_proto::vision::SslGeometryCameraCalibration,
+    index: usize,
+) -> Result<CameraCalibration, PacketError> {
+    let name = |key: &str| format!("geometry.calib[{index}].{key}");
+    if calibration.camera_id as usize >= MAX_CAMERAS {
+        return Err(PacketError::OutOfRange {
+            field: name("camera_id"),
+            value: f64::from(calibration.camera_id),
+            expected: "is not a camera id (0..=7)",
+        });
+    }
+    let value = |value: f32, key: &str| finite(value, || name(key)).map(|v| v as f32);
+    let metres = |mm: f32, key: &str| value(mm, key).map(|mm| mm / 1e3);
+    let optional_metres = |mm: Option<f32>, key: &str| mm.map_or(Ok(0.0), |mm| metres(mm, key));
+    Ok(CameraCalibration {
+        camera_id: calibration.camera_id,
+        focal_length_px: value(calibration.focal_length, "focal_length")?,
+        principal_point_px: [
+            value(calibration.principal_point_x, "principal_point_x")?,
+            value(calibration.principal_point_y, "principal_point_y")?,
+        ],
+        distortion: value(calibration.distortion, "distortion")?,
+        rotation: [
+            value(calibration.q0, "q0")?,
+            value(calibration.q1, "q1")?,
+            value(calibration.q2, "q2")?,
+            value(calibration.q3, "q3")?,
+        ],
+        translation: [
+            metres(calibration.tx, "tx")?,
+            metres(calibration.ty, "ty")?,
+            metres(calibration.tz, "tz")?,
+        ],
+        position: [
+            optional_metres(
+                calibration.derived_camera_world_tx,
+                "derived_camera_world_tx",
+            )?,
+            optional_metres(
+                calibration.derived_camera_world_ty,
+                "derived_camera_world_ty",
+            )?,
+            optional_metres(
+                calibration.derived_camera_world_tz,
+                "derived_camera_world_tz",
+            )?,
+        ],
+        image_width: calibration.pixel_image_width.unwrap_or(0),
+        image_height: calibration.pixel_image_height.unwrap_or(0),
+    })
+}

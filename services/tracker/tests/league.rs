@@ -1,0 +1,521 @@
+//! League packets: hand-assembled golden bytes decode to the expected values in metres,
+//! and bad packets (malformed, truncated, oversized, nonsensical) are rejected, named
+//! and counted, never a panic.
+
+use field::{Division, Field};
+use ipc_types::{NO_COMMAND, RefereeCommand, RefereeSource, RefereeStage};
+use nalgebra::Point2;
+use proptest::prelude::*;
+use tracker::league::{
+    MAX_DATAGRAM_BYTES, PacketCounts, PacketError, RefereeDecoder, VisionDecoder, referee_packet,
+    vision_packet,
+};
+use tracker::{DEFAULT_BALL_MODEL, Tracker, TrackerConfig};
+
+mod common;
+use common::{
+    GEOMETRY, RECEIVE_NS, REFEREE, VISION, VISION_BALL_X, VISION_BLUE_ORIENTATION,
+    VISION_YELLOW_ID, boundaries, join,
+};
+
+fn field() -> Field {
+    Field::new(Division::B.field())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() < 1e-9
+}
+
+fn with(bytes: &[u8], at: usize, value: &[u8]) -> Vec<u8> {
+    let mut bytes = bytes.to_vec();
+    bytes[at..at + value.len()].copy_from_slice(value);
+    bytes
+}
+
+#[test]
+fn golden_vision_packet_decodes_to_metres_on_our_clock() {
+    let bytes = join(VISION);
+    assert_eq!(bytes.len(), 132, "hand-counted length");
+    let packet = vision_packet(&bytes, RECEIVE_NS, &field()).expect("valid packet");
+    assert!(packet.geometry.is_none());
+    let detections = packet.detections.expect("detections");
+    assert_eq!(detections.camera_id, 1);
+    // receive - (t_sent - t_capture) = 10 s - 15.625 ms.
+    assert_eq!(detections.capture_time_ns, RECEIVE_NS - 15_625_000);
+
+    assert_eq!(detections.balls.len(), 1);
+    let ball = detections.balls[0];
+    assert!(close(ball.position.x, 1.2345) && close(ball.position.y, -0.6));
+    assert!(close(ball.height, 0.0215));
+    assert_eq!(ball.confidence, 0.875);
+
+    assert_eq!(detections.yellow.len(), 1);
+    let yellow = detections.yellow[0];
+    assert_eq!(yellow.id, 5);
+    assert!(close(yellow.position.x, -2.0) && close(yellow.position.y, 0.7505));
+    assert_eq!(yellow.heading, Some(-1.25));
+    assert_eq!(yellow.confidence, 1.0);
+
+    assert_eq!(detections.blue.len(), 1);
+    let blue = detections.blue[0];
+    assert_eq!(blue.id, 11);
+    assert_eq!(blue.position, Point2::new(3.0, -1.5));
+    assert!(close(blue.heading.expect("orientation"), 3.0));
+    assert_eq!(blue.confidence, 0.5);
+}
+
+#[test]
+fn golden_geometry_packet_decodes_to_metres_and_feeds_the_tracker() {
+    let bytes = join(GEOMETRY);
+    assert_eq!(bytes.len(), 137, "hand-counted length");
+    let mut decoder = VisionDecoder::new(&field());
+    let packet = decoder.decode(&bytes, RECEIVE_NS).expect("valid packet");
+    assert!(packet.detections.is_none());
+    let geometry = packet.geometry.expect("geometry");
+    let size = geometry.field;
+    assert_eq!(
+        (size.field_length, size.field_width, size.goal_width),
+        (9.0, 6.0, 1.0)
+    );
+    assert_eq!((size.goal_depth, size.boundary_width), (0.18, 0.3));
+    assert_eq!(
+        (size.defense_area_depth, size.defense_area_width),
+        (1.0, 2.0)
+    );
+    assert_eq!((size.goal_height, size.ball_radius), (0.155, 0.0215));
+    // Not in the packet: from the configured field.
+    assert_eq!(size.center_circle_radius, 0.5);
+    assert_eq!(size.robots_per_team, 6);
+
+    let model = geometry.ball_model;
+    assert_eq!(
+        (model.acc_slide, model.acc_roll, model.k_switch),
+        (-3.0, -0.26, 0.625)
+    );
+
+    assert_eq!(geometry.camera_count, 1);
+    let camera = geometry.cameras[0];
+    assert_eq!(camera.camera_id, 0);
+    assert_eq!(camera.focal_length_px, 800.0);
+    assert_eq!(camera.principal_point_px, [640.0, 512.0]);
+    assert_eq!(camera.rotation, [1.0, 0.0, 0.0, 0.0]);
+    assert_eq!(camera.translation, [0.0, 0.0, 4.0]);
+    assert_eq!(camera.position, [0.0, 0.0, 4.0]);
+    assert_eq!((camera.image_width, camera.image_height), (1280, 1024));
+
+    // The decoder's limits now follow the 300 mm boundary.
+    let (x, y) = decoder.field().wall_extent();
+    assert!(
+        (x - 4.8).abs() < 1e-6 && (y - 3.3).abs() < 1e-6,
+        "({x}, {y})"
+    );
+    let mut tracker =
+        Tracker::new(&TrackerConfig::default(), &field(), &DEFAULT_BALL_MODEL).expect("tracker");
+    tracker.set_geometry(&geometry).expect("usable geometry");
+}
+
+#[test]
+fn golden_referee_packet_decodes_to_a_referee_frame() {
+    let bytes = join(REFEREE);
+    assert_eq!(bytes.len(), 101, "hand-counted length");
+    let frame = referee_packet(&bytes, &field()).expect("valid packet");
+    assert_eq!(frame.header, Default::default());
+    assert_eq!(frame.packet_timestamp_us, 1_700_000_200_000_000);
+    assert_eq!(frame.command_timestamp_us, 1_700_000_190_000_000);
+    assert_eq!(frame.stage(), Some(RefereeStage::NormalSecondHalf));
+    assert_eq!(frame.stage_time_left_us, 120_000_000, "sint64 zigzag");
+    assert_eq!(frame.command(), Some(RefereeCommand::BallPlacementBlue));
+    assert_eq!(frame.command_counter, 42);
+    assert_eq!(frame.next_command, RefereeCommand::DirectFreeBlue as u32);
+    assert_eq!(frame.action_time_remaining_us, 25_000_000);
+    assert_eq!(frame.designated_position, [1.5, -0.25]);
+    assert_eq!(frame.has_designated_position, 1);
+    assert_eq!(frame.blue_team_on_positive_half, 1);
+    assert_eq!(frame.source, RefereeSource::Network as u32);
+
+    let yellow = frame.yellow;
+    assert_eq!(
+        (yellow.score, yellow.red_cards, yellow.yellow_cards),
+        (1, 0, 2)
+    );
+    assert_eq!((yellow.timeouts, yellow.timeout_time_us), (3, 300_000_000));
+    assert_eq!((yellow.goalkeeper, yellow.foul_counter), (2, 4));
+    assert_eq!(yellow.max_allowed_bots, 5);
+    assert_eq!(yellow.can_place_ball, 1, "absent: allowed");
+    let blue = frame.blue;
+    assert_eq!((blue.score, blue.red_cards, blue.timeouts), (0, 1, 4));
+    assert_eq!((blue.goalkeeper, blue.ball_placement_failures), (7, 1));
+    assert_eq!((blue.can_place_ball, blue.max_allowed_bots), (0, 6));
+
+    // Without next_command (field 12) the frame says so.
+    let chunks: Vec<&[u8]> = REFEREE
+        .iter()
+        .copied()
+        .filter(|chunk| chunk[0] != 0x60)
+        .collect();
+    let frame = referee_packet(&join(&chunks), &field()).expect("valid packet");
+    assert_eq!(frame.next_command, NO_COMMAND);
+}
+
+/// A broken packet: what is wrong, its bytes, and whether an error is the one expected.
+type Broken = (&'static str, Vec<u8>, fn(&PacketError) -> bool);
+
+/// Vision packets each broken in one known way.
+fn bad_vision_packets() -> Vec<Broken> {
+    let good = join(VISION);
+    let nan = f32::NAN.to_le_bytes();
+    let far = 1e6f32.to_le_bytes();
+    let mut nine_balls = good.clone();
+    let ball = &good[25..25 + 34];
+    let mut more = Vec::new();
+    for _ in 0..8 {
+        more.extend_from_slice(ball);
+    }
+    nine_balls.splice(25 + 34..25 + 34, more);
+    // The detection's length (129) grows by 8 * 34 = 272 -> 401 = varint 0x91 0x03.
+    nine_balls[1] = 0x91;
+    nine_balls[2] = 0x03;
+    let mut t_swapped = good.clone();
+    t_swapped[6..14].copy_from_slice(&good[15..23]);
+    t_swapped[15..23].copy_from_slice(&(1_700_000_099.0f64).to_le_bytes());
+    vec![
+        (
+            "NaN ball x",
+            with(&good, VISION_BALL_X, &nan),
+            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.balls[0].x"),
+        ),
+        (
+            "infinite orientation",
+            with(&good, VISION_BLUE_ORIENTATION, &f32::INFINITY.to_le_bytes()),
+            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.robots_blue[0].orientation"),
+        ),
+        (
+            "robot id 16",
+            with(&good, VISION_YELLOW_ID, &[16]),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.robots_yellow[0].robot_id"),
+        ),
+        (
+            "ball 1 km away",
+            with(&good, VISION_BALL_X, &far),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].x"),
+        ),
+        (
+            "camera 8",
+            with(&good, 24, &[8]),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.camera_id"),
+        ),
+        (
+            "t_sent a second before t_capture",
+            t_swapped,
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field.contains("t_sent")),
+        ),
+        (
+            "confidence 2",
+            with(&good, 28, &2f32.to_le_bytes()),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].confidence"),
+        ),
+        ("nine balls", nine_balls, |e| {
+            matches!(
+                e,
+                PacketError::TooMany {
+                    what: "balls",
+                    count: 9,
+                    ..
+                }
+            )
+        }),
+        ("empty datagram", Vec::new(), |e| {
+            matches!(e, PacketError::Missing { .. })
+        }),
+        (
+            "oversized",
+            vec![0; MAX_DATAGRAM_BYTES + 1],
+            |e| matches!(e, PacketError::Oversized { bytes } if *bytes == MAX_DATAGRAM_BYTES + 1),
+        ),
+        ("cut inside t_sent", good[..20].to_vec(), |e| {
+            matches!(e, PacketError::Malformed { .. })
+        }),
+    ]
+}
+
+#[test]
+fn the_golden_offsets_point_where_they_say() {
+    let good = join(VISION);
+    assert_eq!(good[VISION_BALL_X - 1], 3 << 3 | 5, "ball x tag");
+    assert_eq!(good[VISION_YELLOW_ID - 1], 2 << 3, "robot_id tag");
+    assert_eq!(good[VISION_YELLOW_ID], 5);
+    assert_eq!(
+        good[VISION_BLUE_ORIENTATION - 1],
+        5 << 3 | 5,
+        "orientation tag"
+    );
+    assert_eq!(good[23], 4 << 3, "camera_id tag");
+    assert_eq!(good[27], 1 << 3 | 5, "ball confidence tag");
+    assert_eq!(good[25], 5 << 3 | 2, "balls tag");
+}
+
+#[test]
+fn broken_vision_packets_are_rejected_naming_the_problem() {
+    let mut decoder = VisionDecoder::new(&field());
+    let bad = bad_vision_packets();
+    for (what, bytes, expected) in &bad {
+        let error = decoder
+            .decode(bytes, RECEIVE_NS)
+            .expect_err(&format!("{what} accepted"));
+        assert!(expected(&error), "{what}: {error}");
+    }
+    // A receive time earlier than vision's delay cannot be converted.
+    let error = decoder
+        .decode(&join(VISION), 1_000)
+        .expect_err("receive time before the delay");
+    assert!(error.to_string().contains("receive_time_ns"), "{error}");
+    decoder.decode(&join(VISION), RECEIVE_NS).expect("good");
+    assert_eq!(
+        decoder.counts(),
+        PacketCounts {
+            accepted: 1,
+            rejected: bad.len() as u64 + 1
+        }
+    );
+}
+
+#[test]
+fn broken_geometry_is_rejected_naming_the_problem() {
+    let good = join(GEOMETRY);
+    // field_length (3 bytes at 5) = 0.
+    let mut empty_field = good.clone();
+    empty_field.splice(5..8, [0x08, 0x00]);
+    empty_field[1] -= 1;
+    empty_field[4] -= 1;
+    let error = vision_packet(&empty_field, RECEIVE_NS, &field()).expect_err("zero length");
+    assert!(error.to_string().contains("field_length"), "{error}");
+    // acc_slide = +3000 mm/s².
+    let at = good.len() - 27 + 1;
+    let positive = with(&good, at, &3000f64.to_le_bytes());
+    let error = vision_packet(&positive, RECEIVE_NS, &field()).expect_err("positive deceleration");
+    assert!(error.to_string().contains("acc_slide"), "{error}");
+}
+
+#[test]
+fn broken_referee_packets_are_rejected_naming_the_problem() {
+    let mut decoder = RefereeDecoder::new(&field());
+    let stage_99: Vec<&[u8]> = REFEREE
+        .iter()
+        .map(|chunk| {
+            if chunk[0] == 0x10 {
+                &[0x10, 99][..]
+            } else {
+                chunk
+            }
+        })
+        .collect();
+    let error = decoder.decode(&join(&stage_99)).expect_err("stage 99");
+    assert_eq!(
+        error,
+        PacketError::Unknown {
+            field: "stage",
+            value: 99
+        }
+    );
+    // Yellow's goalkeeper (8) = 16.
+    let mut keeper = join(REFEREE);
+    let at = keeper
+        .windows(2)
+        .position(|w| w == [0x40, 0x02])
+        .expect("goalkeeper field");
+    keeper[at + 1] = 16;
+    let error = decoder.decode(&keeper).expect_err("goalkeeper 16");
+    assert!(error.to_string().contains("yellow.goalkeeper"), "{error}");
+    // designated_position.x = NaN.
+    let mut nan = join(REFEREE);
+    let at = nan
+        .windows(2)
+        .position(|w| w == [0x4A, 0x0A])
+        .expect("designated position");
+    nan[at + 3..at + 7].copy_from_slice(&f32::NAN.to_le_bytes());
+    let error = decoder.decode(&nan).expect_err("NaN position");
+    assert!(
+        error.to_string().contains("designated_position.x"),
+        "{error}"
+    );
+    assert_eq!(
+        decoder.decode(&[]).expect_err("empty"),
+        PacketError::Missing {
+            field: "packet_timestamp"
+        }
+    );
+    assert!(matches!(
+        decoder.decode(&vec![0; MAX_DATAGRAM_BYTES + 1]),
+        Err(PacketError::Oversized { .. })
+    ));
+    // Every cut inside a field is malformed.
+    let bytes = join(REFEREE);
+    let whole = boundaries(REFEREE);
+    let mut cuts = 0;
+    for cut in (1..bytes.len()).filter(|cut| !whole.contains(cut)) {
+        assert!(
+            matches!(
+                decoder.decode(&bytes[..cut]),
+                Err(PacketError::Malformed { .. })
+            ),
+            "cut at {cut} accepted"
+        );
+        cuts += 1;
+    }
+    decoder.decode(&bytes).expect("good");
+    assert_eq!(
+        decoder.counts(),
+        PacketCounts {
+            accepted: 1,
+            rejected: 5 + cuts
+        }
+    );
+}
+
+/// One edit of a valid packet.
+#[derive(Clone, Debug)]
+enum Mutation {
+    Flip { at: usize, bit: u8 },
+    Set { at: usize, value: u8 },
+    Insert { at: usize, value: u8 },
+    Remove { at: usize },
+    Truncate { at: usize },
+}
+
+impl Mutation {
+    fn apply(&self, bytes: &mut Vec<u8>) {
+        let index = |at: usize, len: usize| if len == 0 { 0 } else { at % len };
+        match *self {
+            Self::Flip { at, bit } if !bytes.is_empty() => {
+                let i = index(at, bytes.len());
+                bytes[i] ^= 1 << (bit % 8);
+            }
+            Self::Set { at, value } if !bytes.is_empty() => {
+                let i = index(at, bytes.len());
+                bytes[i] = value;
+            }
+            Self::Insert { at, value } => bytes.insert(index(at, bytes.len() + 1), value),
+            Self::Remove { at } if !bytes.is_empty() => {
+                bytes.remove(index(at, bytes.len()));
+            }
+            Self::Truncate { at } => bytes.truncate(index(at, bytes.len() + 1)),
+            _ => {}
+        }
+    }
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(at, bit)| Mutation::Flip { at, bit }),
+        (any::<usize>(), any::<u8>()).prop_map(|(at, value)| Mutation::Set { at, value }),
+        (any::<usize>(), any::<u8>()).prop_map(|(at, value)| Mutation::Insert { at, value }),
+        any::<usize>().prop_map(|at| Mutation::Remove { at }),
+        any::<usize>().prop_map(|at| Mutation::Truncate { at }),
+    ]
+}
+
+/// A packet known to be invalid: a NaN or infinity in a float the decoder uses, an id
+/// of 16 or more, or a cut inside the detection.
+fn known_bad() -> impl Strategy<Value = Vec<u8>> {
+    let good = join(VISION);
+    let floats = [
+        VISION_BALL_X,
+        VISION_BALL_X + 5,
+        VISION_BLUE_ORIENTATION,
+        28,
+    ];
+    let poison = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
+    let (a, b, c) = (good.clone(), good.clone(), good.clone());
+    prop_oneof![
+        (0..floats.len(), 0..poison.len()).prop_map(move |(f, p)| with(
+            &a,
+            floats[f],
+            &poison[p].to_le_bytes()
+        )),
+        (16u8..128).prop_map(move |id| with(&b, VISION_YELLOW_ID, &[id])),
+        (1..c.len()).prop_map(move |cut| c[..cut].to_vec()),
+    ]
+}
+
+/// Whatever the decoder accepts is sane: finite, ids in range, on the field.
+fn assert_sane(detections: &tracker::Detections, field: &Field) {
+    let (x, y) = field.wall_extent();
+    let on_field = |p: Point2<f64>| p.x.abs() <= x + 1.0 && p.y.abs() <= y + 1.0;
+    for ball in &detections.balls {
+        assert!(on_field(ball.position) && ball.height.is_finite());
+        assert!((0.0..=1.0).contains(&ball.confidence));
+    }
+    for robot in detections.yellow.iter().chain(&detections.blue) {
+        assert!(robot.id < 16 && on_field(robot.position));
+        assert!(robot.heading.is_none_or(f64::is_finite));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn random_bytes_never_panic_and_every_error_is_counted(
+        datagrams in prop::collection::vec(prop::collection::vec(any::<u8>(), 0..400), 1..16),
+        receive_ns in any::<u64>(),
+    ) {
+        let mut vision = VisionDecoder::new(&field());
+        let mut referee = RefereeDecoder::new(&field());
+        let (mut vision_errors, mut referee_errors) = (0, 0);
+        for bytes in &datagrams {
+            match vision.decode(bytes, receive_ns) {
+                Ok(packet) => {
+                    if let Some(detections) = &packet.detections {
+                        assert_sane(detections, &field());
+                    }
+                }
+                Err(_) => vision_errors += 1,
+            }
+            referee_errors += u64::from(referee.decode(bytes).is_err());
+        }
+        let n = datagrams.len() as u64;
+        prop_assert_eq!(vision.counts().rejected, vision_errors);
+        prop_assert_eq!(vision.counts().accepted, n - vision_errors);
+        prop_assert_eq!(referee.counts().rejected, referee_errors);
+        prop_assert_eq!(referee.counts().accepted, n - referee_errors);
+    }
+
+    #[test]
+    fn mutated_packets_never_panic_and_known_bad_ones_are_all_rejected(
+        edits in prop::collection::vec(prop::collection::vec(mutation(), 1..4), 1..12),
+        bad in prop::collection::vec(known_bad(), 1..8),
+    ) {
+        let mut vision = VisionDecoder::new(&field());
+        let mut referee = RefereeDecoder::new(&field());
+        let mut vision_errors = 0;
+        let mut referee_errors = 0;
+        for (i, edit) in edits.iter().enumerate() {
+            let source = if i % 2 == 0 { VISION } else { GEOMETRY };
+            let mut bytes = join(source);
+            let mut referee_bytes = join(REFEREE);
+            for mutation in edit {
+                mutation.apply(&mut bytes);
+                mutation.apply(&mut referee_bytes);
+            }
+            let limits = vision.field().clone();
+            match vision.decode(&bytes, RECEIVE_NS) {
+                Ok(packet) => {
+                    if let Some(detections) = &packet.detections {
+                        assert_sane(detections, &limits);
+                    }
+                }
+                Err(_) => vision_errors += 1,
+            }
+            referee_errors += u64::from(referee.decode(&referee_bytes).is_err());
+        }
+        for bytes in &bad {
+            prop_assert!(vision.decode(bytes, RECEIVE_NS).is_err(), "known bad accepted");
+        }
+        prop_assert_eq!(vision.counts().rejected, vision_errors + bad.len() as u64);
+        prop_assert_eq!(
+            vision.counts().accepted + vision.counts().rejected,
+            (edits.len() + bad.len()) as u64
+        );
+        prop_assert_eq!(referee.counts().rejected, referee_errors);
+    }
+}
