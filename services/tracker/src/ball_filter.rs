@@ -225,7 +225,8 @@ impl BallFilter {
         ahead.estimate()
     }
 
-    /// When the last kick was detected (the time of the detection that showed it).
+    /// When the last kick happened, as estimated: midway between the detections before
+    /// and after it.
     pub fn last_kick_ns(&self) -> Option<u64> {
         self.last_kick_ns
     }
@@ -279,12 +280,15 @@ impl BallFilter {
                     return Outcome::Outlier;
                 };
                 ahead.estimate.correct(&innovation);
-                if let BallPhase::Sliding { kick_speed } = ahead.phase {
-                    // The velocity reset at a kick averages over the frame the kick
-                    // happened in: the kick speed is the fastest seen since.
+                if let (BallPhase::Sliding { .. }, Some(kicked_ns)) =
+                    (ahead.phase, self.last_kick_ns)
+                {
+                    // The speed of the kick, taken back from the newest estimate: the
+                    // velocity reset at the kick is only a first guess.
+                    let sliding_s = time_ns.saturating_sub(kicked_ns) as f64 * 1e-9;
                     let speed = ahead.estimate().velocity.norm();
                     ahead.phase = BallPhase::Sliding {
-                        kick_speed: kick_speed.max(speed),
+                        kick_speed: speed - settings.model.acc_slide * sliding_s,
                     };
                 }
                 ahead.last_seen = (position, time_ns.max(self.last_seen.1));
@@ -299,11 +303,16 @@ impl BallFilter {
         }
     }
 
-    /// Restarts the velocity from the displacement since the last detection.
+    /// Restarts the velocity from the displacement since the last detection, taking the
+    /// kick to have happened midway (until then the ball kept its old velocity).
     fn kick(&mut self, position: Point2<f64>, time_ns: u64, settings: &BallSettings) {
         let (seen_at, seen_ns) = self.last_seen;
-        let since_s = time_ns.saturating_sub(seen_ns) as f64 * 1e-9;
-        let velocity = (position - seen_at) / since_s;
+        let half_s = time_ns.saturating_sub(seen_ns) as f64 * 1e-9 / 2.0;
+        let kicked_at = seen_at + self.estimate().velocity * half_s;
+        let mut velocity = (position - kicked_at) / half_s;
+        if velocity.norm() > settings.max_speed {
+            velocity *= settings.max_speed / velocity.norm();
+        }
         let speed = velocity.norm();
         let position_variance = settings.position_noise_m.powi(2);
         let velocity_variance = speed.max(KICK_VELOCITY_STD).powi(2);
@@ -319,7 +328,7 @@ impl BallFilter {
         self.time_ns = time_ns;
         self.phase = BallPhase::Sliding { kick_speed: speed };
         self.last_seen = (position, time_ns);
-        self.last_kick_ns = Some(time_ns);
+        self.last_kick_ns = Some(seen_ns + (half_s * 1e9) as u64);
         self.kicks += 1;
     }
 
@@ -461,7 +470,8 @@ mod tests {
         );
         assert_eq!(filter.kicks(), 1);
         let estimate = filter.estimate();
-        assert!((estimate.velocity.x - 0.05 / 0.016).abs() < 1e-9);
+        // Kicked midway: 5 cm in the last 8 ms.
+        assert!((estimate.velocity.x - 0.05 / 0.008).abs() < 1e-9);
         assert!(matches!(estimate.phase, BallPhase::Sliding { .. }));
     }
 }
