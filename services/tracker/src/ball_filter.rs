@@ -10,8 +10,7 @@
 use ipc_types::BallModel;
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Point2, Vector2, Vector4};
 
-use crate::kalman::{Estimate, white_acceleration};
-use crate::robot_filter::{MAX_LATE_S, Outcome, late_by};
+use crate::kalman::{Estimate, Innovation, MAX_LATE_S, Outcome, late_by, white_acceleration};
 use crate::{ConfigError, TrackerConfig};
 
 /// Standard deviation of a new track's velocity, m/s.
@@ -366,7 +365,7 @@ impl BallFilter {
         position: Point2<f64>,
         time_ns: u64,
         settings: &BallSettings,
-    ) -> Option<(Self, crate::kalman::Innovation<4, 2>)> {
+    ) -> Option<(Self, Innovation<4, 2>)> {
         let late_s = late_by(self.time_ns, time_ns);
         if late_s > MAX_LATE_S {
             return None;

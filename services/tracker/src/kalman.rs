@@ -1,7 +1,29 @@
-//! The Kalman filter's two steps over nalgebra's fixed-size matrices, shared by the
-//! robot and the ball filters: they differ only in their state and how they predict.
+//! The Kalman filter's two steps over nalgebra's fixed-size matrices, and what else the
+//! robot and the ball filters share: they differ only in their state and how they
+//! predict.
 
 use nalgebra::{SMatrix, SVector};
+
+/// A measurement older than the filter by more than this is not used, s.
+pub(crate) const MAX_LATE_S: f64 = 0.05;
+
+/// What a filter did with a measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outcome {
+    /// Within the gate: used.
+    Accepted,
+    /// A ball's sudden change of velocity: velocity and sliding phase were reset.
+    Kicked,
+    /// Outside the gate: ignored.
+    Outlier,
+    /// Older than the filter's state by more than the filter can take back: ignored.
+    Late,
+}
+
+/// How much earlier `time_ns` is than `state_ns`, s (0 if it is not earlier).
+pub(crate) fn late_by(state_ns: u64, time_ns: u64) -> f64 {
+    state_ns.saturating_sub(time_ns) as f64 * 1e-9
+}
 
 /// A Gaussian state estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]

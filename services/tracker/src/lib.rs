@@ -16,6 +16,21 @@
 //!   rejecting anything malformed or nonsensical.
 //!
 //! Everything here is pure: the stage binary owns sockets and shared memory.
+//!
+//! ```
+//! # use bytemuck::Zeroable;
+//! use ipc_types::{DetectionFrame, TeamColor, WorldFrame};
+//! use tracker::{DEFAULT_BALL_MODEL, Detections, Tracker, TrackerConfig};
+//!
+//! let field = field::FieldConfig::default().field();
+//! // In the stage: `stage.config().section::<TrackerConfig>("tracker")?`.
+//! let mut tracker = Tracker::new(&TrackerConfig::default(), &field, &DEFAULT_BALL_MODEL)?;
+//! let frame = DetectionFrame::zeroed(); // from the vision stage
+//! tracker.update(&Detections::from(&frame));
+//! let mut world = WorldFrame::zeroed(); // a sample to publish
+//! tracker.write_world(TeamColor::Yellow, true, &mut world);
+//! # Ok::<(), tracker::ConfigError>(())
+//! ```
 
 #![forbid(unsafe_code)]
 
@@ -30,5 +45,6 @@ mod tracker;
 pub use ball_filter::{BallEstimate, BallFilter, BallMatch, BallPhase, BallSettings, TwoPhase};
 pub use config::{ConfigError, TrackerConfig};
 pub use detections::{BallDetection, Detections, RobotDetection};
-pub use robot_filter::{Outcome, RobotEstimate, RobotFilter, RobotSettings};
+pub use kalman::Outcome;
+pub use robot_filter::{RobotEstimate, RobotFilter, RobotSettings};
 pub use tracker::{DEFAULT_BALL_MODEL, Tracker, TrackerStats};

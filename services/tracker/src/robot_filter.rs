@@ -9,14 +9,12 @@ use nalgebra::{
 };
 
 use crate::TrackerConfig;
-use crate::kalman::{Estimate, white_acceleration};
+use crate::kalman::{Estimate, Innovation, MAX_LATE_S, Outcome, late_by, white_acceleration};
 
 /// Standard deviation of a new track's velocity, m/s.
 const INITIAL_VELOCITY_STD: f64 = 2.0;
 /// Standard deviation of a new track's angular velocity, rad/s.
 const INITIAL_ANGULAR_VELOCITY_STD: f64 = 10.0;
-/// A measurement older than the filter by more than this is not used, s.
-pub(crate) const MAX_LATE_S: f64 = 0.05;
 
 /// The robot filter's noise and gate, from [`TrackerConfig`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,19 +41,6 @@ impl From<&TrackerConfig> for RobotSettings {
             gate: config.gate,
         }
     }
-}
-
-/// What a filter did with a measurement.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Outcome {
-    /// Within the gate: used.
-    Accepted,
-    /// A ball's sudden change of velocity: velocity and sliding phase were reset.
-    Kicked,
-    /// Outside the gate: ignored.
-    Outlier,
-    /// Older than the filter's state by more than the filter can take back: ignored.
-    Late,
 }
 
 /// A robot's filtered state at one time, field-fixed.
@@ -262,8 +247,8 @@ impl RobotFilter {
 
 /// A robot measurement with or without its heading.
 enum Prepared {
-    Full(crate::kalman::Innovation<6, 3>),
-    Position(crate::kalman::Innovation<6, 2>),
+    Full(Innovation<6, 3>),
+    Position(Innovation<6, 2>),
 }
 
 impl Prepared {
@@ -280,11 +265,6 @@ impl Prepared {
             Self::Position(innovation) => estimate.correct(innovation),
         }
     }
-}
-
-/// How much earlier `time_ns` is than `state_ns`, s (0 if it is not earlier).
-pub(crate) fn late_by(state_ns: u64, time_ns: u64) -> f64 {
-    state_ns.saturating_sub(time_ns) as f64 * 1e-9
 }
 
 #[cfg(test)]

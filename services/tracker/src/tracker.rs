@@ -12,13 +12,14 @@
 
 use field::{Field, OurFrame, Side};
 use ipc_types::{
-    BallModel, BallState, GeometryFrame, MAX_ROBOTS, RobotState, TeamColor, WorldFrame,
+    BallModel, BallState, FieldSize, GeometryFrame, MAX_ROBOTS, RobotState, TeamColor, WorldFrame,
 };
 use nalgebra::Point2;
 
 use crate::ball_filter::{BallFilter, BallMatch, BallSettings, TwoPhase};
 use crate::config::seconds_to_ns;
-use crate::robot_filter::{Outcome, RobotFilter, RobotSettings};
+use crate::kalman::Outcome;
+use crate::robot_filter::{RobotFilter, RobotSettings};
 use crate::{BallDetection, ConfigError, Detections, RobotDetection, TrackerConfig};
 
 /// The league's typical straight two-phase model (as the built-in simulator uses), for
@@ -153,29 +154,38 @@ impl Tracker {
     /// Takes the field and ball model of new geometry. Each part is taken if it makes
     /// sense; the error names the first part that did not (the old one stays).
     pub fn set_geometry(&mut self, geometry: &GeometryFrame) -> Result<(), ConfigError> {
-        let size = &geometry.field;
-        let field_ok = [
-            ("field.field_length", size.field_length),
-            ("field.field_width", size.field_width),
-            (
-                "field.boundary_width",
-                size.boundary_width.max(f32::MIN_POSITIVE),
-            ),
-        ]
-        .into_iter()
-        .find(|(_, value)| !(value.is_finite() && *value > 0.0 && *value < 100.0))
-        .map_or(Ok(()), |(key, value)| {
-            Err(ConfigError::Geometry {
-                key,
-                value: f64::from(value),
-                expected: "must be a length in metres",
-            })
-        });
-        if field_ok.is_ok() {
-            self.field = Field::new(*size);
-        }
+        let field = self.set_field(&geometry.field);
         let model = self.set_ball_model(&geometry.ball_model);
-        field_ok.and(model)
+        field.and(model)
+    }
+
+    /// Takes a new field (it bounds where detections are believed) if it makes sense.
+    pub fn set_field(&mut self, size: &FieldSize) -> Result<(), ConfigError> {
+        let checks = [
+            (
+                "field.field_length",
+                size.field_length,
+                f32::MIN_POSITIVE..100.0,
+            ),
+            (
+                "field.field_width",
+                size.field_width,
+                f32::MIN_POSITIVE..100.0,
+            ),
+            ("field.boundary_width", size.boundary_width, 0.0..100.0),
+        ];
+        for (key, value, range) in checks {
+            // NaN is in no range.
+            if !range.contains(&value) {
+                return Err(ConfigError::Geometry {
+                    key,
+                    value: f64::from(value),
+                    expected: "must be a length in metres",
+                });
+            }
+        }
+        self.field = Field::new(*size);
+        Ok(())
     }
 
     /// Takes a new ball model if it makes sense.
