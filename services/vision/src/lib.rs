@@ -3,10 +3,13 @@
 //! with union-find, butterfly pattern reasoning with heuristics).
 
 pub mod blobs;
+pub mod butterfly;
 pub mod calibration;
 pub mod color;
 pub mod error;
+pub mod heuristics;
 pub mod mlp;
+pub mod pipeline;
 pub mod reference;
 pub mod samples;
 pub mod table;
@@ -15,5 +18,6 @@ pub use blobs::{Blob, BlobDetector, BoundingBox, Run};
 pub use color::{ColorClass, Hsv};
 pub use error::VisionError;
 pub use mlp::{Mlp, TrainConfig, TrainError};
+pub use pipeline::{ConfigError, PhaseTimes, SetupError, Vision, VisionConfig};
 pub use samples::{Sample, SampleError};
 pub use table::{ColorTable, TableError, TableKind};
