@@ -124,6 +124,25 @@ pub fn background_points(points: &[Point2<f64>]) -> Vec<LabelledPoint> {
         .collect()
 }
 
+/// Every labelled point of a calibration scene: the robots' tops ([`robot_points`]),
+/// the ball if its centre is given ([`ball_points`]) and the background points the
+/// caller chose on the carpet and lines ([`background_points`]).
+pub fn labelled_points(
+    robots: &[RobotPose],
+    ball_center: Option<Point3<f64>>,
+    background: &[Point2<f64>],
+    patterns: &PatternTable,
+    robot_height_m: f64,
+    ball_radius_m: f64,
+) -> Vec<LabelledPoint> {
+    let mut points = robot_points(robots, patterns, robot_height_m);
+    if let Some(center) = ball_center {
+        points.extend(ball_points(center, ball_radius_m));
+    }
+    points.extend(background_points(background));
+    points
+}
+
 /// The pixel of `frame` that shows each of `points` through `camera`, as a labelled
 /// sample. Points outside the image give no sample, so the result may be shorter than
 /// `points`. Fails, naming the problem, on a frame whose layout is invalid.
@@ -186,6 +205,18 @@ mod tests {
         );
         let unknown = RobotPose { id: 12, ..robot };
         assert!(robot_points(&[unknown], &table, 0.15).is_empty());
+        let all = labelled_points(
+            &[robot, unknown],
+            Some(Point3::new(0.0, 0.0, 0.0215)),
+            &[Point2::new(2.0, 2.0)],
+            &table,
+            0.15,
+            0.0215,
+        );
+        assert_eq!(all.len(), 9 + 5 + 1);
+        assert_eq!(all[9].class, ColorClass::Orange);
+        assert_eq!(all[14].class, ColorClass::Background);
+        assert_eq!(all[14].position.z, 0.0);
     }
 
     #[test]

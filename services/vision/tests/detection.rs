@@ -327,3 +327,62 @@ fn a_robot_with_a_hidden_dot_keeps_its_id() {
     }
     assert_eq!(hidden_frames, 8 * frames);
 }
+
+#[test]
+fn two_turned_cameras_each_see_their_half() {
+    let mut game = Match::new(409);
+    let cameras = field::camera::CameraModel::layout(game.field(), 2, 1280, 1024, 4.0);
+    let renderers: Vec<_> = cameras
+        .iter()
+        .map(|camera| {
+            game.camera = camera.clone();
+            game.renderer(800.0, 409)
+        })
+        .collect();
+    let mut vision = Vision::new(
+        &VisionConfig::default(),
+        table(TableKind::Rgb).clone(),
+        cameras.clone(),
+        game.patterns.clone(),
+        game.robot_model(),
+        game.field(),
+    )
+    .expect("valid setup");
+    let mut out: DetectionFrame = bytemuck::Zeroable::zeroed();
+    let (mut seen, mut right) = (0, 0);
+    let mut failures = Vec::new();
+    game.play(20 * 60);
+    for index in 0..FRAMES as u64 / 2 {
+        game.play(1);
+        for (camera, renderer) in cameras.iter().zip(&renderers) {
+            game.camera = camera.clone();
+            let frame = game.render(renderer, index);
+            vision
+                .process(&frame, index * FRAME_NS, &mut out)
+                .expect("valid frame");
+            assert_eq!(out.camera_id, camera.camera_id);
+            let h = game.robot_model().height;
+            for truth in game.poses() {
+                let p = truth.position;
+                let Some(pixel) = camera.project(Point3::new(p.x, p.y, h)) else {
+                    continue;
+                };
+                let margin = 20.0;
+                let inside = (margin..f64::from(camera.width) - margin).contains(&pixel.x)
+                    && (margin..f64::from(camera.height) - margin).contains(&pixel.y);
+                if inside {
+                    seen += 1;
+                    match judge(&out, &truth) {
+                        Outcome::Right => right += 1,
+                        outcome => failures.push(format!(
+                            "camera {} frame {index} {:?} {}: {outcome:?}",
+                            camera.camera_id, truth.team, truth.id
+                        )),
+                    }
+                }
+            }
+        }
+    }
+    assert!(seen > 0);
+    assert!(right * 100 >= seen * 99, "{right} of {seen}: {failures:?}");
+}
