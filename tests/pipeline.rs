@@ -325,3 +325,46 @@ fn pipeline_sigterm_stops_every_stage_and_removes_the_prefix() {
 fn pipeline_ctrl_c_stops_every_stage_and_removes_the_prefix() {
     stop_with(Signal::SIGINT, "sigint");
 }
+
+#[test]
+fn pipeline_network_vision_and_referee_from_the_simulators_protocol_mode() {
+    // The simulator sends ssl-vision and game-controller packets on loopback; the
+    // tracker takes them instead of our camera and vision stage.
+    let port = common::own_ports(2);
+    let config = format!(
+        "{}\n[sim.league]\nvision_port = {port}\nreferee_port = {}\ngrsim_port = {}\nblue_port = {}\nyellow_port = {}\n\n\
+         [tracker.network]\nvision_port = {port}\nreferee_port = {}\n",
+        common::TEST_CONFIG,
+        port + 1,
+        port + 2,
+        port + 3,
+        port + 4,
+        port + 1,
+    );
+    let mut stack = Stack::start_with(
+        "netvision",
+        &config,
+        &[
+            "--vision",
+            "network",
+            "--referee",
+            "network",
+            "--duration",
+            "3",
+        ],
+    );
+    let mut observer = Observer::new(&stack.prefix);
+    observer.wait_until("world frames from network vision", START, |o| {
+        o.seen("world").len() >= 30 && o.seen("radio").len() >= 30
+    });
+    assert!(observer.pids(StageId::Vision).is_empty(), "vision ran");
+    drop(observer);
+    assert!(stack.wait(START).success());
+    let report = stack.report();
+    assert_eq!(report["stages"]["vision"]["pid"], 0, "{report}");
+    assert!(
+        report["end_to_end_ns"]["count"].as_u64() > Some(30),
+        "{report}"
+    );
+    assert!(report["frames"].as_u64() > Some(60), "{report}");
+}

@@ -51,7 +51,7 @@ impl<T: Frame> Take for Input<T> {
         Ok(self.take(ctx)?.is_some())
     }
     fn take_all(&mut self, ctx: &mut Context) -> Result<usize> {
-        self.take_each(ctx, |_| {})
+        self.take_each(ctx, |_, _| Ok(()))
     }
 }
 

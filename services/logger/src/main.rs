@@ -22,7 +22,10 @@ trait Tap {
 
 impl<T: Frame> Tap for Input<T> {
     fn take_each_bytes(&mut self, ctx: &mut Context, each: &mut dyn FnMut(&[u8])) -> Result<()> {
-        self.take_each(ctx, |frame| each(bytemuck::bytes_of(frame)))?;
+        self.take_each(ctx, |_, frame| {
+            each(bytemuck::bytes_of(frame));
+            Ok(())
+        })?;
         Ok(())
     }
 }

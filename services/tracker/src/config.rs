@@ -69,6 +69,37 @@ pub struct TrackerConfig {
     pub merge_window_ms: f64,
     /// Detections farther than this outside the boundary walls are ignored, m.
     pub field_margin_m: f64,
+    /// Where the league's packets come from, with network vision or referee.
+    pub network: NetworkInputs,
+}
+
+/// The league's multicast streams the tracker listens to (`[tracker.network]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetworkInputs {
+    /// The local interface to listen on; 127.0.0.1 keeps it on this machine.
+    pub interface: std::net::Ipv4Addr,
+    /// Multicast group of the vision packets.
+    pub vision_group: std::net::Ipv4Addr,
+    /// Port of the vision packets: by default 10020 (the simulators') when the built-in
+    /// simulator is the world, else 10006 (ssl-vision's).
+    pub vision_port: Option<u16>,
+    /// Multicast group of the game controller.
+    pub referee_group: std::net::Ipv4Addr,
+    /// Port of the game controller.
+    pub referee_port: u16,
+}
+
+impl Default for NetworkInputs {
+    fn default() -> Self {
+        Self {
+            interface: std::net::Ipv4Addr::LOCALHOST,
+            vision_group: std::net::Ipv4Addr::new(224, 5, 23, 2),
+            vision_port: None,
+            referee_group: std::net::Ipv4Addr::new(224, 5, 23, 1),
+            referee_port: 10003,
+        }
+    }
 }
 
 impl Default for TrackerConfig {
@@ -89,6 +120,7 @@ impl Default for TrackerConfig {
             max_ball_tracks: 4,
             merge_window_ms: 4.0,
             field_margin_m: 0.5,
+            network: NetworkInputs::default(),
         }
     }
 }

@@ -33,6 +33,8 @@ pub struct RobotDetection {
 pub struct Detections {
     /// The camera.
     pub camera_id: u32,
+    /// Id of the camera frame (the vision stage's, or ssl-vision's frame number).
+    pub camera_frame_id: u64,
     /// When the image was captured, `CLOCK_MONOTONIC` ns.
     pub capture_time_ns: u64,
     /// Ball candidates.
@@ -70,6 +72,7 @@ impl From<&DetectionFrame> for Detections {
         };
         Self {
             camera_id: frame.camera_id,
+            camera_frame_id: frame.header.camera_frame_id,
             capture_time_ns: frame.header.capture_time_ns,
             balls: frame
                 .balls

@@ -462,6 +462,7 @@ fn detections(
     };
     Ok(Detections {
         camera_id: frame.camera_id,
+        camera_frame_id: u64::from(frame.frame_number),
         capture_time_ns,
         balls,
         yellow: robots(&frame.robots_yellow, "yellow")?,

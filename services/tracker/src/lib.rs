@@ -43,7 +43,7 @@ mod robot_filter;
 mod tracker;
 
 pub use ball_filter::{BallEstimate, BallFilter, BallMatch, BallPhase, BallSettings, TwoPhase};
-pub use config::{ConfigError, TrackerConfig};
+pub use config::{ConfigError, NetworkInputs, TrackerConfig};
 pub use detections::{BallDetection, Detections, RobotDetection};
 pub use kalman::Outcome;
 pub use robot_filter::{RobotEstimate, RobotFilter, RobotSettings};

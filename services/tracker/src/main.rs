@@ -1,11 +1,21 @@
-//! The tracker stage: wakes on every detection frame, publishes the world.
+//! The tracker stage: wakes on every detection frame of our vision (or on every
+//! ssl-vision datagram), filters, and publishes the world in our frame. With the game
+//! controller on the network it also publishes its referee state, and with an external
+//! world the geometry it receives.
 
+use std::net::UdpSocket;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Parser;
-use ipc_types::{DetectionFrame, GeometryFrame, RefereeFrame, StageId, WorldFrame};
+use ipc_types::{
+    DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame, StageId, TeamColor, WorldFrame,
+};
+use runtime::config::{RefereeInput, VisionSource, WorldSource};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
+use ssl_proto::udp;
+use tracker::league::{RefereeDecoder, VisionDecoder};
+use tracker::{Detections, Tracker, TrackerConfig};
 
 #[derive(Parser)]
 #[command(about = "Detections to the tracked world")]
@@ -14,37 +24,238 @@ struct Args {
     stage: StageArgs,
 }
 
+/// Where detections come from.
+enum VisionInput {
+    /// Our vision stage: every frame (one per camera).
+    Topic(Input<DetectionFrame>),
+    /// ssl-vision packets.
+    Network {
+        socket: UdpSocket,
+        decoder: VisionDecoder,
+    },
+}
+
+/// Where the referee's state comes from.
+enum RefereeIn {
+    /// The topic, published by the simulator.
+    Topic(Input<RefereeFrame>),
+    /// The game controller's packets, which this stage publishes on the topic.
+    Network {
+        socket: UdpSocket,
+        decoder: RefereeDecoder,
+        output: Output<RefereeFrame>,
+        blue_on_positive_half: bool,
+    },
+}
+
+impl RefereeIn {
+    fn blue_on_positive_half(&mut self) -> Result<bool> {
+        Ok(match self {
+            Self::Topic(input) => input
+                .latest()?
+                .is_some_and(|r| r.blue_team_on_positive_half != 0),
+            Self::Network {
+                blue_on_positive_half,
+                ..
+            } => *blue_on_positive_half,
+        })
+    }
+}
+
 struct TrackerStage {
-    our_color: u32,
-    detections: Input<DetectionFrame>,
-    referee: Input<RefereeFrame>,
-    geometry: Input<GeometryFrame>,
+    tracker: Tracker,
+    our_color: TeamColor,
+    vision: VisionInput,
+    vision_trigger: usize,
+    referee: RefereeIn,
+    referee_trigger: Option<usize>,
+    /// Geometry from the topic (the simulator's), with the last one taken ...
+    geometry_in: Option<(Input<GeometryFrame>, u64)>,
+    /// ... or from the network, published for every stage when the world is external.
+    geometry_out: Option<Output<GeometryFrame>>,
     world: Output<WorldFrame>,
+    buffer: Vec<u8>,
+}
+
+impl TrackerStage {
+    fn follow_geometry(&mut self) -> Result<()> {
+        if let Some((input, seen)) = &mut self.geometry_in
+            && let Some(geometry) = input.latest()?
+            && geometry.header.publish_time_ns != *seen
+        {
+            *seen = geometry.header.publish_time_ns;
+            self.tracker.set_geometry(geometry)?;
+        }
+        Ok(())
+    }
+
+    fn receive_vision(&mut self, ctx: &mut Context) -> Result<()> {
+        let blue_on_positive_half = self.referee.blue_on_positive_half()?;
+        let Self {
+            tracker,
+            our_color,
+            vision,
+            geometry_out,
+            world,
+            buffer,
+            ..
+        } = self;
+        let our_color = *our_color;
+        let mut track = |ctx: &mut Context, tracker: &mut Tracker, detections: &Detections| {
+            tracker.update(detections);
+            let tracker = &*tracker;
+            world.publish(ctx, |world| {
+                tracker.write_world(our_color, blue_on_positive_half, world);
+            })
+        };
+        match vision {
+            VisionInput::Topic(input) => {
+                input.take_each(ctx, |ctx, frame| {
+                    track(ctx, tracker, &Detections::from(frame))
+                })?;
+            }
+            VisionInput::Network { socket, decoder } => {
+                let received_ns = runtime::clock::monotonic_ns();
+                let mut packets = Vec::new();
+                udp::drain(socket, buffer, |datagram| {
+                    packets.push(decoder.decode(datagram, received_ns));
+                })?;
+                for packet in packets {
+                    let packet = match packet {
+                        Ok(packet) => packet,
+                        Err(error) => {
+                            ctx.reject(&error.into());
+                            continue;
+                        }
+                    };
+                    if let Some(geometry) = packet.geometry {
+                        tracker.set_geometry(&geometry)?;
+                        if let Some(output) = geometry_out {
+                            output.send(FrameHeader::default(), |frame| {
+                                let header = frame.header;
+                                *frame = geometry;
+                                frame.header = header;
+                            })?;
+                        }
+                    }
+                    if let Some(detections) = packet.detections {
+                        ctx.begin_source(detections.camera_frame_id, detections.capture_time_ns);
+                        track(ctx, tracker, &detections)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn receive_referee(&mut self, ctx: &mut Context) -> Result<()> {
+        let RefereeIn::Network {
+            socket,
+            decoder,
+            output,
+            blue_on_positive_half,
+        } = &mut self.referee
+        else {
+            return Ok(());
+        };
+        let mut frames = Vec::new();
+        udp::drain(socket, &mut self.buffer, |datagram| {
+            frames.push(decoder.decode(datagram));
+        })?;
+        for frame in frames {
+            match frame {
+                Ok(frame) => {
+                    *blue_on_positive_half = frame.blue_team_on_positive_half != 0;
+                    output.send(FrameHeader::default(), |out| *out = frame)?;
+                }
+                Err(error) => ctx.reject(&error.into()),
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Handler for TrackerStage {
-    fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
-        if self.detections.take(ctx)?.is_none() {
-            return Ok(());
+    fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
+        self.follow_geometry()?;
+        match wake {
+            Wake::Input(index) if index == self.vision_trigger => self.receive_vision(ctx),
+            Wake::Input(index) if Some(index) == self.referee_trigger => self.receive_referee(ctx),
+            _ => Ok(()),
         }
-        // Read so the newest state is at hand; the filters will use them.
-        self.referee.latest()?;
-        self.geometry.latest()?;
-        let our_color = self.our_color;
-        self.world.publish(ctx, |world| world.our_color = our_color)
     }
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     runtime::run_stage(StageId::Tracker, &args.stage, |stage| {
-        stage.wake_on(&topics::DETECTIONS)?;
+        let config = stage.config().clone();
+        let settings: TrackerConfig = config.section("tracker")?;
+        let field = config.field.field();
+        let tracker = Tracker::new(&settings, &field, &tracker::DEFAULT_BALL_MODEL)?;
+        let network = &settings.network;
+        let interface = network.interface;
+        let game = &config.game;
+        let (vision, vision_trigger) = match game.vision {
+            VisionSource::Camera => (
+                VisionInput::Topic(stage.subscribe(&topics::DETECTIONS)?),
+                stage.wake_on(&topics::DETECTIONS)?,
+            ),
+            VisionSource::Network => {
+                let port = network.vision_port.unwrap_or(match game.world {
+                    WorldSource::Sim => 10020,
+                    WorldSource::External => 10006,
+                });
+                let group = network.vision_group;
+                let socket = udp::multicast_receiver(udp::MulticastAddress {
+                    group,
+                    port,
+                    interface,
+                })
+                .with_context(|| format!("joining {group}:{port} on {interface}"))?;
+                let trigger = stage.wake_on_socket(&socket)?;
+                let decoder = VisionDecoder::new(&field);
+                (VisionInput::Network { socket, decoder }, trigger)
+            }
+        };
+        let (referee, referee_trigger) = match game.referee {
+            RefereeInput::Sim => (RefereeIn::Topic(stage.subscribe(&topics::REFEREE)?), None),
+            RefereeInput::Network => {
+                let (group, port) = (network.referee_group, network.referee_port);
+                let socket = udp::multicast_receiver(udp::MulticastAddress {
+                    group,
+                    port,
+                    interface,
+                })
+                .with_context(|| format!("joining {group}:{port} on {interface}"))?;
+                let trigger = stage.wake_on_socket(&socket)?;
+                let input = RefereeIn::Network {
+                    socket,
+                    decoder: RefereeDecoder::new(&field),
+                    output: stage.publish(&topics::REFEREE)?,
+                    blue_on_positive_half: false,
+                };
+                (input, Some(trigger))
+            }
+        };
+        let external = game.world == WorldSource::External;
+        let geometry_in = match external {
+            false => Some((stage.subscribe(&topics::GEOMETRY)?, 0)),
+            true => None,
+        };
         Ok(TrackerStage {
-            our_color: stage.config().game.team_color as u32,
-            detections: stage.subscribe(&topics::DETECTIONS)?,
-            referee: stage.subscribe(&topics::REFEREE)?,
-            geometry: stage.subscribe(&topics::GEOMETRY)?,
+            tracker,
+            our_color: game.team_color,
+            vision,
+            vision_trigger,
+            referee,
+            referee_trigger,
+            geometry_in,
+            geometry_out: external
+                .then(|| stage.publish(&topics::GEOMETRY))
+                .transpose()?,
             world: stage.publish(&topics::WORLD)?,
+            buffer: vec![0; udp::MAX_DATAGRAM],
         })
     })
 }

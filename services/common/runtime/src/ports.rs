@@ -64,15 +64,24 @@ impl<T: Frame> Input<T> {
     }
 
     /// Hands every frame that arrived since the last call to `each`, oldest first, each
-    /// as the context's current frame: for stages that need all frames (the logger).
-    pub fn take_each(&mut self, ctx: &mut Context, mut each: impl FnMut(&T)) -> Result<usize> {
+    /// as the context's current frame (so `each` may publish what derives from it): for
+    /// stages that need every frame (the logger, a tracker fed by several cameras).
+    pub fn take_each(
+        &mut self,
+        ctx: &mut Context,
+        mut each: impl FnMut(&mut Context, &T) -> Result<()>,
+    ) -> Result<usize> {
         self.newest = None;
-        self.drain_samples(|sample, sequences| {
+        let mut failed = None;
+        let count = self.drain_samples(|sample, sequences| {
             let header = *sample.payload().header();
             ctx.count_skipped(sequences.gap(sample.origin(), header.sequence));
             ctx.begin(&header);
-            each(sample.payload());
-        })
+            if let Err(error) = each(ctx, sample.payload()) {
+                failed.get_or_insert(error);
+            }
+        })?;
+        failed.map_or(Ok(count), Err)
     }
 
     /// Hands every frame that arrived since the last call to `each`, oldest first,

@@ -45,7 +45,8 @@ impl StageArgs {
 /// Why the loop woke a handler.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Wake {
-    /// The trigger topic registered `n`-th with [`Stage::wake_on`] has new frames.
+    /// The trigger registered `n`-th (with [`Stage::wake_on`] or [`Stage::wake_on_socket`])
+    /// has input.
     Input(usize),
     /// The period given to [`Stage::wake_every`] passed.
     Tick,
@@ -58,13 +59,33 @@ pub trait Handler {
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()>;
 }
 
+/// A socket the loop waits on, by its file descriptor.
+#[derive(Debug)]
+struct SocketTrigger(FileDescriptor);
+
+impl FileDescriptorBased for SocketTrigger {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.0
+    }
+}
+
+impl SynchronousMultiplexing for SocketTrigger {}
+
+/// Something that wakes the stage.
+enum Trigger {
+    /// A topic's event listener; the loop drains its notifications.
+    Topic(Listener<ipc::Service>),
+    /// A socket; the handler drains its datagrams.
+    Socket(SocketTrigger),
+}
+
 /// A stage process: its node, its wake-up sources and its stats heartbeat.
 pub struct Stage {
     id: StageId,
     prefix: Prefix,
     config: MatchConfig,
     node: Node<ipc::Service>,
-    triggers: Vec<Listener<ipc::Service>>,
+    triggers: Vec<Trigger>,
     tick: Option<Duration>,
     stats: Output<StatsFrame>,
 }
@@ -120,10 +141,24 @@ impl Stage {
         Output::open(&self.node, topic)
     }
 
-    /// Wakes the handler with [`Wake::Input`] whenever `topic` has a new frame.
-    pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<()> {
-        self.triggers.push(open_listener(&self.node, topic)?);
-        Ok(())
+    /// Wakes the handler with [`Wake::Input`] whenever `topic` has a new frame; returns
+    /// the trigger's index in [`Wake::Input`].
+    pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<usize> {
+        self.triggers
+            .push(Trigger::Topic(open_listener(&self.node, topic)?));
+        Ok(self.triggers.len() - 1)
+    }
+
+    /// Wakes the handler with [`Wake::Input`] whenever `socket` has datagrams. The
+    /// handler must own the socket for as long as the stage runs, and read every waiting
+    /// datagram when woken (or it is woken again at once).
+    /// Returns the trigger's index in [`Wake::Input`].
+    pub fn wake_on_socket(&mut self, socket: &impl std::os::fd::AsRawFd) -> Result<usize> {
+        let descriptor = FileDescriptor::non_owning_new(socket.as_raw_fd())
+            .ok_or_else(|| anyhow!("not an open socket"))?;
+        self.triggers
+            .push(Trigger::Socket(SocketTrigger(descriptor)));
+        Ok(self.triggers.len() - 1)
     }
 
     /// Wakes the handler with [`Wake::Tick`] every `period`.
@@ -147,7 +182,10 @@ impl Stage {
             .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
         let trigger_guards = triggers
             .iter()
-            .map(|listener| waitset.attach_notification(listener))
+            .map(|trigger| match trigger {
+                Trigger::Topic(listener) => waitset.attach_notification(listener),
+                Trigger::Socket(socket) => waitset.attach_notification(socket),
+            })
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| anyhow!("attaching a trigger: {e:?}"))?;
         let tick_guard = tick
@@ -176,8 +214,10 @@ impl Stage {
                     for (index, guard) in trigger_guards.iter().enumerate() {
                         if attachment.has_event_from(guard) {
                             // The WaitSet does not consume notifications: drain them, or
-                            // it wakes again at once.
-                            let _drained = triggers[index].try_wait(|_| {});
+                            // it wakes again at once (sockets are the handler's to read).
+                            if let Trigger::Topic(listener) = &triggers[index] {
+                                let _drained = listener.try_wait(|_| {});
+                            }
                             wakes.push(Wake::Input(index));
                         }
                     }
