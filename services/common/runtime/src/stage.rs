@@ -74,7 +74,7 @@ impl SynchronousMultiplexing for SocketTrigger {}
 /// Something that wakes the stage.
 enum Trigger {
     /// A topic's event listener; the loop drains its notifications.
-    Topic(Listener<ipc::Service>),
+    Topic(Box<Listener<ipc::Service>>),
     /// A socket; the handler drains its datagrams.
     Socket(SocketTrigger),
 }
@@ -145,7 +145,7 @@ impl Stage {
     /// the trigger's index in [`Wake::Input`].
     pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<usize> {
         self.triggers
-            .push(Trigger::Topic(open_listener(&self.node, topic)?));
+            .push(Trigger::Topic(Box::new(open_listener(&self.node, topic)?)));
         Ok(self.triggers.len() - 1)
     }
 
@@ -183,7 +183,7 @@ impl Stage {
         let trigger_guards = triggers
             .iter()
             .map(|trigger| match trigger {
-                Trigger::Topic(listener) => waitset.attach_notification(listener),
+                Trigger::Topic(listener) => waitset.attach_notification(listener.as_ref()),
                 Trigger::Socket(socket) => waitset.attach_notification(socket),
             })
             .collect::<Result<Vec<_>, _>>()
