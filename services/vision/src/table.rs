@@ -64,10 +64,12 @@ pub fn rgb_index(r: u8, g: u8, b: u8) -> usize {
 #[inline(always)]
 pub fn hsv_index(hsv: Hsv) -> usize {
     let [h_bins, s_bins, v_bins] = HSV_DIMENSIONS;
-    // Saturating float-to-int casts; NaN gives 0.
-    let h = (hsv.h_deg as usize).min(h_bins - 1);
-    let s = ((hsv.s * s_bins as f32) as usize).min(s_bins - 1);
-    let v = ((hsv.v * v_bins as f32) as usize).min(v_bins - 1);
+    // Saturating float-to-int casts (NaN gives 0); to i32, which x86 converts in one
+    // instruction where usize takes several.
+    let bin = |value: f32, bins: usize| (value as i32).clamp(0, bins as i32 - 1) as usize;
+    let h = bin(hsv.h_deg, h_bins);
+    let s = bin(hsv.s * s_bins as f32, s_bins);
+    let v = bin(hsv.v * v_bins as f32, v_bins);
     (h * s_bins + s) * v_bins + v
 }
 
