@@ -1,7 +1,7 @@
 use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{StageId, assert_size};
+use crate::{FrameHeader, StageId, assert_size, impl_frame};
 
 /// What a client asks the running supervisor.
 #[repr(u32)]
@@ -11,6 +11,10 @@ pub enum ControlCommand {
     Status = 0,
     /// Hot-restart one stage.
     Restart = 1,
+    /// Operator stop: every robot stops at once and stays stopped until released.
+    Halt = 2,
+    /// Releases an operator stop.
+    Release = 3,
 }
 
 /// A request to the running supervisor.
@@ -84,6 +88,8 @@ pub enum ControlOutcome {
     UnknownStage = 1,
     /// The request is not one this supervisor knows.
     UnknownCommand = 2,
+    /// The supervisor could not carry the request out (its log says why).
+    Failed = 3,
 }
 
 /// The supervisor's answer: the outcome and a snapshot of every stage.
@@ -96,8 +102,8 @@ pub struct ControlResponse {
     pub stage_count: u32,
     /// Process id of the supervisor.
     pub supervisor_pid: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// Nonzero while an operator stop holds the robots.
+    pub operator_stop: u32,
     /// Time since the match started, ns.
     pub uptime_ns: u64,
     /// Camera frames published since the match started.
@@ -112,3 +118,17 @@ pub struct ControlResponse {
     pub stages: [StageStatus; StageId::COUNT],
 }
 assert_size!(ControlResponse, 560);
+
+/// The operator's stop, as the supervisor holds it; the radio obeys the newest one.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
+pub struct OperatorFrame {
+    /// Common header.
+    pub header: FrameHeader,
+    /// Nonzero while every robot must stay stopped.
+    pub stop: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
+}
+assert_size!(OperatorFrame, 40);
+impl_frame!(OperatorFrame);

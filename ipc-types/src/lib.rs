@@ -98,6 +98,7 @@ mod tests {
         assert_eq!(header_offset(&TaskFrame::zeroed()), 0);
         assert_eq!(header_offset(&CommandFrame::zeroed()), 0);
         assert_eq!(header_offset(&RadioFrame::zeroed()), 0);
+        assert_eq!(header_offset(&OperatorFrame::zeroed()), 0);
         assert_eq!(header_offset(&GeometryFrame::zeroed()), 0);
         assert_eq!(header_offset(&DebugFrame::zeroed()), 0);
         assert_eq!(header_offset(&*bytemuck::zeroed_box::<StatsFrame>()), 0);

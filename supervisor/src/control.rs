@@ -56,6 +56,9 @@ pub fn ask(prefix: &Prefix, request: ControlRequest) -> Result<ControlResponse> 
             return match ControlOutcome::from_repr(response.outcome) {
                 Some(ControlOutcome::Ok) => Ok(response),
                 Some(ControlOutcome::UnknownStage) => bail!("the supervisor knows no such stage"),
+                Some(ControlOutcome::Failed) => {
+                    bail!("the supervisor could not carry the request out (see its log)")
+                }
                 _ => bail!("the supervisor refused the request"),
             };
         }
@@ -95,6 +98,7 @@ pub fn to_json(response: &ControlResponse) -> serde_json::Value {
         .collect();
     json!({
         "supervisor_pid": response.supervisor_pid,
+        "operator_stop": response.operator_stop != 0,
         "uptime_s": response.uptime_ns as f64 / 1e9,
         "frames": response.frames,
         "deadline_misses": response.deadline_misses,

@@ -1,6 +1,7 @@
 //! `supervisor match` starts every stage of the SSL stack as its own process, shows a
 //! live latency table, hot-restarts stages that die, and stops everything on Ctrl-C.
-//! `supervisor status` and `supervisor restart STAGE` talk to a running match.
+//! `supervisor status`, `supervisor restart STAGE` and `supervisor halt`/`release` talk
+//! to a running match.
 
 mod accounting;
 mod control;
@@ -44,6 +45,17 @@ enum Command {
     Restart {
         /// The stage: sim, vision, tracker, strategy, planner, radio or logger.
         stage: String,
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
+    /// Operator stop: every robot of the running match stops at once and stays stopped
+    /// until `supervisor release`.
+    Halt {
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
+    /// Releases an operator stop: the robots follow the planner again.
+    Release {
         #[command(flatten)]
         prefix: PrefixArg,
     },
@@ -122,6 +134,18 @@ fn run(cli: Cli) -> Result<()> {
             let prefix = Prefix::new(&prefix.prefix)?;
             control::ask(&prefix, request(ControlCommand::Restart, stage as u32))?;
             println!("restarting {stage}");
+            Ok(())
+        }
+        Command::Halt { prefix } => {
+            let prefix = Prefix::new(&prefix.prefix)?;
+            control::ask(&prefix, request(ControlCommand::Halt, 0))?;
+            println!("operator stop: every robot stops until `supervisor release`");
+            Ok(())
+        }
+        Command::Release { prefix } => {
+            let prefix = Prefix::new(&prefix.prefix)?;
+            control::ask(&prefix, request(ControlCommand::Release, 0))?;
+            println!("operator stop released");
             Ok(())
         }
     }

@@ -10,10 +10,11 @@ use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use ipc_types::{
-    ControlCommand, ControlOutcome, ControlRequest, ControlResponse, RefereeFrame, SimSnapshot,
-    StageId, StageState, StageStatus, StatsFrame, TruthFrame, stats_flags,
+    ControlCommand, ControlOutcome, ControlRequest, ControlResponse, FrameHeader, OperatorFrame,
+    RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame, TruthFrame,
+    stats_flags,
 };
-use runtime::{Input, MatchConfig, Prefix, topics};
+use runtime::{Input, MatchConfig, Output, Prefix, topics};
 use strum::IntoEnumIterator;
 use tracing::{info, warn};
 
@@ -103,6 +104,10 @@ pub struct Supervisor {
     // iceoryx2 ports, declared before the node so that they drop before it.
     server: Server<ipc::Service, ControlRequest, (), ControlResponse, ()>,
     stats: Input<StatsFrame>,
+    /// The operator's stop, held here and published for the radio (history 1, so a
+    /// restarted radio obeys it at once).
+    operator_stop: bool,
+    operator: Output<OperatorFrame>,
     /// The last truth and referee state the simulator published: a restarted simulator
     /// resumes from them. The subscriber keeps only the newest, and iceoryx2 keeps a dead
     /// publisher's frames readable.
@@ -142,6 +147,8 @@ impl Supervisor {
             .create()
             .map_err(|e| anyhow!("a supervisor is already running on prefix {prefix} ({e:?})"))?;
         let stats = Input::open(&node, &topics::STATS)?;
+        let mut operator = Output::open(&node, &topics::OPERATOR)?;
+        operator.send(FrameHeader::default(), |frame| frame.stop = 0)?;
         let truth = Input::open(&node, &topics::TRUTH)?;
         let referee = Input::open(&node, &topics::REFEREE)?;
         let deadline_ns = config.camera.deadline_ns();
@@ -168,6 +175,8 @@ impl Supervisor {
             stopping: false,
             server,
             stats,
+            operator_stop: false,
+            operator,
             truth,
             referee,
             node,
@@ -373,10 +382,33 @@ impl Supervisor {
                     ControlOutcome::Ok
                 }
                 (Some(ControlCommand::Restart), None) => ControlOutcome::UnknownStage,
+                (Some(ControlCommand::Halt), _) => self.set_operator_stop(true),
+                (Some(ControlCommand::Release), _) => self.set_operator_stop(false),
                 (None, _) => ControlOutcome::UnknownCommand,
             };
             if let Err(error) = request.send_copy(self.status(outcome)) {
                 warn!("control response failed: {error:?}");
+            }
+        }
+    }
+
+    /// Engages or releases the operator stop; the radio stops every robot while it holds.
+    fn set_operator_stop(&mut self, stop: bool) -> ControlOutcome {
+        if self.operator_stop != stop {
+            self.event(if stop {
+                "operator stop: every robot stops".to_owned()
+            } else {
+                "operator stop released".to_owned()
+            });
+        }
+        self.operator_stop = stop;
+        match self.operator.send(FrameHeader::default(), |frame| {
+            frame.stop = ipc_types::flag(stop)
+        }) {
+            Ok(()) => ControlOutcome::Ok,
+            Err(error) => {
+                warn!("publishing the operator stop: {error:#}");
+                ControlOutcome::Failed
             }
         }
     }
@@ -597,7 +629,7 @@ impl Supervisor {
             outcome: outcome as u32,
             stage_count: self.slots.len() as u32,
             supervisor_pid: std::process::id(),
-            reserved: 0,
+            operator_stop: ipc_types::flag(self.operator_stop),
             uptime_ns: self.started.elapsed().as_nanos() as u64,
             frames: self.accounting.frames(),
             deadline_misses: self.accounting.deadline_misses(self.sim_stopped.is_some()),

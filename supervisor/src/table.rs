@@ -21,6 +21,12 @@ pub fn render(
         uptime / 60 % 60,
         uptime % 60
     );
+    if status.operator_stop != 0 {
+        let _ = writeln!(
+            out,
+            "OPERATOR STOP: every robot is held stopped (supervisor release)"
+        );
+    }
     let _ = writeln!(
         out,
         "{:<9} {:<10} {:>7} {:>8} {:>9} {:>9} {:>11} {:>8} {:>8}",

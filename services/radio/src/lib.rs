@@ -1,7 +1,18 @@
-//! Radio: robot commands out to the built-in simulator, grSim, the league's simulation
-//! protocol or a serial base station, under the safety limits; where end-to-end latency
-//! is measured.
+//! Radio: the planner's commands out to the robots (the built-in simulator, grSim, the
+//! league's simulation protocol, or real robots through a base station), within the
+//! safety limits; where end-to-end latency is measured.
 //!
-//! Not implemented yet: the stage forwards each command frame to the simulator as a
-//! `RadioFrame` and marks the camera frame's end-to-end latency. No clamping, no
-//! watchdog, no network outputs.
+//! Every frame of commands passes [`safety`] first: each command is clamped to the
+//! robot's limits (a NaN becomes a stop), and every robot is sent a stop while the
+//! referee halts the game, an operator stop holds (`supervisor halt`), or the
+//! [`Watchdog`] sees no commands arriving. Then [`wire`] encodes the frame for the
+//! configured output and [`RadioLink`] sends it.
+
+pub mod config;
+pub mod link;
+pub mod safety;
+pub mod wire;
+
+pub use config::{BaseStationConfig, ConfigError, OutputKind, RadioConfig};
+pub use link::{LinkError, RadioLink};
+pub use safety::{STOP, SafetyLimits, StopReasons, Watchdog, outgoing};

@@ -1,12 +1,25 @@
-//! The radio stage: wakes on every command frame, sends it, and marks the camera
-//! frame it derives from as having reached the robots.
+//! The radio stage: wakes on every command frame, sends it within the safety limits and
+//! marks the camera frame it derives from as having reached the robots; between frames
+//! it watches for commands that stopped coming.
 
 use std::process::ExitCode;
+use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Parser;
-use ipc_types::{CommandFrame, RadioFrame, RadioOutput, RefereeFrame, StageId};
+use ipc_types::{
+    CommandFrame, FrameHeader, MAX_ROBOTS, OperatorFrame, RadioFrame, RefereeCommand, RefereeFrame,
+    RobotCommand, StageId, TeamColor,
+};
+use radio::{RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
+use runtime::clock::{monotonic_ns, unix_us};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
+
+/// How often the stage checks the watchdog between command frames.
+const WATCH_PERIOD: Duration = Duration::from_millis(10);
+
+/// While stopping without commands, stops are repeated this often, ns (60 Hz).
+const STOP_REPEAT_NS: u64 = 16_666_667;
 
 #[derive(Parser)]
 #[command(about = "Robot commands to the robots")]
@@ -16,26 +29,89 @@ struct Args {
 }
 
 struct RadioStage {
-    team_color: u32,
+    team_color: TeamColor,
+    limits: SafetyLimits,
+    watchdog: Watchdog,
+    link: RadioLink,
+    last_stop_ns: u64,
     commands: Input<CommandFrame>,
     referee: Input<RefereeFrame>,
+    operator: Input<OperatorFrame>,
     radio: Output<RadioFrame>,
 }
 
-impl Handler for RadioStage {
-    fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
-        let Some(commands) = self.commands.take(ctx)? else {
-            return Ok(());
+impl RadioStage {
+    /// The stop reasons that hold regardless of commands arriving.
+    fn standing_reasons(&mut self) -> Result<StopReasons> {
+        let halted = self
+            .referee
+            .latest()?
+            .is_some_and(|r| r.command() == Some(RefereeCommand::Halt));
+        let operator_stop = self.operator.latest()?.is_some_and(|o| o.stop != 0);
+        Ok(StopReasons {
+            halted,
+            operator_stop,
+            watchdog: false,
+        })
+    }
+
+    /// Sends `robots` on the link, then publishes what was sent: derived from the frame
+    /// `ctx` handles, or from none (`ctx` is `None`) for the watchdog's stops.
+    fn transmit(
+        &mut self,
+        ctx: Option<&mut Context>,
+        robots: &[RobotCommand; MAX_ROBOTS],
+        reasons: StopReasons,
+    ) -> Result<()> {
+        let sent = self.link.send(robots, unix_us() as f64 / 1e6);
+        let (team_color, output) = (self.team_color as u32, self.link.output() as u32);
+        let fill = |frame: &mut RadioFrame| {
+            frame.team_color = team_color;
+            frame.output = output;
+            frame.flags = reasons.flags();
+            frame.robots = *robots;
         };
-        let robots = commands.robots;
-        self.referee.latest()?;
-        let team_color = self.team_color;
-        self.radio.publish(ctx, |sent| {
-            sent.team_color = team_color;
-            sent.output = RadioOutput::Simulator as u32;
-            sent.robots = robots;
-        })?;
-        ctx.mark_end_to_end();
+        match ctx {
+            Some(ctx) => self.radio.publish(ctx, fill)?,
+            None => self.radio.send(FrameHeader::default(), fill)?,
+        }
+        Ok(sent?)
+    }
+}
+
+impl Handler for RadioStage {
+    fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
+        let reasons = self.standing_reasons()?;
+        let now = monotonic_ns();
+        match wake {
+            Wake::Input(_) => {
+                let Some(frame) = self.commands.take(ctx)? else {
+                    return Ok(());
+                };
+                let commands = frame.robots;
+                self.watchdog.feed(now);
+                let robots = outgoing(&self.limits, Some(&commands), reasons);
+                self.transmit(Some(&mut *ctx), &robots, reasons)?;
+                if reasons.any() {
+                    self.last_stop_ns = now;
+                } else {
+                    ctx.mark_end_to_end();
+                }
+            }
+            Wake::Tick => {
+                if self.watchdog.expired(now)
+                    && now.saturating_sub(self.last_stop_ns) >= STOP_REPEAT_NS
+                {
+                    let reasons = StopReasons {
+                        watchdog: true,
+                        ..reasons
+                    };
+                    self.last_stop_ns = now;
+                    let robots = outgoing(&self.limits, None, reasons);
+                    self.transmit(None, &robots, reasons)?;
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -43,11 +119,22 @@ impl Handler for RadioStage {
 fn main() -> ExitCode {
     let args = Args::parse();
     runtime::run_stage(StageId::Radio, &args.stage, |stage| {
+        let config: RadioConfig = stage.config().section("radio")?;
+        config.validate()?;
+        let team_color = stage.config().game.team_color;
+        let link = RadioLink::open(&config, team_color)
+            .with_context(|| format!("opening the {:?} output", config.output))?;
         stage.wake_on(&topics::COMMANDS)?;
+        stage.wake_every(WATCH_PERIOD);
         Ok(RadioStage {
-            team_color: stage.config().game.team_color as u32,
+            team_color,
+            limits: SafetyLimits::new(stage.config().robot.clone()),
+            watchdog: Watchdog::new(config.watchdog_ns()),
+            link,
+            last_stop_ns: 0,
             commands: stage.subscribe(&topics::COMMANDS)?,
             referee: stage.subscribe(&topics::REFEREE)?,
+            operator: stage.subscribe(&topics::OPERATOR)?,
             radio: stage.publish(&topics::RADIO)?,
         })
     })

@@ -164,8 +164,11 @@ pub fn simulation_commands(bytes: &[u8]) -> Result<Vec<NetworkCommand>, LeagueEr
                     chip_speed: if chip { speed } else { 0.0 },
                     trigger: KickTrigger::OnBreakBeam,
                 },
-                dribbler: (f64::from(command.dribbler_speed.unwrap_or(0.0)) / 1000.0)
-                    .clamp(0.0, 1.0),
+                dribbler: (f64::from(
+                    command.dribbler_speed.unwrap_or(0.0)
+                        / ssl_proto::simulation::DRIBBLER_FULL_RPM,
+                ))
+                .clamp(0.0, 1.0),
             })
         })
         .collect()

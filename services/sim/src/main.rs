@@ -154,10 +154,12 @@ struct SimStage {
 
 impl Handler for SimStage {
     fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
-        // Only a radio frame not applied before is a new command.
+        // Only a radio frame not applied before is a new command, and only one the radio
+        // meant for this simulator (not one it sent to grSim or real robots).
         let radio = self
             .radio
             .latest()?
+            .filter(|radio| radio.output == ipc_types::RadioOutput::Simulator as u32)
             .filter(|radio| Some(radio.header.publish_time_ns) != self.last_radio);
         self.last_radio = radio.map(|r| r.header.publish_time_ns).or(self.last_radio);
         if let Some(league) = &mut self.league {

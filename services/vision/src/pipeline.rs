@@ -414,6 +414,16 @@ impl Vision {
         &self.table
     }
 
+    /// Forgets every camera's history of detections (the minimum-change heuristic
+    /// starts afresh), as after a restart of the match. Time running backwards in
+    /// [`process`](Self::process) does the same for that camera.
+    pub fn reset_history(&mut self) {
+        for camera in &mut self.cameras {
+            camera.forget();
+            camera.last_time_ns = None;
+        }
+    }
+
     /// The blobs of the last frame processed.
     pub fn blobs(&self) -> &[Blob] {
         self.blobs.blobs()

@@ -8,8 +8,8 @@
 use std::marker::PhantomData;
 
 use ipc_types::{
-    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, GeometryFrame, RadioFrame,
-    RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
+    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, GeometryFrame, OperatorFrame,
+    RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
 };
 
 /// A named stream of frames of one type, with its sizing.
@@ -103,6 +103,9 @@ pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
 
 /// What the radio sent; the built-in simulator obeys it.
 pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
+
+/// The operator's stop from the supervisor; a restarted radio gets the last one.
+pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
 
 /// Paths and trees for viewers.
 pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");

@@ -65,4 +65,11 @@ pub mod grsim {
 pub mod simulation {
     #![allow(missing_docs, clippy::all, clippy::pedantic)]
     include!(concat!(env!("OUT_DIR"), "/ssl.simulation.rs"));
+
+    /// The `dribbler_speed` (rpm) this stack sends for a dribbler at full speed and
+    /// reads as full speed; the protocol leaves the scale to the simulator.
+    pub const DRIBBLER_FULL_RPM: f32 = 1000.0;
+
+    /// The `kick_angle` (degrees) of a chip kick; 0 is a flat kick.
+    pub const CHIP_ANGLE_DEG: f32 = 45.0;
 }
