@@ -1,72 +1,221 @@
-//! The logger stage: wakes on every topic and takes each new frame.
+//! `logger`: the stage that logs every topic (`logger run`, the default, as the
+//! supervisor starts it) and the offline tools: `logger inspect`, `logger export` (to
+//! the league's SSL_LOG_FILE) and `logger import` (from it).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
-use clap::Parser;
+use anyhow::{Context as _, Result};
+use clap::{Parser, Subcommand};
 use ipc_types::{Frame, StageId};
+use logger::recorder::{LoggerConfig, Recorder, choose_file};
+use logger::{Summary, TopicId, league};
 use runtime::{Context, Handler, Input, Stage, StageArgs, Topic, Wake, topics};
 
 #[derive(Parser)]
-#[command(about = "Every topic to a log")]
-struct Args {
+#[command(
+    about = "Every topic to a crash-safe log; inspect, export and import logs",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     #[command(flatten)]
     stage: StageArgs,
 }
 
-/// A subscription whose frames are taken as bytes, whatever their type.
-trait Tap {
-    /// Hands every frame since the last call to `each` as its bytes.
-    fn take_each_bytes(&mut self, ctx: &mut Context, each: &mut dyn FnMut(&[u8])) -> Result<()>;
+#[derive(Subcommand)]
+enum Command {
+    /// The stage: logs every topic of the stack (the default).
+    Run(StageArgs),
+    /// Topics, counts, time span, lost frames, checksum errors and torn tail of a log.
+    Inspect {
+        /// The log.
+        file: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Writes the detections, geometry and referee of a log as a league SSL_LOG_FILE.
+    Export {
+        /// The log.
+        file: PathBuf,
+        /// The league log to write (gzipped if it ends in .gz).
+        out: PathBuf,
+    },
+    /// Turns a league SSL_LOG_FILE (gzipped or not) into a log for `supervisor replay`.
+    Import {
+        /// The league log.
+        file: PathBuf,
+        /// The log to write.
+        out: PathBuf,
+        /// Match configuration whose field bounds the positions (default: built in).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
 }
 
-impl<T: Frame> Tap for Input<T> {
-    fn take_each_bytes(&mut self, ctx: &mut Context, each: &mut dyn FnMut(&[u8])) -> Result<()> {
-        self.take_each(ctx, |_, frame| {
-            each(bytemuck::bytes_of(frame));
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => return run_stage(&cli.stage),
+        Some(Command::Run(stage)) => return run_stage(&stage),
+        Some(Command::Inspect { file, json }) => inspect(&file, json),
+        Some(Command::Export { file, out }) => league::export_file(&file, &out).map(|report| {
+            println!("{report}");
+        }),
+        Some(Command::Import { file, out, config }) => import(&file, &out, config.as_deref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn inspect(file: &std::path::Path, json: bool) -> Result<()> {
+    let summary = Summary::of_file(file)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
+    } else {
+        print!("{summary}");
+    }
+    Ok(())
+}
+
+fn import(
+    file: &std::path::Path,
+    out: &std::path::Path,
+    config: Option<&std::path::Path>,
+) -> Result<()> {
+    let config = match config {
+        Some(path) => runtime::MatchConfig::load(path)?,
+        None => runtime::MatchConfig::default(),
+    };
+    let report = league::import_file(file, out, &config.field.field())?;
+    println!("{report}");
+    Ok(())
+}
+
+/// A subscription whose frames go to the recorder.
+trait Tap {
+    fn record(&mut self, ctx: &mut Context, recorder: &mut Recorder) -> Result<()>;
+}
+
+struct Tapped<T: Frame> {
+    topic: TopicId,
+    input: Input<T>,
+    /// For stats: which publisher stream a frame belongs to (each stage has its own).
+    key: fn(&T) -> u32,
+}
+
+impl<T: Frame> Tap for Tapped<T> {
+    fn record(&mut self, ctx: &mut Context, recorder: &mut Recorder) -> Result<()> {
+        let (topic, key) = (self.topic, self.key);
+        self.input.take_each(ctx, |_, frame| {
+            let now = runtime::clock::monotonic_ns();
+            recorder.offer(
+                topic,
+                key(frame),
+                frame.header(),
+                bytemuck::bytes_of(frame),
+                now,
+            )?;
             Ok(())
         })?;
         Ok(())
     }
 }
 
+fn no_key<T>(_: &T) -> u32 {
+    0
+}
+
 /// Subscribes to `topic` and wakes on it; the tap's index is its wake-up's index.
-fn tap<T: Frame>(stage: &mut Stage, topic: &Topic<T>) -> Result<Box<dyn Tap>> {
+fn tap<T: Frame>(
+    stage: &mut Stage,
+    topic: &Topic<T>,
+    id: TopicId,
+    key: fn(&T) -> u32,
+) -> Result<Box<dyn Tap>> {
     stage.wake_on(topic)?;
-    Ok(Box::new(stage.subscribe(topic)?))
+    Ok(Box::new(Tapped {
+        topic: id,
+        input: stage.subscribe(topic)?,
+        key,
+    }))
 }
 
 struct LoggerStage {
     taps: Vec<Box<dyn Tap>>,
+    recorder: Recorder,
 }
 
 impl Handler for LoggerStage {
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
-        if let Wake::Input(index) = wake
-            && let Some(tap) = self.taps.get_mut(index)
-        {
-            tap.take_each_bytes(ctx, &mut |_bytes| {})?;
+        match wake {
+            Wake::Input(index) => {
+                if let Some(tap) = self.taps.get_mut(index) {
+                    tap.record(ctx, &mut self.recorder)?;
+                }
+            }
+            Wake::Tick => self.recorder.flush_if_due(runtime::clock::monotonic_ns())?,
         }
         Ok(())
     }
 }
 
-fn main() -> ExitCode {
-    let args = Args::parse();
-    runtime::run_stage(StageId::Logger, &args.stage, |stage| {
+/// Names the match this logger belongs to: the supervisor process running it (its pid
+/// and start time), so that a restarted logger continues the match's file.
+fn match_token(prefix: &runtime::Prefix) -> Option<String> {
+    let (_, pid) = prefix
+        .live_nodes()
+        .ok()?
+        .into_iter()
+        .find(|(name, _)| name == "supervisor")?;
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Field 22, start time; fields after the command name (which may hold spaces).
+    let started = stat.rsplit_once(')')?.1.split_whitespace().nth(19)?;
+    Some(format!("supervisor {pid} started {started}"))
+}
+
+fn run_stage(args: &StageArgs) -> ExitCode {
+    runtime::run_stage(StageId::Logger, args, |stage| {
+        let config: LoggerConfig = stage.config().section("logger")?;
+        config.validate().context("in section [logger]")?;
+        let prefix = stage.prefix().clone();
+        let run_dir = std::env::temp_dir().join("ssl-stack").join(prefix.as_str());
+        let directory = config.directory(prefix.as_str());
+        let token = match_token(&prefix);
+        let (path, append) = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
+        let (recorder, opened) = Recorder::open(&path, append, &config)?;
+        if opened.resumed {
+            tracing::info!(
+                "continuing {} ({} records; cut a torn tail of {} bytes)",
+                path.display(),
+                opened.records,
+                opened.torn_bytes
+            );
+        } else {
+            tracing::info!("logging to {}", path.display());
+        }
         let taps = vec![
-            tap(stage, &topics::CAMERA)?,
-            tap(stage, &topics::TRUTH)?,
-            tap(stage, &topics::GEOMETRY)?,
-            tap(stage, &topics::DETECTIONS)?,
-            tap(stage, &topics::WORLD)?,
-            tap(stage, &topics::REFEREE)?,
-            tap(stage, &topics::TASKS)?,
-            tap(stage, &topics::COMMANDS)?,
-            tap(stage, &topics::RADIO)?,
-            tap(stage, &topics::DEBUG)?,
-            tap(stage, &topics::STATS)?,
+            tap(stage, &topics::CAMERA, TopicId::Camera, no_key)?,
+            tap(stage, &topics::TRUTH, TopicId::Truth, no_key)?,
+            tap(stage, &topics::GEOMETRY, TopicId::Geometry, no_key)?,
+            tap(stage, &topics::DETECTIONS, TopicId::Detections, no_key)?,
+            tap(stage, &topics::WORLD, TopicId::World, no_key)?,
+            tap(stage, &topics::REFEREE, TopicId::Referee, no_key)?,
+            tap(stage, &topics::TASKS, TopicId::Tasks, no_key)?,
+            tap(stage, &topics::COMMANDS, TopicId::Commands, no_key)?,
+            tap(stage, &topics::RADIO, TopicId::Radio, no_key)?,
+            tap(stage, &topics::OPERATOR, TopicId::Operator, no_key)?,
+            tap(stage, &topics::DEBUG, TopicId::Debug, no_key)?,
+            tap(stage, &topics::STATS, TopicId::Stats, |s| s.stage)?,
         ];
-        Ok(LoggerStage { taps })
+        stage.wake_every(std::time::Duration::from_millis(config.flush_interval_ms));
+        Ok(LoggerStage { taps, recorder })
     })
 }

@@ -1,0 +1,326 @@
+//! Replay: a log published back into the topics of a stack, so that the stages
+//! downstream of the replayed topics run again on recorded data.
+//!
+//! Every replayed frame is published as recorded, except its header: the sequence
+//! number is the replay's own, the publish time is now, and the capture time is moved
+//! by the time between the recording and the replay (so ages and latencies downstream
+//! mean what they meant live); camera frame ids stay. With [`Speed::Recorded`] frames
+//! go out at their recorded publish times (relative to the first); with [`Speed::Fast`]
+//! as fast as the replay can publish, and stages that fall behind skip frames (they
+//! count them). A topic takes one publisher: replay into a stack where nothing else
+//! publishes the replayed topics (by default detections, geometry and referee: the
+//! inputs of the tracker and strategy, whose stages then run on them).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result, bail};
+use ipc_types::{
+    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, FrameHeader, GeometryFrame,
+    OperatorFrame, RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
+};
+use runtime::{Output, Prefix, Topic, topics};
+
+use crate::format::{Entry, LogReader, Tail};
+use crate::payload::{TopicId, decode_into};
+
+/// How fast a log is replayed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Speed {
+    /// With the recorded time between frames.
+    #[default]
+    Recorded,
+    /// As fast as possible.
+    Fast,
+}
+
+/// The topics replayed unless others are asked for: the inputs of the tracker.
+pub const DEFAULT_TOPICS: [TopicId; 3] = [TopicId::Geometry, TopicId::Detections, TopicId::Referee];
+
+/// Parses a comma-separated list of topic names (`all`: every topic but stats and
+/// events).
+pub fn parse_topics(list: &str) -> Result<Vec<TopicId>> {
+    use strum::IntoEnumIterator;
+    if list == "all" {
+        return Ok(TopicId::iter()
+            .filter(|t| !matches!(t, TopicId::Event | TopicId::Stats))
+            .collect());
+    }
+    list.split(',')
+        .map(|name| {
+            let name = name.trim();
+            match TopicId::from_name(name) {
+                Some(TopicId::Event) | None => {
+                    let known: Vec<&str> = TopicId::iter()
+                        .filter(|t| *t != TopicId::Event)
+                        .map(TopicId::name)
+                        .collect();
+                    bail!(
+                        "unknown topic {name:?}: expected all or some of {}",
+                        known.join(", ")
+                    )
+                }
+                Some(topic) => Ok(topic),
+            }
+        })
+        .collect()
+}
+
+/// When each frame goes out: the pure timing of a replay.
+#[derive(Clone, Copy, Debug)]
+pub struct Schedule {
+    speed: Speed,
+    first_publish_ns: Option<u64>,
+    start_ns: u64,
+}
+
+impl Schedule {
+    /// A replay starting at `start_ns` (`CLOCK_MONOTONIC`).
+    pub fn new(speed: Speed, start_ns: u64) -> Self {
+        Self {
+            speed,
+            first_publish_ns: None,
+            start_ns,
+        }
+    }
+
+    /// When a frame recorded as published at `publish_ns` is due (the first is due at
+    /// once); `None` for a fast replay.
+    pub fn due_ns(&mut self, publish_ns: u64) -> Option<u64> {
+        let first = *self.first_publish_ns.get_or_insert(publish_ns);
+        match self.speed {
+            Speed::Fast => None,
+            Speed::Recorded => Some(self.start_ns + publish_ns.saturating_sub(first)),
+        }
+    }
+
+    /// The header a recorded frame is republished with (the output stamps sequence and
+    /// publish time): its capture time moved to the replay's clock.
+    pub fn source(&mut self, recorded: &FrameHeader) -> FrameHeader {
+        let first = *self
+            .first_publish_ns
+            .get_or_insert(recorded.publish_time_ns);
+        let capture_time_ns = if recorded.capture_time_ns == 0 {
+            0
+        } else {
+            (recorded.capture_time_ns as i128 + i128::from(self.start_ns) - i128::from(first))
+                .max(1) as u64
+        };
+        FrameHeader {
+            camera_frame_id: recorded.camera_frame_id,
+            capture_time_ns,
+            ..FrameHeader::default()
+        }
+    }
+}
+
+/// A topic's publisher, whatever its frame type.
+trait Publish {
+    fn publish(&mut self, payload: &[u8], source: FrameHeader) -> Result<()>;
+}
+
+struct Publisher<T: Frame> {
+    topic: TopicId,
+    output: Output<T>,
+}
+
+impl<T: Frame> Publish for Publisher<T> {
+    fn publish(&mut self, payload: &[u8], source: FrameHeader) -> Result<()> {
+        if payload.len() > size_of::<T>() {
+            bail!(
+                "{} payload of {} bytes is longer than its {}-byte frame",
+                self.topic.name(),
+                payload.len(),
+                size_of::<T>()
+            );
+        }
+        let topic = self.topic;
+        self.output.send(source, |frame| {
+            // Checked above: the payload fits.
+            let _fits = decode_into(topic, payload, bytemuck::bytes_of_mut(frame));
+        })
+    }
+}
+
+fn publisher<T: Frame>(
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    topic: &Topic<T>,
+    id: TopicId,
+    prefix: &Prefix,
+) -> Result<Box<dyn Publish>> {
+    let output = Output::open(node, topic).with_context(|| {
+        format!(
+            "replaying {}: does another process publish it under prefix {prefix}? A replayed topic takes the only publisher",
+            topic.name
+        )
+    })?;
+    Ok(Box::new(Publisher { topic: id, output }))
+}
+
+/// What a replay published.
+#[derive(Clone, Debug, Default)]
+pub struct ReplayReport {
+    /// Frames published, by topic.
+    pub published: BTreeMap<TopicId, u64>,
+    /// Records of other topics, not replayed.
+    pub left_out: u64,
+    /// Damaged records skipped.
+    pub damaged: u64,
+    /// Bytes of a torn tail, not replayed.
+    pub torn_bytes: u64,
+    /// How long it took.
+    pub duration: Duration,
+}
+
+impl std::fmt::Display for ReplayReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let total: u64 = self.published.values().sum();
+        write!(
+            f,
+            "replayed {total} frames in {:.3} s (",
+            self.duration.as_secs_f64()
+        )?;
+        for (i, (topic, count)) in self.published.iter().enumerate() {
+            write!(
+                f,
+                "{}{} {count}",
+                if i > 0 { ", " } else { "" },
+                topic.name()
+            )?;
+        }
+        write!(
+            f,
+            "); {} records of other topics left out, {} damaged records skipped",
+            self.left_out, self.damaged
+        )?;
+        if self.torn_bytes > 0 {
+            write!(f, ", torn tail of {} bytes not replayed", self.torn_bytes)?;
+        }
+        Ok(())
+    }
+}
+
+/// Publishes the `topics` of the log at `path` into the stack under `prefix`.
+pub fn replay(
+    path: &Path,
+    prefix: &Prefix,
+    speed: Speed,
+    topics: &[TopicId],
+) -> Result<ReplayReport> {
+    let mut reader = LogReader::open(path)?;
+    let node = prefix.node("replay")?;
+    let mut outputs: BTreeMap<TopicId, Box<dyn Publish>> = BTreeMap::new();
+    for &id in topics {
+        let output = match id {
+            TopicId::Camera => publisher::<CameraFrame>(&node, &topics::CAMERA, id, prefix)?,
+            TopicId::Truth => publisher::<TruthFrame>(&node, &topics::TRUTH, id, prefix)?,
+            TopicId::Geometry => publisher::<GeometryFrame>(&node, &topics::GEOMETRY, id, prefix)?,
+            TopicId::Detections => {
+                publisher::<DetectionFrame>(&node, &topics::DETECTIONS, id, prefix)?
+            }
+            TopicId::World => publisher::<WorldFrame>(&node, &topics::WORLD, id, prefix)?,
+            TopicId::Referee => publisher::<RefereeFrame>(&node, &topics::REFEREE, id, prefix)?,
+            TopicId::Tasks => publisher::<TaskFrame>(&node, &topics::TASKS, id, prefix)?,
+            TopicId::Commands => publisher::<CommandFrame>(&node, &topics::COMMANDS, id, prefix)?,
+            TopicId::Radio => publisher::<RadioFrame>(&node, &topics::RADIO, id, prefix)?,
+            TopicId::Operator => publisher::<OperatorFrame>(&node, &topics::OPERATOR, id, prefix)?,
+            TopicId::Debug => publisher::<DebugFrame>(&node, &topics::DEBUG, id, prefix)?,
+            TopicId::Stats => publisher::<StatsFrame>(&node, &topics::STATS, id, prefix)?,
+            TopicId::Event => bail!("logger events are not a topic to replay"),
+        };
+        outputs.insert(id, output);
+    }
+    let started = std::time::Instant::now();
+    let mut schedule = Schedule::new(speed, runtime::clock::monotonic_ns());
+    let mut report = ReplayReport::default();
+    while let Some(entry) = reader
+        .next_entry()
+        .with_context(|| format!("reading {}", path.display()))?
+    {
+        let (header, payload) = match entry {
+            Entry::Record {
+                header, payload, ..
+            } => (header, payload),
+            Entry::Corrupt(_) => {
+                report.damaged += 1;
+                continue;
+            }
+        };
+        let Some(topic) = TopicId::from_u16(header.topic) else {
+            report.left_out += 1;
+            continue;
+        };
+        let Some(output) = outputs.get_mut(&topic) else {
+            report.left_out += 1;
+            continue;
+        };
+        let recorded = FrameHeader {
+            sequence: header.sequence,
+            camera_frame_id: header.camera_frame_id,
+            capture_time_ns: header.capture_time_ns,
+            publish_time_ns: header.publish_time_ns,
+        };
+        if let Some(due) = schedule.due_ns(header.publish_time_ns) {
+            let now = runtime::clock::monotonic_ns();
+            if due > now {
+                std::thread::sleep(Duration::from_nanos(due - now));
+            }
+        }
+        let source = schedule.source(&recorded);
+        output
+            .publish(payload, source)
+            .with_context(|| format!("replaying the record at byte offset {}", reader.offset()))?;
+        *report.published.entry(topic).or_default() += 1;
+    }
+    if let Some(Tail::Torn { bytes, .. }) = reader.tail() {
+        report.torn_bytes = bytes;
+    }
+    report.duration = started.elapsed();
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorded_speed_keeps_the_gaps_and_capture_times_move_to_now() {
+        let mut schedule = Schedule::new(Speed::Recorded, 10_000);
+        assert_eq!(schedule.due_ns(500), Some(10_000));
+        assert_eq!(schedule.due_ns(1_500), Some(11_000));
+        let recorded = FrameHeader {
+            sequence: 4,
+            camera_frame_id: 9,
+            capture_time_ns: 1_400,
+            publish_time_ns: 1_500,
+        };
+        let source = schedule.source(&recorded);
+        assert_eq!(source.capture_time_ns, 10_900);
+        assert_eq!(source.camera_frame_id, 9);
+        let no_capture = FrameHeader {
+            capture_time_ns: 0,
+            ..recorded
+        };
+        assert_eq!(schedule.source(&no_capture).capture_time_ns, 0);
+        let mut fast = Schedule::new(Speed::Fast, 10_000);
+        assert_eq!(fast.due_ns(500), None);
+    }
+
+    #[test]
+    fn topic_lists_are_checked() {
+        assert_eq!(
+            parse_topics("detections, referee").expect("valid"),
+            vec![TopicId::Detections, TopicId::Referee]
+        );
+        assert!(
+            parse_topics("all")
+                .expect("valid")
+                .contains(&TopicId::Camera)
+        );
+        let error = parse_topics("detections,wrld")
+            .expect_err("typo")
+            .to_string();
+        assert!(error.contains("wrld") && error.contains("world"), "{error}");
+    }
+}
