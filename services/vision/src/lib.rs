@@ -61,6 +61,7 @@
 //! ```
 
 pub mod blobs;
+pub mod builtin;
 pub mod butterfly;
 pub mod calibration;
 pub mod color;
@@ -70,6 +71,9 @@ pub mod mlp;
 pub mod pipeline;
 pub mod reference;
 pub mod samples;
+#[cfg(feature = "simulator")]
+pub mod simulated;
+pub mod ssl_output;
 pub mod table;
 
 pub use blobs::{Blob, BlobDetector, BoundingBox, Run};

@@ -22,14 +22,16 @@ use crate::butterfly::{ButterflyDetector, Candidate, MatchParams};
 use crate::color::ColorClass;
 use crate::error::VisionError;
 use crate::heuristics::{ChangeModel, MotionHistory};
+use crate::ssl_output::SslOutputConfig;
 use crate::table::{ColorTable, TableError, TableKind};
 
 /// The `[vision]` section of the match configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VisionConfig {
-    /// Colour table file to load (see [`crate::table`] for the format); none: the
-    /// caller supplies a table.
+    /// Colour table file to load (see [`crate::table`] for the format; `vision
+    /// calibrate` writes one); none: the stage uses the built-in table
+    /// ([`crate::builtin`]). A relative path is taken from the working directory.
     pub color_table: Option<PathBuf>,
     /// Kind of table to load or bake: `"rgb"` (default, one load a pixel) or `"hsv"`
     /// (the paper's).
@@ -70,6 +72,9 @@ pub struct VisionConfig {
     /// Candidates whose weighted sum (over the weights' sum) is below this are not
     /// reported.
     pub min_confidence: f64,
+    /// The standard output (`[vision.ssl_output]`): detections as ssl-vision sends
+    /// them, off by default.
+    pub ssl_output: SslOutputConfig,
 }
 
 impl Default for VisionConfig {
@@ -93,6 +98,7 @@ impl Default for VisionConfig {
             no_history_likelihood: 0.5,
             ball_area_log_sigma: 0.7,
             min_confidence: 0.2,
+            ssl_output: SslOutputConfig::default(),
         }
     }
 }
@@ -219,7 +225,7 @@ impl VisionConfig {
                 return Err(ConfigError { name, value, range });
             }
         }
-        Ok(())
+        self.ssl_output.validate()
     }
 
     /// The table named by `color_table`, of kind `table_kind`, or `None` if no file
@@ -447,6 +453,34 @@ impl Vision {
         out.ball_count = 0;
         out.yellow_count = 0;
         out.blue_count = 0;
+        let camera_index = self.camera_index(frame)?;
+        let mut times = PhaseTimes::default();
+        let mut lap = Instant::now();
+        let mut phase = |slot: &mut u64| {
+            let now = Instant::now();
+            *slot = (now - lap).as_nanos() as u64;
+            lap = now;
+        };
+        self.blobs.encode_frame(frame, &self.table)?;
+        phase(&mut times.classify_rle_ns);
+        self.blobs.connect();
+        phase(&mut times.union_find_ns);
+        self.blobs.extract(self.config.min_blob_area_px);
+        phase(&mut times.blob_stats_ns);
+        self.detect(camera_index, capture_time_ns, out);
+        phase(&mut times.patterns_ns);
+        times.total_ns = start.elapsed().as_nanos() as u64;
+        Ok(times)
+    }
+
+    /// Checks that `frame` can be processed (what [`process`](Self::process) checks
+    /// first): a valid layout, a configured camera, its camera's size. A stage checks
+    /// before it loans an output frame, so that bad input publishes nothing.
+    pub fn check(&self, frame: &CameraFrame) -> Result<(), VisionError> {
+        self.camera_index(frame).map(|_| ())
+    }
+
+    fn camera_index(&self, frame: &CameraFrame) -> Result<usize, VisionError> {
         frame.validate()?;
         let camera_index = self
             .cameras
@@ -466,23 +500,7 @@ impl Vision {
                 expected_height: model.height,
             });
         }
-        let mut times = PhaseTimes::default();
-        let mut lap = Instant::now();
-        let mut phase = |slot: &mut u64| {
-            let now = Instant::now();
-            *slot = (now - lap).as_nanos() as u64;
-            lap = now;
-        };
-        self.blobs.encode_frame(frame, &self.table)?;
-        phase(&mut times.classify_rle_ns);
-        self.blobs.connect();
-        phase(&mut times.union_find_ns);
-        self.blobs.extract(self.config.min_blob_area_px);
-        phase(&mut times.blob_stats_ns);
-        self.detect(camera_index, capture_time_ns, out);
-        phase(&mut times.patterns_ns);
-        times.total_ns = start.elapsed().as_nanos() as u64;
-        Ok(times)
+        Ok(camera_index)
     }
 
     fn detect(&mut self, camera_index: usize, time_ns: u64, out: &mut DetectionFrame) {
