@@ -1,5 +1,610 @@
 //! Strategy: the world and the referee to a task for every robot of our team (paper
-//! section 6: Primitives, Skills and Roles; AimToGoal; DeltaDefense; pass selection).
+//! section 6).
 //!
-//! Not implemented yet: the stage forwards each world frame's header in an empty
-//! `TaskFrame` (no robot has a task).
+//! Three layers, as the paper's Primitives, Skills and Roles:
+//! - [`primitives`]: kick with a strength, dribbler on or off, rotate to, move to a pose
+//!   (the planner finds the path); an [`Action`] is a `RobotTask` built from them.
+//! - [`skills`]: Table 1's skills from primitives: DribbleToPosition, ShootToGoal with
+//!   [`aim`]'s AimToGoal (Algorithm 1), PassTo floor and lift chosen on [`pass`]'s
+//!   probability grid map, ReceivePass, DeltaDefense, TackleBall, DefendGoal.
+//! - [`roles`]: Attacker, Defender, MidFielder and GoalKeeper, each choosing among its
+//!   Table 1 skills, and the cost-based role assignment with hysteresis.
+//!
+//! [`game`] reads the referee (section 2) and [`rules`] keeps every task within the
+//! league's rules for HALT, STOP, kickoffs, free kicks, penalties, ball placement and the
+//! defense areas. [`heuristic`] fills the map that biases the planner's samples
+//! (sections 5.2 and 6). [`Strategy::tick`] does it all for one frame; it never panics
+//! on a bad frame: [`scene`] drops non-finite or impossible robots and balls, ids are
+//! bounded by the frame, and a command it does not know is HALT.
+
+#![forbid(unsafe_code)]
+
+pub mod aim;
+pub mod ball;
+pub mod config;
+pub mod game;
+pub mod heuristic;
+pub mod pass;
+pub mod primitives;
+pub mod roles;
+pub mod rules;
+pub mod scene;
+pub mod skills;
+
+use field::{Field, Side};
+use ipc_types::{
+    MAX_ROBOTS, RefereeFrame, RobotTask, Role, Skill, TaskFrame, TeamColor, WorldFrame,
+};
+use nalgebra::Point2;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use robot_model::RobotModel;
+
+pub use config::StrategyConfig;
+pub use game::{Game, GameTracker, RefereeView};
+pub use pass::{PassChoice, PassMap};
+pub use primitives::Action;
+pub use roles::{Assignment, Slot};
+pub use skills::{PassKind, Situation};
+
+use scene::{RobotView, Scene, angle_of, unit};
+
+/// The pass map is recomputed at least this often for positioning, frames.
+const PASS_MAP_EVERY_FRAMES: u64 = 6;
+/// A robot this close to the ball decides what to do with it and sticks to it, m.
+const ENGAGE_DISTANCE_M: f64 = 0.6;
+/// A pass not received within this after the kick is over, s.
+const PASS_TIMEOUT_S: f64 = 4.0;
+
+/// What a robot on the ball means to do with it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Intent {
+    /// ShootToGoal.
+    Shoot,
+    /// PassTo a teammate.
+    Pass(PassChoice),
+    /// DribbleToPosition to open a shot.
+    Dribble(Point2<f64>),
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Memory {
+    intent: Option<Intent>,
+    /// Where the robot got the ball, while it holds it (the dribbling limit).
+    possession_from: Option<Point2<f64>>,
+}
+
+/// A pass being played.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PassPlan {
+    /// The pass.
+    pub choice: PassChoice,
+    /// Who passes.
+    pub passer: usize,
+    /// When it was kicked, if it was, s.
+    pub kicked_s: Option<f64>,
+}
+
+/// The strategy: keeps the roles, the game state and the pass being played between
+/// frames.
+pub struct Strategy {
+    config: StrategyConfig,
+    field: Field,
+    model: RobotModel,
+    rng: Pcg64Mcg,
+    game: GameTracker,
+    assignment: Assignment,
+    memory: [Memory; MAX_ROBOTS],
+    pass: Option<PassPlan>,
+    map: Option<PassMap>,
+    frames: u64,
+    view: Option<RefereeView>,
+}
+
+impl Strategy {
+    /// A strategy for our robots (`model`) on `field`.
+    pub fn new(config: StrategyConfig, field: Field, model: RobotModel) -> Self {
+        Self {
+            rng: Pcg64Mcg::seed_from_u64(config.seed),
+            config,
+            field,
+            model,
+            game: GameTracker::new(),
+            assignment: Assignment::default(),
+            memory: [Memory::default(); MAX_ROBOTS],
+            pass: None,
+            map: None,
+            frames: 0,
+            view: None,
+        }
+    }
+
+    /// Plays on a different field from now on (a new `GeometryFrame`).
+    pub fn set_field(&mut self, field: Field) {
+        if field != self.field {
+            self.field = field;
+            self.map = None;
+        }
+    }
+
+    /// The field played on.
+    pub fn field(&self) -> &Field {
+        &self.field
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &StrategyConfig {
+        &self.config
+    }
+
+    /// The roles of the last frame.
+    pub fn assignment(&self) -> &Assignment {
+        &self.assignment
+    }
+
+    /// The game state of the last frame.
+    pub fn referee_view(&self) -> Option<RefereeView> {
+        self.view
+    }
+
+    /// The pass being played, if any.
+    pub fn pass(&self) -> Option<PassPlan> {
+        self.pass
+    }
+
+    /// The robots and tasks of one frame: fills `tasks` (all but its header) from
+    /// `world` and the newest `referee` frame.
+    pub fn tick(
+        &mut self,
+        world: &WorldFrame,
+        referee: Option<&RefereeFrame>,
+        tasks: &mut TaskFrame,
+    ) {
+        self.frames += 1;
+        tasks.robots = [RobotTask::default(); MAX_ROBOTS];
+        let scene = Scene::from_world(&self.field, world);
+        let color = TeamColor::from_repr(world.our_color);
+        let ball = scene.ball.map(|b| b.position);
+        let mut view = self.game.update(
+            &self.field,
+            referee,
+            color.unwrap_or_default(),
+            ball,
+            scene.time_s,
+        );
+        if color.is_none() {
+            view.game = Game::Halt;
+        }
+        self.view = Some(view);
+        let config = self.config.clone();
+        let field = self.field.clone();
+        let model = self.model.clone();
+        let s = Situation {
+            field: &field,
+            model: &model,
+            config: &config,
+            scene: &scene,
+        };
+        self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);
+        self.update_memory(&s);
+        self.update_pass(&s);
+        let refresh = self.map.is_none()
+            || self.frames.is_multiple_of(PASS_MAP_EVERY_FRAMES)
+            || self.someone_engaged(&s);
+        if refresh && view.game.may_play_ball() {
+            let receivers = self.receivers(&s);
+            let passer = self.ball_player(&s).unwrap_or(MAX_ROBOTS);
+            self.map = Some(pass::pass_map(
+                &s,
+                passer,
+                &receivers,
+                &config.attacker_pass,
+            ));
+        }
+        for robot in &scene.ours {
+            let id = robot.id;
+            let slot = self.assignment.slots[id];
+            let action = match slot {
+                None => rules::bench(
+                    &s,
+                    robot,
+                    self.assignment.benched.iter().position(|&b| b == id),
+                ),
+                Some(slot) => {
+                    let play = self.play(&s, robot, slot, view.game);
+                    rules::obey(&s, &view, robot, slot, play, &self.assignment)
+                }
+            };
+            let mut task = action.task;
+            task.role = slot.map_or(Role::None, |s| s.role) as u32;
+            if let Some(out) = tasks.robots.get_mut(id) {
+                *out = task;
+            }
+        }
+        tasks.heuristic_map = heuristic::heuristic_map(&s, &view.game);
+    }
+
+    fn someone_engaged(&self, s: &Situation) -> bool {
+        let Some(ball) = s.scene.ball else {
+            return false;
+        };
+        s.scene
+            .ours
+            .iter()
+            .any(|r| (r.position - ball.position).norm() < ENGAGE_DISTANCE_M)
+    }
+
+    /// Robots that may receive a pass: every fielded robot but the goalkeeper.
+    fn receivers(&self, s: &Situation) -> Vec<RobotView> {
+        s.scene
+            .ours
+            .iter()
+            .filter(|r| {
+                matches!(
+                    self.assignment.role(r.id),
+                    Role::Attacker | Role::MidFielder | Role::Defender
+                )
+            })
+            .copied()
+            .collect()
+    }
+
+    /// Our robot on the ball: the one holding it, else the attacker.
+    fn ball_player(&self, s: &Situation) -> Option<usize> {
+        s.scene
+            .ours
+            .iter()
+            .find(|r| s.has_ball(r))
+            .map(|r| r.id)
+            .or_else(|| {
+                self.assignment.robot_in(Slot {
+                    role: Role::Attacker,
+                    index: 0,
+                })
+            })
+    }
+
+    fn update_memory(&mut self, s: &Situation) {
+        for id in 0..MAX_ROBOTS {
+            let Some(robot) = s.scene.our(id) else {
+                self.memory[id] = Memory::default();
+                continue;
+            };
+            let memory = &mut self.memory[id];
+            if s.has_ball(robot) {
+                memory.possession_from.get_or_insert(robot.position);
+            } else {
+                memory.possession_from = None;
+            }
+            let near = s
+                .scene
+                .ball
+                .is_some_and(|b| (b.position - robot.position).norm() < ENGAGE_DISTANCE_M);
+            if !near {
+                memory.intent = None;
+            }
+        }
+    }
+
+    fn update_pass(&mut self, s: &Situation) {
+        let Some(mut plan) = self.pass else {
+            return;
+        };
+        let Some(ball) = s.scene.ball else {
+            self.pass = None;
+            return;
+        };
+        let now = s.scene.time_s;
+        let receiver = s.scene.our(plan.choice.receiver);
+        let passer = s.scene.our(plan.passer);
+        let over = match (receiver, plan.kicked_s) {
+            (None, _) => true,
+            (Some(r), _) if s.has_ball(r) => true,
+            (_, Some(kicked)) => {
+                now - kicked > PASS_TIMEOUT_S
+                    || ball.velocity.norm() < 0.2
+                    || s.scene.theirs.iter().any(|o| s.has_ball(o))
+            }
+            (_, None) => {
+                let kicked = passer.is_some_and(|p| {
+                    !s.has_ball(p)
+                        && ball.velocity.norm() > 0.8
+                        && ball.velocity.dot(&(plan.choice.point - ball.position)) > 0.0
+                        && (ball.position - p.position).norm() < 1.0
+                });
+                if kicked {
+                    plan.kicked_s = Some(now);
+                }
+                let lost = passer
+                    .is_none_or(|p| (ball.position - p.position).norm() > ENGAGE_DISTANCE_M + 0.2);
+                lost && !kicked
+            }
+        };
+        self.pass = if over { None } else { Some(plan) };
+        if self.pass.is_none() {
+            for memory in &mut self.memory {
+                if matches!(memory.intent, Some(Intent::Pass(_))) {
+                    memory.intent = None;
+                }
+            }
+        }
+    }
+
+    /// What `robot` in `slot` does in normal play (the rules shape it afterwards).
+    fn play(&mut self, s: &Situation, robot: &RobotView, slot: Slot, game: Game) -> Action {
+        let ball_player = self.ball_player(s);
+        let receiving = self
+            .pass
+            .filter(|p| p.choice.receiver == robot.id && !s.has_ball(robot))
+            .map(|p| p.choice.point);
+        let direct = !matches!(game, Game::FreeKick { direct: false, .. });
+        if slot.role == Role::Attacker
+            && matches!(
+                game,
+                Game::Penalty {
+                    ours: true,
+                    prepare: false
+                }
+            )
+            && let Some(ball) = s.scene.ball
+        {
+            // A penalty is a shot.
+            let aim = s.aim(ball.position, robot.id, &mut self.rng);
+            return skills::shoot_to_goal(s, robot, &aim).role(slot.role);
+        }
+        let action = match slot.role {
+            Role::GoalKeeper => self.goalkeeper(s, robot),
+            Role::Defender => self.defender(s, robot, slot.index),
+            Role::Attacker | Role::MidFielder => {
+                if let Some(point) = receiving {
+                    skills::receive_pass(s, robot, point)
+                } else if slot.role == Role::Attacker && ball_player == Some(robot.id)
+                    || s.has_ball(robot)
+                    || (slot.role == Role::MidFielder && self.closest_to_ball(s, robot.id))
+                {
+                    self.on_ball(s, robot, slot.role, direct)
+                } else if slot.role == Role::Attacker {
+                    // The ball is a teammate's: get open near the ball's goal side.
+                    let anchor = self.open_point(s, robot, 0, 1);
+                    skills::receive_pass(s, robot, anchor)
+                } else {
+                    let count = self.count(Role::MidFielder);
+                    let anchor = self.open_point(s, robot, slot.index, count);
+                    skills::receive_pass(s, robot, anchor)
+                }
+            }
+            Role::None => Action::stand(robot.position, robot.heading),
+        };
+        action.role(slot.role)
+    }
+
+    fn count(&self, role: Role) -> usize {
+        self.assignment
+            .slots
+            .iter()
+            .filter(|s| s.is_some_and(|s| s.role == role))
+            .count()
+    }
+
+    /// True when `id` is our robot closest to a loose ball, clearly.
+    fn closest_to_ball(&self, s: &Situation, id: usize) -> bool {
+        let Some(ball) = s.scene.ball else {
+            return false;
+        };
+        let Some(me) = s.scene.our(id) else {
+            return false;
+        };
+        let mine = (me.position - ball.position).norm();
+        mine < 1.0
+            && s.scene
+                .ours
+                .iter()
+                .filter(|r| r.id != id && self.assignment.role(r.id) != Role::GoalKeeper)
+                .all(|r| (r.position - ball.position).norm() > mine + 0.3)
+    }
+
+    /// The best pass-map point near a midfield anchor.
+    fn open_point(
+        &self,
+        s: &Situation,
+        robot: &RobotView,
+        index: usize,
+        count: usize,
+    ) -> Point2<f64> {
+        let anchor = roles::midfield_anchor(s, index, count.max(1));
+        let anchor = rules::legal_place(s, anchor, false);
+        let Some(map) = &self.map else {
+            return anchor;
+        };
+        let _ = robot;
+        map.best_near(anchor, 0.8)
+            .filter(|&(_, v)| v > 0.0)
+            .map_or(anchor, |(p, _)| p)
+    }
+
+    /// The attacker's (or a midfielder's) play with the ball: shoot when the goal is
+    /// open enough and near, else pass when a pass is likely to arrive, else dribble to
+    /// open a shot, and when the dribbling limit is reached shoot or pass anyway.
+    fn on_ball(
+        &mut self,
+        s: &Situation,
+        robot: &RobotView,
+        role: Role,
+        shots_allowed: bool,
+    ) -> Action {
+        let Some(ball) = s.scene.ball else {
+            return Action::stand(robot.position, robot.heading);
+        };
+        let id = robot.id;
+        let aim = s.aim(ball.position, id, &mut self.rng);
+        let goal = s.field.goal_center(Side::Positive);
+        let goal_distance = (goal - ball.position).norm();
+        let shot_ok = shots_allowed
+            && aim.open
+            && aim.open_rad >= s.config.min_shot_angle_deg.to_radians()
+            && goal_distance <= s.config.max_shot_distance_m;
+        let has = s.has_ball(robot);
+        let near = (ball.position - robot.position).norm() < ENGAGE_DISTANCE_M;
+        let dribbled = self.memory[id]
+            .possession_from
+            .map_or(0.0, |from| (robot.position - from).norm());
+        let weights = if role == Role::Attacker {
+            &s.config.attacker_pass
+        } else {
+            &s.config.defender_pass
+        };
+        let pass_choice = || -> Option<PassChoice> {
+            let receivers = self.receivers(s);
+            let map = pass::pass_map(s, id, &receivers, weights);
+            map.best
+        };
+        let mut intent = self.memory[id].intent.filter(|_| near);
+        if let Some(Intent::Dribble(_)) = intent
+            && (shot_ok || dribbled > s.config.max_dribble_distance_m)
+        {
+            intent = None;
+        }
+        let intent = match intent {
+            Some(intent) => intent,
+            None => {
+                let decided = if shot_ok {
+                    Intent::Shoot
+                } else if let Some(pass) =
+                    pass_choice().filter(|p| p.value >= s.config.min_pass_score)
+                {
+                    Intent::Pass(pass)
+                } else if has && dribbled < s.config.max_dribble_distance_m * 0.7 {
+                    Intent::Dribble(self.dribble_point(s, robot))
+                } else if shots_allowed && goal_distance <= s.config.max_shot_distance_m * 1.3 {
+                    Intent::Shoot
+                } else if let Some(pass) = pass_choice() {
+                    Intent::Pass(pass)
+                } else {
+                    Intent::Shoot
+                };
+                if near {
+                    self.memory[id].intent = Some(decided);
+                }
+                decided
+            }
+        };
+        match intent {
+            Intent::Shoot => skills::shoot_to_goal(s, robot, &aim),
+            Intent::Pass(choice) => {
+                if near && self.pass.is_none_or(|p| p.kicked_s.is_none()) {
+                    self.pass = Some(PassPlan {
+                        choice,
+                        passer: id,
+                        kicked_s: None,
+                    });
+                }
+                skills::pass_to(s, robot, choice.point, choice.kind)
+            }
+            Intent::Dribble(point) => skills::dribble_to_position(s, robot, point),
+        }
+    }
+
+    /// Where dribbling opens the widest shot: a few points half a metre away.
+    fn dribble_point(&mut self, s: &Situation, robot: &RobotView) -> Point2<f64> {
+        let from = s.scene.ball.map_or(robot.position, |b| b.position);
+        let toward = angle_of(s.field.goal_center(Side::Positive) - from);
+        let mut best = (from, -1.0);
+        for offset_deg in [0.0f64, 45.0, -45.0, 90.0, -90.0] {
+            let point = from + unit(toward + offset_deg.to_radians()) * 0.5;
+            let point = rules::legal_place(s, point, false);
+            let aim = s.aim(point, robot.id, &mut self.rng);
+            let value = if aim.open { aim.open_rad } else { 0.0 };
+            if value > best.1 {
+                best = (point, value);
+            }
+        }
+        best.0
+    }
+
+    fn defender(&mut self, s: &Situation, robot: &RobotView, index: usize) -> Action {
+        let Some(ball) = s.scene.ball else {
+            return skills::delta_defense(s, robot, index);
+        };
+        let own_area = s
+            .field
+            .in_defense_area(Side::Negative, ball.position, s.hull() + 0.05);
+        if s.has_ball(robot) {
+            return self.clear_or_pass(s, robot, Role::Defender);
+        }
+        let place = skills::delta_positions(s)[index.min(1)];
+        let loose = !s.scene.ours.iter().any(|r| s.has_ball(r))
+            && !s.scene.theirs.iter().any(|r| s.has_ball(r));
+        let nearest_defender = s
+            .scene
+            .ours
+            .iter()
+            .filter(|r| self.assignment.role(r.id) == Role::Defender)
+            .min_by(|a, b| {
+                (a.position - ball.position)
+                    .norm()
+                    .total_cmp(&(b.position - ball.position).norm())
+            })
+            .map(|r| r.id);
+        if !own_area
+            && loose
+            && (ball.position - place).norm() < s.config.tackle_radius_m
+            && nearest_defender == Some(robot.id)
+        {
+            let away = Point2::new(s.field.half_length(), ball.position.y * 0.5);
+            return skills::tackle_ball(s, robot, away);
+        }
+        skills::delta_defense(s, robot, index)
+    }
+
+    /// The defender's or goalkeeper's play with the ball: a safe pass forward, else a
+    /// chip toward the opponent's half.
+    fn clear_or_pass(&mut self, s: &Situation, robot: &RobotView, role: Role) -> Action {
+        let receivers = self.receivers(s);
+        let map = pass::pass_map(s, robot.id, &receivers, &s.config.defender_pass);
+        let near = s
+            .scene
+            .ball
+            .is_some_and(|b| (b.position - robot.position).norm() < ENGAGE_DISTANCE_M);
+        match map
+            .best
+            .filter(|p| p.value >= s.config.min_pass_score * 0.5)
+        {
+            Some(choice) => {
+                if near && self.pass.is_none_or(|p| p.kicked_s.is_none()) {
+                    self.pass = Some(PassPlan {
+                        choice,
+                        passer: robot.id,
+                        kicked_s: None,
+                    });
+                }
+                skills::pass_to(s, robot, choice.point, choice.kind)
+            }
+            None => {
+                let from = s.scene.ball.map_or(robot.position, |b| b.position);
+                let side = if from.y >= 0.0 { 1.0 } else { -1.0 };
+                let target = Point2::new(from.x + 3.0, side * s.field.half_width() * 0.6);
+                let action = skills::pass_to(s, robot, target, PassKind::Lift);
+                if role == Role::Defender {
+                    action.skill(Skill::PassToLift)
+                } else {
+                    action
+                }
+            }
+        }
+    }
+
+    fn goalkeeper(&mut self, s: &Situation, robot: &RobotView) -> Action {
+        let Some(ball) = s.scene.ball else {
+            return skills::defend_goal(s, robot);
+        };
+        let in_area = s
+            .field
+            .in_defense_area(Side::Negative, ball.position, -0.02);
+        if (in_area && ball.velocity.norm() < 1.0) || s.has_ball(robot) {
+            return self
+                .clear_or_pass(s, robot, Role::GoalKeeper)
+                .may_enter_own_defense_area();
+        }
+        skills::defend_goal(s, robot)
+    }
+}
