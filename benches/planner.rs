@@ -15,10 +15,9 @@ mod common;
 mod support;
 
 use bytemuck::Zeroable;
-use field::{Division, FieldConfig};
+use field::Division;
 use ipc_types::{
-    CommandFrame, DebugFrame, RadioFrame, RefereeCommand, TaskFrame, TeamColor, WorldFrame,
-    task_flags,
+    CommandFrame, DebugFrame, RadioFrame, TaskFrame, TeamColor, WorldFrame, task_flags,
 };
 use nalgebra::Point2;
 use planner::errt::ErrtConfig;
@@ -30,17 +29,11 @@ use runtime::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use sim::league::{Drive, NetworkCommand};
 use sim::physics::Kick;
-use sim::{Setup, SimConfig, Simulation, WorldNoise};
 use support::chart::{Series, line_chart};
+use support::{EXACT, TICK_S, simulation};
 
 const TRIALS: u64 = 15;
-const TICK_S: f64 = 1.0 / 60.0;
 const CROSSING_LIMIT_S: f64 = 20.0;
-const EXACT: WorldNoise = WorldNoise {
-    position_m: 0.0,
-    heading_rad: 0.0,
-    velocity_m_s: 0.0,
-};
 
 struct Variant {
     name: &'static str,
@@ -59,31 +52,6 @@ fn variant(name: &'static str, p: f64, q: f64, use_cache: bool, approach: bool) 
         },
         approach,
     }
-}
-
-/// A field where yellow (us) defends the negative half, so our frame is the field's.
-fn simulation(division: Division, seed: u64) -> Simulation {
-    let mut config = SimConfig {
-        seed,
-        ..SimConfig::default()
-    };
-    config.referee.blue_on_positive_half = true;
-    let setup = Setup {
-        field: FieldConfig {
-            division,
-            ..FieldConfig::default()
-        }
-        .field(),
-        robot: RobotModel::default(),
-        our_color: TeamColor::Yellow,
-        tick_s: TICK_S,
-        config,
-    };
-    let mut simulation = Simulation::new(setup, 0);
-    while simulation.referee().command() == RefereeCommand::Halt {
-        simulation.step(None);
-    }
-    simulation
 }
 
 struct Trial {

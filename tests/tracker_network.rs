@@ -6,9 +6,9 @@
 mod common;
 
 use std::net::Ipv4Addr;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use common::{LoneStage, own_ports};
+use common::{LoneStage, Wakeups, own_ports};
 use iceoryx2::prelude::*;
 use ipc_types::{RefereeFrame, StageId, StatsFrame, WorldFrame};
 use runtime::{Input, topics};
@@ -94,22 +94,20 @@ struct Watch {
     world: Input<WorldFrame>,
     referee: Input<RefereeFrame>,
     stats: Input<StatsFrame>,
-    listeners: Vec<iceoryx2::port::listener::Listener<ipc::Service>>,
+    wakeups: Wakeups,
     _node: Node<ipc::Service>,
 }
 
 impl Watch {
     fn new(node: Node<ipc::Service>) -> Self {
-        let listeners = vec![
-            runtime::open_listener(&node, &topics::WORLD).expect("listener"),
-            runtime::open_listener(&node, &topics::REFEREE).expect("listener"),
-            runtime::open_listener(&node, &topics::STATS).expect("listener"),
-        ];
         Self {
             world: Input::open(&node, &topics::WORLD).expect("world"),
             referee: Input::open(&node, &topics::REFEREE).expect("referee"),
             stats: Input::open(&node, &topics::STATS).expect("stats"),
-            listeners,
+            wakeups: Wakeups::default()
+                .on(&node, &topics::WORLD)
+                .on(&node, &topics::REFEREE)
+                .on(&node, &topics::STATS),
             _node: node,
         }
     }
@@ -117,32 +115,9 @@ impl Watch {
     /// Waits on the tracker's frames until `done` holds (they arrive in milliseconds;
     /// the limit is for a broken build).
     fn until(&mut self, what: &str, mut done: impl FnMut(&mut Self) -> bool) {
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .expect("waitset");
-        let listeners = std::mem::take(&mut self.listeners);
-        let _guards: Vec<_> = listeners
-            .iter()
-            .map(|l| waitset.attach_notification(l).expect("attach"))
-            .collect();
-        let deadline = Instant::now() + WAIT;
-        while !done(self) {
-            assert!(Instant::now() < deadline, "timed out waiting for {what}");
-            waitset
-                .wait_and_process_once_with_timeout(
-                    |_| {
-                        for listener in &listeners {
-                            let _ = listener.try_wait(|_| {});
-                        }
-                        CallbackProgression::Continue
-                    },
-                    Duration::from_millis(50),
-                )
-                .expect("wait");
-        }
-        drop(_guards);
-        self.listeners = listeners;
+        let wakeups = std::mem::take(&mut self.wakeups);
+        wakeups.until(what, WAIT, || done(self));
+        self.wakeups = wakeups;
     }
 }
 

@@ -4,7 +4,11 @@
 
 use std::path::PathBuf;
 
+use field::{Division, FieldConfig};
+use ipc_types::{RefereeCommand, TeamColor};
+use robot_model::RobotModel;
 use runtime::stats::LatencySummary;
+use sim::{Setup, SimConfig, Simulation, WorldNoise};
 
 pub mod chart;
 
@@ -70,4 +74,40 @@ pub fn seconds_from_env(var: &str, default: f64) -> f64 {
         .and_then(|v| v.parse().ok())
         .filter(|v: &f64| v.is_finite() && *v > 0.0)
         .unwrap_or(default)
+}
+
+/// One simulated camera frame, s.
+pub const TICK_S: f64 = 1.0 / 60.0;
+
+/// The world without measurement noise.
+pub const EXACT: WorldNoise = WorldNoise {
+    position_m: 0.0,
+    heading_rad: 0.0,
+    velocity_m_s: 0.0,
+};
+
+/// A headless match of `division` seeded with `seed`, stepped past the opening HALT.
+/// Yellow (us) defends the negative half, so our frame is the field's.
+pub fn simulation(division: Division, seed: u64) -> Simulation {
+    let mut config = SimConfig {
+        seed,
+        ..SimConfig::default()
+    };
+    config.referee.blue_on_positive_half = true;
+    let setup = Setup {
+        field: FieldConfig {
+            division,
+            ..FieldConfig::default()
+        }
+        .field(),
+        robot: RobotModel::default(),
+        our_color: TeamColor::Yellow,
+        tick_s: TICK_S,
+        config,
+    };
+    let mut simulation = Simulation::new(setup, 0);
+    while simulation.referee().command() == RefereeCommand::Halt {
+        simulation.step(None);
+    }
+    simulation
 }

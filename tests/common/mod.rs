@@ -12,10 +12,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
-use ipc_types::{
-    CommandFrame, DetectionFrame, Frame, RadioFrame, StageId, StatsFrame, TaskFrame, TruthFrame,
-    WorldFrame,
-};
+use ipc_types::{Frame, StageId, StatsFrame};
 use runtime::{Input, Prefix, Topic, topics};
 
 /// The directory of the release binaries next to the running test.
@@ -241,7 +238,7 @@ pub struct Observer {
     records: Records,
     inputs: Vec<Box<dyn Drain>>,
     stats_input: Input<StatsFrame>,
-    listeners: Vec<Listener<ipc::Service>>,
+    wakeups: Wakeups,
     _node: Node<ipc::Service>,
 }
 
@@ -281,13 +278,13 @@ fn watch<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
     inputs: &mut Vec<Box<dyn Drain>>,
-    listeners: &mut Vec<Listener<ipc::Service>>,
-) {
+    wakeups: Wakeups,
+) -> Wakeups {
     inputs.push(Box::new(Watched {
         name: topic.name,
         input: Input::open(node, topic).expect("subscribe"),
     }));
-    listeners.push(runtime::open_listener(node, topic).expect("listen"));
+    wakeups.on(node, topic)
 }
 
 impl Observer {
@@ -295,20 +292,18 @@ impl Observer {
     pub fn new(prefix: &Prefix) -> Self {
         let node = prefix.node("observer").expect("observer node");
         let mut inputs: Vec<Box<dyn Drain>> = Vec::new();
-        let mut listeners = Vec::new();
-        watch::<TruthFrame>(&node, &topics::TRUTH, &mut inputs, &mut listeners);
-        watch::<DetectionFrame>(&node, &topics::DETECTIONS, &mut inputs, &mut listeners);
-        watch::<WorldFrame>(&node, &topics::WORLD, &mut inputs, &mut listeners);
-        watch::<TaskFrame>(&node, &topics::TASKS, &mut inputs, &mut listeners);
-        watch::<CommandFrame>(&node, &topics::COMMANDS, &mut inputs, &mut listeners);
-        watch::<RadioFrame>(&node, &topics::RADIO, &mut inputs, &mut listeners);
-        let stats_input = Input::open(&node, &topics::STATS).expect("subscribe to stats");
-        listeners.push(runtime::open_listener(&node, &topics::STATS).expect("listen"));
+        let mut wakeups = Wakeups::default().on(&node, &topics::STATS);
+        wakeups = watch(&node, &topics::TRUTH, &mut inputs, wakeups);
+        wakeups = watch(&node, &topics::DETECTIONS, &mut inputs, wakeups);
+        wakeups = watch(&node, &topics::WORLD, &mut inputs, wakeups);
+        wakeups = watch(&node, &topics::TASKS, &mut inputs, wakeups);
+        wakeups = watch(&node, &topics::COMMANDS, &mut inputs, wakeups);
+        wakeups = watch(&node, &topics::RADIO, &mut inputs, wakeups);
         Self {
             records: Records::default(),
             inputs,
-            stats_input,
-            listeners,
+            stats_input: Input::open(&node, &topics::STATS).expect("subscribe to stats"),
+            wakeups,
             _node: node,
         }
     }
@@ -321,22 +316,14 @@ impl Observer {
         timeout: Duration,
         mut done: impl FnMut(&Records) -> bool,
     ) {
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .expect("waitset");
-        let _guards: Vec<_> = self
-            .listeners
-            .iter()
-            .map(|listener| waitset.attach_notification(listener).expect("attach"))
-            .collect();
-        let deadline = Instant::now() + timeout;
-        loop {
-            for input in &mut self.inputs {
-                input.drain_into(&mut self.records.topics);
+        let (inputs, records, stats_input) =
+            (&mut self.inputs, &mut self.records, &mut self.stats_input);
+        self.wakeups.until(what, timeout, || {
+            for input in inputs.iter_mut() {
+                input.drain_into(&mut records.topics);
             }
-            let stats = &mut self.records.stats;
-            self.stats_input
+            let stats = &mut records.stats;
+            stats_input
                 .drain(|frame| {
                     if let Some(stage) = frame.stage() {
                         stats.entry(stage).or_default().push(Heartbeat {
@@ -347,19 +334,49 @@ impl Observer {
                     }
                 })
                 .expect("receive stats");
-            if done(&self.records) {
-                return;
-            }
+            done(records)
+        });
+    }
+}
+
+/// Event listeners on topics: a test sleeps on them until what it waits for holds,
+/// instead of sleeping for a guessed time.
+#[derive(Default)]
+pub struct Wakeups {
+    listeners: Vec<Listener<ipc::Service>>,
+}
+
+impl Wakeups {
+    /// Also wakes when `topic` has a new frame.
+    pub fn on<T: Frame>(mut self, node: &Node<ipc::Service>, topic: &Topic<T>) -> Self {
+        self.listeners
+            .push(runtime::open_listener(node, topic).expect("listen"));
+        self
+    }
+
+    /// Calls `done` whenever one of the topics has news (and at least every 200 ms)
+    /// until it returns true; fails the test with `what` after `timeout`.
+    pub fn until(&self, what: &str, timeout: Duration, mut done: impl FnMut() -> bool) {
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .expect("waitset");
+        let _guards: Vec<_> = self
+            .listeners
+            .iter()
+            .map(|listener| waitset.attach_notification(listener).expect("attach"))
+            .collect();
+        let deadline = Instant::now() + timeout;
+        while !done() {
             let left = deadline.saturating_duration_since(Instant::now());
             assert!(
                 !left.is_zero(),
                 "timed out after {timeout:?} waiting for {what}"
             );
-            let listeners = &self.listeners;
             waitset
                 .wait_and_process_once_with_timeout(
                     |_| {
-                        for listener in listeners {
+                        for listener in &self.listeners {
                             let _ = listener.try_wait(|_| {});
                         }
                         CallbackProgression::Continue
@@ -386,7 +403,7 @@ pub fn output_topic(stage: StageId) -> Option<&'static str> {
         StageId::Strategy => Some(topics::TASKS.name),
         StageId::Planner => Some(topics::COMMANDS.name),
         StageId::Radio => Some(topics::RADIO.name),
-        StageId::Logger => None,
+        StageId::Logger | StageId::Viewer => None,
     }
 }
 
