@@ -156,7 +156,7 @@ fn load_table(settings: &VisionConfig) -> Result<ColorTable> {
                 bail!("vision.color_table is set but no table was loaded");
             };
             tracing::info!(
-                "colour table {} ({} bins)",
+                "colour table {} ({} table)",
                 path.display(),
                 settings.table_kind
             );
