@@ -117,7 +117,7 @@ pub struct ControlResponse {
     /// Every stage, in [`StageId`] order.
     pub stages: [StageStatus; StageId::COUNT],
 }
-assert_size!(ControlResponse, 560);
+assert_size!(ControlResponse, 632);
 
 /// The operator's stop, as the supervisor holds it; the radio obeys the newest one.
 #[repr(C)]

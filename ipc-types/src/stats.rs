@@ -36,11 +36,13 @@ pub enum StageId {
     Radio = 5,
     /// Every topic to an append-only log.
     Logger = 6,
+    /// Read-only: serves the live field view and latency panel to browsers.
+    Viewer = 7,
 }
 
 impl StageId {
     /// Number of stages.
-    pub const COUNT: usize = 7;
+    pub const COUNT: usize = 8;
 
     /// The stage's name, as on the command line.
     pub fn name(self) -> &'static str {
@@ -122,5 +124,18 @@ impl StatsFrame {
     /// The stage that sent this, if this version knows it.
     pub fn stage(&self) -> Option<StageId> {
         StageId::from_repr(self.stage)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use strum::IntoEnumIterator;
+
+    #[test]
+    fn count_is_every_stage() {
+        assert_eq!(StageId::iter().count(), StageId::COUNT);
+        assert_eq!(StageId::Viewer.name(), "viewer");
+        assert_eq!("viewer".parse::<StageId>(), Ok(StageId::Viewer));
     }
 }

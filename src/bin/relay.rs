@@ -176,6 +176,13 @@ fn relay(id: StageId, stage: &mut Stage) -> Result<Relay> {
                 tap::<StatsFrame>(stage, &topics::STATS)?,
             ],
         },
+        // Reads what the viewer reads; serves nothing.
+        StageId::Viewer => Relay::Sink {
+            inputs: vec![
+                tap::<WorldFrame>(stage, &topics::WORLD)?,
+                tap::<StatsFrame>(stage, &topics::STATS)?,
+            ],
+        },
     })
 }
 

@@ -43,7 +43,7 @@ enum Command {
     },
     /// Hot-restarts one stage of the running match; the others keep running.
     Restart {
-        /// The stage: sim, vision, tracker, strategy, planner, radio or logger.
+        /// The stage: sim, vision, tracker, strategy, planner, radio, logger or viewer.
         stage: String,
         #[command(flatten)]
         prefix: PrefixArg,
@@ -100,6 +100,9 @@ struct MatchArgs {
     /// The referee: the simulator's game controller, or one on the network.
     #[arg(long, value_enum)]
     referee: Option<runtime::config::RefereeInput>,
+    /// Do not start the field viewer (the web page on 127.0.0.1:8060 by default).
+    #[arg(long)]
+    no_viewer: bool,
 }
 
 fn main() -> ExitCode {
@@ -230,10 +233,17 @@ fn play(args: MatchArgs) -> Result<()> {
     if args.realtime && supervisor.realtime_priority == 0 {
         supervisor.realtime_priority = 20;
     }
+    if args.no_viewer {
+        config
+            .viewer
+            .insert("enabled".to_owned(), toml::Value::Boolean(false));
+    }
     config.validate().context("in the flags")?;
     // Each stage library checks its own section, so a typo fails here, not in a child.
     let sim: sim::SimConfig = config.section("sim")?;
     let _: planner::PlannerConfig = config.section("planner")?;
+    let viewer: viewer::ViewerConfig = config.section("viewer")?;
+    viewer.validate().context("in section [viewer]")?;
     sim.camera
         .validate()
         .map_err(|e| anyhow!("in section [sim.camera]: {e}"))?;

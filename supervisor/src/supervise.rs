@@ -24,7 +24,8 @@ use crate::process::{Launcher, StageProcess, describe_exit};
 
 /// Stages started before the simulator, downstream first, so the first camera frame
 /// finds every stage listening.
-const DOWNSTREAM_FIRST: [StageId; 6] = [
+const DOWNSTREAM_FIRST: [StageId; 7] = [
+    StageId::Viewer,
     StageId::Logger,
     StageId::Radio,
     StageId::Planner,
@@ -128,7 +129,11 @@ impl Supervisor {
         let dir = run_dir(&prefix);
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
-        let stages = config.game.stages();
+        let mut stages = config.game.stages();
+        let viewer: viewer::ViewerConfig = config.section("viewer")?;
+        if !viewer.enabled {
+            stages.retain(|&stage| stage != StageId::Viewer);
+        }
         launcher.check_binaries(&stages)?;
 
         if let Some((_, pid)) = prefix

@@ -93,7 +93,7 @@ mod tests {
             &["00:00:03 vision restarted".into()],
         );
         for name in [
-            "sim", "vision", "tracker", "strategy", "planner", "radio", "logger",
+            "sim", "vision", "tracker", "strategy", "planner", "radio", "logger", "viewer",
         ] {
             assert!(
                 table.lines().any(|l| l.starts_with(name)),

@@ -43,6 +43,8 @@ pub struct MatchConfig {
     pub radio: toml::Table,
     /// The logger's settings, read by the `logger` library.
     pub logger: toml::Table,
+    /// The viewer's settings (address, enabled), read by the `viewer` library.
+    pub viewer: toml::Table,
 }
 
 /// Who we are, and where the world, the vision and the referee come from.
@@ -301,6 +303,7 @@ impl MatchConfig {
             "planner" => &self.planner,
             "radio" => &self.radio,
             "logger" => &self.logger,
+            "viewer" => &self.viewer,
             other => bail!("no configuration section [{other}]"),
         };
         T::deserialize(toml::Value::Table(table.clone()))
@@ -400,7 +403,7 @@ mod tests {
             "t",
         )
         .expect("valid");
-        assert_eq!(external.game.stages().len(), 5);
+        assert_eq!(external.game.stages().len(), 6);
         assert_eq!(external.game.source_stage(), StageId::Tracker);
         let error = format!(
             "{:#}",

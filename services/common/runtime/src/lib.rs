@@ -8,6 +8,7 @@
 //! frames, recording processing time and age in hdrhistograms, a stats heartbeat about
 //! once a second whether or not input arrives, and a clean exit on SIGTERM or SIGINT.
 
+pub mod accounting;
 pub mod clock;
 pub mod config;
 pub mod ipc;

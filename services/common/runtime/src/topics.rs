@@ -89,14 +89,14 @@ pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).sub
 /// What vision saw.
 pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
 
-/// The tracked world.
-pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(6);
+/// The tracked world: strategy, planner, logger, viewer, and spare readers (tests).
+pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(7);
 
 /// The referee's state; exactly one publisher per stack, late joiners get the last one.
 pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(8);
 
-/// The strategy's tasks.
-pub const TASKS: Topic<TaskFrame> = Topic::new("tasks");
+/// The strategy's tasks: planner, logger, viewer, and a spare reader.
+pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(5);
 
 /// The planner's robot commands.
 pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
@@ -111,11 +111,12 @@ pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
 pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
 
 /// Every stage's stats heartbeat. A restarting stage briefly has a second, dead
-/// publisher until its resources are removed, hence the spare publisher slots.
+/// publisher until its resources are removed, hence the spare publisher slots. Read by
+/// the supervisor, the logger, the viewer and spare readers (tests).
 pub const STATS: Topic<StatsFrame> = Topic::new("stats")
     .buffer(16)
     .publishers(2 * ipc_types::StageId::COUNT + 2)
-    .subscribers(4);
+    .subscribers(6);
 
 #[cfg(test)]
 mod tests {

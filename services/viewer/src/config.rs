@@ -1,0 +1,98 @@
+//! The `[viewer]` section of the match configuration.
+
+use std::net::SocketAddr;
+
+use anyhow::{Result, bail};
+use serde::Deserialize;
+
+/// The viewer's documented default port.
+pub const DEFAULT_PORT: u16 = 8060;
+
+/// The `[viewer]` section.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ViewerConfig {
+    /// Whether `supervisor match` starts the viewer (`--no-viewer` turns it off).
+    pub enabled: bool,
+    /// Where the page is served; loopback unless a team asks for another interface.
+    pub address: String,
+    /// Highest rate a client is sent world frames at, Hz (clients may ask for less).
+    pub max_rate_hz: f64,
+    /// Browsers served at once; more are refused with 503.
+    pub max_clients: usize,
+    /// Send the planner's search tree (10 Hz at most) as well as the paths.
+    pub tree: bool,
+}
+
+impl Default for ViewerConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            address: format!("127.0.0.1:{DEFAULT_PORT}"),
+            max_rate_hz: 60.0,
+            max_clients: 8,
+            tree: true,
+        }
+    }
+}
+
+impl ViewerConfig {
+    /// Checks values that parse but make no sense; errors name the key.
+    pub fn validate(&self) -> Result<()> {
+        self.socket_address()?;
+        if !(self.max_rate_hz.is_finite() && (1.0..=60.0).contains(&self.max_rate_hz)) {
+            bail!(
+                "viewer.max_rate_hz = {} is outside 1..=60",
+                self.max_rate_hz
+            );
+        }
+        if !(1..=64).contains(&self.max_clients) {
+            bail!(
+                "viewer.max_clients = {} is outside 1..=64",
+                self.max_clients
+            );
+        }
+        Ok(())
+    }
+
+    /// The address to listen on.
+    pub fn socket_address(&self) -> Result<SocketAddr> {
+        match self.address.parse() {
+            Ok(address) => Ok(address),
+            Err(_) => bail!(
+                "viewer.address = {:?} is not an IP address and port (e.g. \"127.0.0.1:{DEFAULT_PORT}\")",
+                self.address
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_loopback_on_the_documented_port() {
+        let config = ViewerConfig::default();
+        config.validate().expect("valid");
+        let address = config.socket_address().expect("address");
+        assert!(address.ip().is_loopback());
+        assert_eq!(address.port(), DEFAULT_PORT);
+    }
+
+    #[test]
+    fn bad_values_name_the_key() {
+        let config = ViewerConfig {
+            address: "localhost".into(),
+            ..ViewerConfig::default()
+        };
+        let error = format!("{:#}", config.validate().expect_err("no port"));
+        assert!(error.contains("viewer.address"), "{error}");
+        let config = ViewerConfig {
+            max_rate_hz: 0.0,
+            ..ViewerConfig::default()
+        };
+        let error = format!("{:#}", config.validate().expect_err("rate"));
+        assert!(error.contains("viewer.max_rate_hz"), "{error}");
+    }
+}
