@@ -32,9 +32,7 @@ pub mod scene;
 pub mod skills;
 
 use field::{Field, Side};
-use ipc_types::{
-    MAX_ROBOTS, RefereeFrame, RobotTask, Role, Skill, TaskFrame, TeamColor, WorldFrame,
-};
+use ipc_types::{MAX_ROBOTS, RefereeFrame, RobotTask, Role, TaskFrame, TeamColor, WorldFrame};
 use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -50,7 +48,7 @@ pub use skills::{PassKind, Situation};
 use scene::{RobotView, Scene, angle_of, unit};
 
 /// The pass map is recomputed at least this often for positioning, frames.
-const PASS_MAP_EVERY_FRAMES: u64 = 6;
+const PASS_MAP_EVERY_FRAMES: u64 = 10;
 /// A robot this close to the ball decides what to do with it and sticks to it, m.
 const ENGAGE_DISTANCE_M: f64 = 0.6;
 /// A pass not received within this after the kick is over, s.
@@ -97,6 +95,8 @@ pub struct Strategy {
     memory: [Memory; MAX_ROBOTS],
     pass: Option<PassPlan>,
     map: Option<PassMap>,
+    /// The robot the map was made for.
+    map_passer: Option<usize>,
     frames: u64,
     view: Option<RefereeView>,
 }
@@ -114,6 +114,7 @@ impl Strategy {
             memory: [Memory::default(); MAX_ROBOTS],
             pass: None,
             map: None,
+            map_passer: None,
             frames: 0,
             view: None,
         }
@@ -188,9 +189,7 @@ impl Strategy {
         self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);
         self.update_memory(&s);
         self.update_pass(&s);
-        let refresh = self.map.is_none()
-            || self.frames.is_multiple_of(PASS_MAP_EVERY_FRAMES)
-            || self.someone_engaged(&s);
+        let refresh = self.map.is_none() || self.frames.is_multiple_of(PASS_MAP_EVERY_FRAMES);
         if refresh && view.game.may_play_ball() {
             let receivers = self.receivers(&s);
             let passer = self.ball_player(&s).unwrap_or(MAX_ROBOTS);
@@ -200,6 +199,7 @@ impl Strategy {
                 &receivers,
                 &config.attacker_pass,
             ));
+            self.map_passer = Some(passer);
         }
         for robot in &scene.ours {
             let id = robot.id;
@@ -222,16 +222,6 @@ impl Strategy {
             }
         }
         tasks.heuristic_map = heuristic::heuristic_map(&s, &view.game);
-    }
-
-    fn someone_engaged(&self, s: &Situation) -> bool {
-        let Some(ball) = s.scene.ball else {
-            return false;
-        };
-        s.scene
-            .ours
-            .iter()
-            .any(|r| (r.position - ball.position).norm() < ENGAGE_DISTANCE_M)
     }
 
     /// Robots that may receive a pass: every fielded robot but the goalkeeper.
@@ -453,27 +443,43 @@ impl Strategy {
         } else {
             &s.config.defender_pass
         };
+        // The frame's map serves when it was made for this passer with these weights.
+        let cached = (self.map_passer == Some(id) && role == Role::Attacker)
+            .then(|| self.map.as_ref().and_then(|m| m.best))
+            .flatten();
         let pass_choice = || -> Option<PassChoice> {
+            if cached.is_some() {
+                return cached;
+            }
             let receivers = self.receivers(s);
             let map = pass::pass_map(s, id, &receivers, weights);
             map.best
         };
         let mut intent = self.memory[id].intent.filter(|_| near);
-        if let Some(Intent::Dribble(_)) = intent
-            && (shot_ok || dribbled > s.config.max_dribble_distance_m)
+        if let Some(Intent::Dribble(point)) = intent
+            && (shot_ok
+                || dribbled > s.config.max_dribble_distance_m * 0.6
+                || (ball.position - point).norm() < 0.1)
         {
             intent = None;
         }
         let intent = match intent {
             Some(intent) => intent,
             None => {
+                let can_dribble = has && dribbled < s.config.max_dribble_distance_m * 0.6;
                 let decided = if shot_ok {
                     Intent::Shoot
+                } else if can_dribble
+                    && shots_allowed
+                    && goal_distance < s.config.max_shot_distance_m
+                {
+                    // Near enough to score: carry the ball sideways, the defense lags.
+                    Intent::Dribble(self.dribble_point(s, robot))
                 } else if let Some(pass) =
                     pass_choice().filter(|p| p.value >= s.config.min_pass_score)
                 {
                     Intent::Pass(pass)
-                } else if has && dribbled < s.config.max_dribble_distance_m * 0.7 {
+                } else if can_dribble {
                     Intent::Dribble(self.dribble_point(s, robot))
                 } else if shots_allowed && goal_distance <= s.config.max_shot_distance_m * 1.3 {
                     Intent::Shoot
@@ -488,6 +494,14 @@ impl Strategy {
                 decided
             }
         };
+        if !matches!(intent, Intent::Pass(_))
+            && self
+                .pass
+                .is_some_and(|p| p.passer == id && p.kicked_s.is_none())
+        {
+            // The passer changed its mind: nobody waits for that pass.
+            self.pass = None;
+        }
         match intent {
             Intent::Shoot => skills::shoot_to_goal(s, robot, &aim),
             Intent::Pass(choice) => {
@@ -509,8 +523,8 @@ impl Strategy {
         let from = s.scene.ball.map_or(robot.position, |b| b.position);
         let toward = angle_of(s.field.goal_center(Side::Positive) - from);
         let mut best = (from, -1.0);
-        for offset_deg in [0.0f64, 45.0, -45.0, 90.0, -90.0] {
-            let point = from + unit(toward + offset_deg.to_radians()) * 0.5;
+        for offset_deg in [0.0f64, 45.0, -45.0, 90.0, -90.0, 135.0, -135.0] {
+            let point = from + unit(toward + offset_deg.to_radians()) * 0.4;
             let point = rules::legal_place(s, point, false);
             let aim = s.aim(point, robot.id, &mut self.rng);
             let value = if aim.open { aim.open_rad } else { 0.0 };
@@ -550,25 +564,43 @@ impl Strategy {
             && (ball.position - place).norm() < s.config.tackle_radius_m
             && nearest_defender == Some(robot.id)
         {
-            let away = Point2::new(s.field.half_length(), ball.position.y * 0.5);
-            return skills::tackle_ball(s, robot, away);
+            let away = (ball.position - s.field.goal_center(Side::Negative))
+                .try_normalize(1e-9)
+                .unwrap_or(nalgebra::Vector2::new(1.0, 0.0));
+            return skills::tackle_ball(s, robot, ball.position + away * 3.0);
         }
         skills::delta_defense(s, robot, index)
     }
 
     /// The defender's or goalkeeper's play with the ball: a safe pass forward, else a
-    /// chip toward the opponent's half.
+    /// chip away from our goal.
     fn clear_or_pass(&mut self, s: &Situation, robot: &RobotView, role: Role) -> Action {
-        let receivers = self.receivers(s);
-        let map = pass::pass_map(s, robot.id, &receivers, &s.config.defender_pass);
-        let near = s
-            .scene
-            .ball
-            .is_some_and(|b| (b.position - robot.position).norm() < ENGAGE_DISTANCE_M);
-        match map
-            .best
-            .filter(|p| p.value >= s.config.min_pass_score * 0.5)
-        {
+        let from = s.scene.ball.map_or(robot.position, |b| b.position);
+        let away = (from - s.field.goal_center(Side::Negative))
+            .try_normalize(1e-9)
+            .unwrap_or(nalgebra::Vector2::new(1.0, 0.0));
+        let near = (from - robot.position).norm() < ENGAGE_DISTANCE_M;
+        // Decided once while on the ball.
+        let kept = match self.memory[robot.id].intent {
+            Some(Intent::Pass(choice)) if near => Some(Some(choice)),
+            Some(Intent::Shoot) if near => Some(None),
+            _ => None,
+        };
+        let best = kept.unwrap_or_else(|| {
+            let receivers = self.receivers(s);
+            pass::pass_map(s, robot.id, &receivers, &s.config.defender_pass).best
+        });
+        let forward = |p: &PassChoice| {
+            (p.point - from)
+                .try_normalize(1e-9)
+                .is_some_and(|d| d.dot(&away) > 0.5)
+        };
+        let choice = best.filter(|p| p.value >= s.config.min_pass_score * 0.5 && forward(p));
+        if near {
+            // A clearance is remembered as Shoot: away, not at a teammate.
+            self.memory[robot.id].intent = Some(choice.map_or(Intent::Shoot, Intent::Pass));
+        }
+        match choice {
             Some(choice) => {
                 if near && self.pass.is_none_or(|p| p.kicked_s.is_none()) {
                     self.pass = Some(PassPlan {
@@ -580,15 +612,10 @@ impl Strategy {
                 skills::pass_to(s, robot, choice.point, choice.kind)
             }
             None => {
-                let from = s.scene.ball.map_or(robot.position, |b| b.position);
-                let side = if from.y >= 0.0 { 1.0 } else { -1.0 };
-                let target = Point2::new(from.x + 3.0, side * s.field.half_width() * 0.6);
-                let action = skills::pass_to(s, robot, target, PassKind::Lift);
-                if role == Role::Defender {
-                    action.skill(Skill::PassToLift)
-                } else {
-                    action
-                }
+                // Clear: chip straight away from our goal.
+                let target = from + away * 3.0;
+                let _ = role;
+                skills::pass_to(s, robot, target, PassKind::Lift)
             }
         }
     }

@@ -17,7 +17,7 @@ use nalgebra::Point2;
 
 use crate::config::PassWeights;
 use crate::scene::{RobotView, segment_distance};
-use crate::skills::{PassKind, Situation, lift_lane_clear, lift_range};
+use crate::skills::{LIFT_LANDING, PassKind, Situation, lift_lane_clear, lift_range};
 
 /// A pass worth playing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,6 +83,9 @@ impl PassMap {
     }
 }
 
+/// Time margin a lift pass gives up against a floor pass, s.
+const LIFT_PENALTY_S: f64 = 0.2;
+
 fn logistic(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
 }
@@ -126,7 +129,7 @@ pub fn pass_map(
     let gain = config.pass_margin_gain_per_s;
     let max_kick = s.model.limits.max_kick_speed;
     let (min_d, max_d) = (config.min_pass_distance_m, config.max_pass_distance_m);
-    let lift_max = lift_range(s) / 0.75;
+    let lift_max = lift_range(s) / LIFT_LANDING;
     for r in 0..rows {
         for c in 0..columns {
             let point = map.cell(c, r);
@@ -151,7 +154,7 @@ pub fn pass_map(
             let mut floor_margin = ball_t + 0.3 - receive_t;
             let mut lift_margin = floor_margin;
             let mut nearest_opponent = f64::INFINITY;
-            let landing = (distance * 0.75).min(lift_range(s));
+            let landing = (distance * LIFT_LANDING).min(lift_range(s));
             let flight_t =
                 std::f64::consts::SQRT_2 * config.ball.chip_for(landing) / crate::ball::GRAVITY;
             for opponent in &s.scene.theirs {
@@ -172,6 +175,8 @@ pub fn pass_map(
                 }
             }
             let lift_ok = distance <= lift_max && lift_lane_clear(s, from, point, landing);
+            // A chip is harder to receive: it must win clearly.
+            lift_margin -= LIFT_PENALTY_S;
             let (kind, margin) = if floor_margin >= lift_margin || !lift_ok {
                 (PassKind::Floor, floor_margin)
             } else {

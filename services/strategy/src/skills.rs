@@ -28,6 +28,9 @@ const LINE_UP_GAP_M: f64 = 0.1;
 const HOLD_DISTANCE_M: f64 = 0.035;
 /// Speed of a ball being carried while dribbling, m/s.
 const DRIBBLE_SPEED_M_S: f64 = 1.2;
+/// A robot further round the ball than this from behind it catches the ball straight on
+/// and turns with it, degrees.
+const CAPTURE_FROM_SIDE_DEG: f64 = 60.0;
 /// Below this the ball counts as lying still, m/s.
 const STILL_BALL_M_S: f64 = 0.3;
 
@@ -139,16 +142,38 @@ pub fn kick_ball(
     speed: f64,
     mode: KickMode,
 ) -> Action {
+    kick_ball_within(
+        s,
+        robot,
+        target,
+        speed,
+        mode,
+        s.config.kick_heading_tolerance_deg.to_radians(),
+    )
+}
+
+/// [`kick_ball`] with the heading tolerance of the kick, rad.
+pub fn kick_ball_within(
+    s: &Situation,
+    robot: &RobotView,
+    target: Point2<f64>,
+    speed: f64,
+    mode: KickMode,
+    tolerance: f64,
+) -> Action {
     let Some(ball) = s.scene.ball else {
         return Action::stand(robot.position, robot.heading);
     };
-    let tolerance = s.config.kick_heading_tolerance_deg.to_radians();
     if s.has_ball(robot) {
-        // Turn with the ball to face the target from the robot's centre; kick once on it.
-        let heading = angle_of(target - robot.position);
+        // Turn with the ball to face the target; the kick adds to the robot's own
+        // velocity, so the heading leans against it. Kick once on it, nearly still.
+        let wanted = (target - ball.position)
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| robot.forward());
+        let heading = angle_of(compensated(wanted, robot.velocity, speed.max(0.5)));
         let error = wrap_angle(heading - robot.heading).abs();
-        let action = Action::move_to(robot.position, heading, 0.5).dribbler(true);
-        return if error < tolerance && robot_turn_rate_ok(robot) {
+        let action = Action::move_to(robot.position, heading, 0.3).dribbler(true);
+        return if error < tolerance && robot.velocity.norm() < 0.5 {
             action.kick(speed, mode, KickTrigger::OnBreakBeam)
         } else {
             action
@@ -179,6 +204,19 @@ pub fn kick_ball(
         .try_normalize(1e-9)
         .map_or(0.0, |d| d.dot(&direction));
     let heading = angle_of(direction);
+    if behind_line < CAPTURE_FROM_SIDE_DEG.to_radians().cos() && mode != KickMode::None {
+        // On the wrong side of the ball: catch it straight on with the dribbler, then
+        // turn with it (faster than going round it).
+        let straight = to_ball.try_normalize(1e-9).unwrap_or(direction);
+        let close = distance < front + 0.25;
+        let speed = if close {
+            CONTACT_SPEED_M_S
+        } else {
+            s.max_speed()
+        };
+        return Action::move_to(at + straight * 0.05, angle_of(straight), speed)
+            .dribbler(distance < 0.6);
+    }
     let lined_up = distance < front + LINE_UP_GAP_M + 0.08
         && facing > 20f64.to_radians().cos()
         && behind_line > 20f64.to_radians().cos();
@@ -198,20 +236,36 @@ pub fn kick_ball(
         .dribbler(distance < 0.5)
 }
 
-fn robot_turn_rate_ok(robot: &RobotView) -> bool {
-    // Velocity estimates carry no angular rate; the heading settles within the
-    // tolerance only when the turn has nearly stopped, which the controller ensures.
-    robot.velocity.norm() < 1.0
+/// The direction to kick at `speed` from a robot moving at `velocity` so the ball goes
+/// along `wanted` (the kick adds the robot's velocity to the ball's).
+pub fn compensated(wanted: Vector2<f64>, velocity: Vector2<f64>, speed: f64) -> Vector2<f64> {
+    let along = wanted.dot(&velocity);
+    let disc = along * along - velocity.norm_squared() + speed * speed;
+    if disc <= 0.0 {
+        return wanted;
+    }
+    let k = along + disc.sqrt();
+    (wanted * k - velocity)
+        .try_normalize(1e-9)
+        .unwrap_or(wanted)
 }
 
 /// ShootToGoal: AimToGoal from the ball, then [`kick_ball`] at the aim point.
 pub fn shoot_to_goal(s: &Situation, robot: &RobotView, aim: &Aim) -> Action {
-    kick_ball(
+    // A narrow gap asks for a precise heading.
+    let tolerance = s
+        .config
+        .kick_heading_tolerance_deg
+        .to_radians()
+        .min(if aim.open { aim.open_rad / 4.0 } else { 0.02 })
+        .max(0.004);
+    kick_ball_within(
         s,
         robot,
         aim.target,
         s.config.shot_speed_m_s.min(s.model.limits.max_kick_speed),
         KickMode::Flat,
+        tolerance,
     )
     .skill(Skill::ShootToGoal)
 }
@@ -240,12 +294,15 @@ pub fn pass_to(s: &Situation, robot: &RobotView, point: Point2<f64>, kind: PassK
             kick_ball(s, robot, point, speed, KickMode::Flat).skill(Skill::PassToFloor)
         }
         PassKind::Lift => {
-            let landing = (distance * 0.75).min(lift_range(s));
+            let landing = (distance * LIFT_LANDING).min(lift_range(s));
             let speed = s.config.ball.chip_for(landing);
             kick_ball(s, robot, point, speed, KickMode::Chip).skill(Skill::PassToLift)
         }
     }
 }
+
+/// A lift pass lands this fraction of the way to the receiver (it hops and rolls on).
+pub const LIFT_LANDING: f64 = 0.85;
 
 /// Farthest a chip lands, m.
 pub fn lift_range(s: &Situation) -> f64 {

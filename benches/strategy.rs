@@ -1,0 +1,174 @@
+//! The paper's strategy experiment (section 7.3, Table 2) in the headless lockstep
+//! runner, full matches against the basic team, and the strategy's time per frame.
+//!
+//! Table 2: the ball at random in the offensive half, an attacker running ShootToGoal
+//! against (a) DeltaDefense with the goalkeeper and (b) the basic defense (two robots
+//! standing between the ball's first position and the goal centre, staying put, plus the
+//! goalkeeper), on the paper's field, both teams' worlds from the truth plus noise;
+//! `STRATEGY_RUNS` (30) runs of `STRATEGY_TRIALS` (100) trials each; defenses, balls out
+//! and goals in percent with their spread (standard deviation) across runs, beside the
+//! paper's figures. Matches: `STRATEGY_MATCHES` (20) seeded full-length matches.
+//! Timing: the strategy's time per frame in a 6 v 6 match (Division B) and an 11 v 11
+//! match (Division A, `STRATEGY_11V11_HALF_S` = 60 s halves).
+//!
+//! `cargo bench --bench strategy`. Results: `target/bench/strategy.json`.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+mod support;
+
+use std::time::Instant;
+
+use field::Division;
+use lockstep::{
+    Defense, DefenseOptions, MatchOptions, MatchResult, TrialCounts, cores, defense_run,
+    play_match, play_matches, run_parallel,
+};
+use runtime::stats::{LatencySummary, new_histogram, record};
+use serde_json::json;
+use support::{latency_header, latency_row, write_json};
+
+fn count_from_env(var: &str, default: u64) -> u64 {
+    std::env::var(var)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|v: &u64| *v > 0)
+        .unwrap_or(default)
+}
+
+/// Mean and standard deviation of `values`.
+fn spread(values: &[f64]) -> (f64, f64) {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, var.sqrt())
+}
+
+fn table2(runs: u64, trials: u32) -> serde_json::Value {
+    let options = DefenseOptions::default();
+    let paper = [
+        (Defense::Delta, [50.2, 34.0, 15.8]),
+        (Defense::Basic, [37.0, 13.4, 48.6]),
+    ];
+    let mut out = serde_json::Map::new();
+    println!(
+        "Table 2 ({runs} runs x {trials} trials)   defenses          balls out         goals        (paper)"
+    );
+    for (defense, figures) in paper {
+        let started = Instant::now();
+        let seeds: Vec<u64> = (1..=runs).collect();
+        let counts: Vec<TrialCounts> = run_parallel(&seeds, cores(), |&seed| {
+            defense_run(seed, defense, trials, &options)
+        });
+        let percent = |f: fn(&TrialCounts) -> u32| {
+            let v: Vec<f64> = counts
+                .iter()
+                .map(|c| 100.0 * f64::from(f(c)) / f64::from(c.total().max(1)))
+                .collect();
+            spread(&v)
+        };
+        let d = percent(|c| c.defenses);
+        let o = percent(|c| c.out);
+        let g = percent(|c| c.goals);
+        let no_shot: u32 = counts.iter().map(|c| c.no_shot).sum();
+        println!(
+            "{:<34} {:>5.1} ± {:>4.1} %   {:>5.1} ± {:>4.1} %   {:>5.1} ± {:>4.1} %   ({} / {} / {})  {:.0} s",
+            format!("{defense:?}"),
+            d.0,
+            d.1,
+            o.0,
+            o.1,
+            g.0,
+            g.1,
+            figures[0],
+            figures[1],
+            figures[2],
+            started.elapsed().as_secs_f64()
+        );
+        out.insert(
+            format!("{defense:?}").to_lowercase(),
+            json!({
+                "defenses_percent": d.0, "defenses_sd": d.1,
+                "balls_out_percent": o.0, "balls_out_sd": o.1,
+                "goals_percent": g.0, "goals_sd": g.1,
+                "trials_without_a_shot": no_shot,
+                "paper": { "defenses_percent": figures[0], "balls_out_percent": figures[1], "goals_percent": figures[2] },
+            }),
+        );
+    }
+    out.insert("runs".into(), json!(runs));
+    out.insert("trials_per_run".into(), json!(trials));
+    serde_json::Value::Object(out)
+}
+
+fn timing(label: &str, results: &[MatchResult]) -> LatencySummary {
+    let mut histogram = new_histogram();
+    for r in results {
+        for &ns in &r.strategy_ns {
+            record(&mut histogram, ns);
+        }
+    }
+    let summary = LatencySummary::of(&histogram);
+    println!("{}", latency_row(label, &summary));
+    summary
+}
+
+fn main() {
+    let runs = count_from_env("STRATEGY_RUNS", 30);
+    let trials = count_from_env("STRATEGY_TRIALS", 100) as u32;
+    let matches = count_from_env("STRATEGY_MATCHES", 20);
+    let half_11 = count_from_env("STRATEGY_11V11_HALF_S", 60) as f64;
+
+    let table = table2(runs, trials);
+
+    let started = Instant::now();
+    let seeds: Vec<u64> = (1..=matches).collect();
+    let results = play_matches(&seeds, &MatchOptions::default(), cores());
+    let goals_for: u32 = results.iter().map(|r| r.goals_for).sum();
+    let goals_against: u32 = results.iter().map(|r| r.goals_against).sum();
+    let wins = results.iter().filter(|r| r.won()).count();
+    let draws = results
+        .iter()
+        .filter(|r| r.goals_for == r.goals_against)
+        .count();
+    let possession = spread(&results.iter().map(|r| r.possession).collect::<Vec<_>>()).0;
+    println!(
+        "{} full matches vs the basic team: goals {goals_for} - {goals_against}, won {wins}, drawn {draws}, lost {}; possession {:.1} %; {:.0} s",
+        results.len(),
+        results.len() - wins - draws,
+        possession * 100.0,
+        started.elapsed().as_secs_f64()
+    );
+
+    let eleven = play_match(
+        1,
+        &MatchOptions {
+            division: Division::A,
+            half_duration_s: half_11,
+            ..MatchOptions::default()
+        },
+    );
+    println!("{}", latency_header("strategy per frame"));
+    let six = timing("6 v 6 (Division B)", &results);
+    let eleven_summary = timing("11 v 11 (Division A)", std::slice::from_ref(&eleven));
+
+    write_json(
+        "strategy",
+        &json!({
+            "table2": table,
+            "matches": {
+                "count": results.len(),
+                "goals_for": goals_for,
+                "goals_against": goals_against,
+                "wins": wins,
+                "draws": draws,
+                "possession": possession,
+                "per_match": results.iter().map(|r| json!({
+                    "seed": r.seed, "goals_for": r.goals_for, "goals_against": r.goals_against,
+                    "possession": r.possession, "frames": r.frames, "wall_s": r.wall_s,
+                })).collect::<Vec<_>>(),
+            },
+            "strategy_per_frame_ns": { "6v6": six, "11v11": eleven_summary },
+        }),
+    );
+}

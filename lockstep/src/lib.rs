@@ -1,0 +1,681 @@
+//! Headless experiments in one process: the simulator's world, our strategy and our
+//! planner stepped in lockstep, one camera period at a time, with no IPC and no clock.
+//! The same seed gives the same match, bit for bit.
+//!
+//! - [`play_match`]: a full match of the `sim` library (physics, its game controller,
+//!   the basic team as the opponent) against our [`strategy::Strategy`] and
+//!   [`planner::TeamPlanner`]; our world is the truth plus noise
+//!   ([`sim::WorldNoise`]), as a tracker with noisy vision would give it.
+//! - [`defense_run`]: the paper's Table 2 experiment (section 7.3) on the bare physics:
+//!   an attacker running ShootToGoal from a random ball in its offensive half against
+//!   DeltaDefense with the goalkeeper, or against the basic defense (two robots that
+//!   stand between the ball's first position and the goal and stay put, plus the same
+//!   goalkeeper).
+
+#![forbid(unsafe_code)]
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use bytemuck::Zeroable;
+use field::{Division, Field, FieldConfig, OurFrame, Side};
+use ipc_types::{
+    CommandFrame, DebugFrame, KickTrigger, RadioFrame, RefereeFrame, RefereeStage, RobotCommand,
+    RobotState, TaskFrame, TeamColor, WorldFrame,
+};
+use nalgebra::{Point2, Vector2};
+use planner::{PlannerConfig, TeamPlanner};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use robot_model::{BodyVelocity, RobotModel, Setpoint};
+use sim::physics::{Event, Kick, Physics, Robot};
+use sim::referee::RefereeConfig;
+use sim::{Setup, SimConfig, Simulation, WorldNoise};
+use strategy::scene::Scene;
+use strategy::skills::{self, Situation};
+use strategy::{Strategy, StrategyConfig};
+
+/// One camera period, s.
+pub const TICK_S: f64 = 1.0 / 60.0;
+
+/// How a match is played.
+#[derive(Clone, Debug)]
+pub struct MatchOptions {
+    /// The field preset.
+    pub division: Division,
+    /// Length of a half, s (the league's is 300).
+    pub half_duration_s: f64,
+    /// Noise on the world our strategy sees.
+    pub noise: WorldNoise,
+    /// Our strategy's settings.
+    pub strategy: StrategyConfig,
+    /// Our planner's settings.
+    pub planner: PlannerConfig,
+}
+
+impl Default for MatchOptions {
+    fn default() -> Self {
+        Self {
+            division: Division::B,
+            half_duration_s: 300.0,
+            noise: WorldNoise::default(),
+            strategy: StrategyConfig::default(),
+            planner: lockstep_planner(),
+        }
+    }
+}
+
+/// The planner as the lockstep matches run it: the stage's settings with a smaller
+/// iteration budget per plan (600 extensions instead of 2,000; most frames reuse the
+/// last path and a robot that cannot find one keeps the best partial path), so a
+/// full-length match takes seconds.
+pub fn lockstep_planner() -> PlannerConfig {
+    let mut config = PlannerConfig::default();
+    config.errt.max_iterations = 600;
+    config
+}
+
+/// What a match came to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatchResult {
+    /// The seed.
+    pub seed: u64,
+    /// Our goals.
+    pub goals_for: u32,
+    /// Their goals.
+    pub goals_against: u32,
+    /// Share of the time in play in which we touched the ball last.
+    pub possession: f64,
+    /// Camera periods simulated.
+    pub frames: u64,
+    /// Time our strategy took, ns per frame: every frame's.
+    pub strategy_ns: Vec<u64>,
+    /// Wall time of the whole match, s.
+    pub wall_s: f64,
+}
+
+impl MatchResult {
+    /// True when we won.
+    pub fn won(&self) -> bool {
+        self.goals_for > self.goals_against
+    }
+}
+
+/// The simulator's setup for match `seed`: we are yellow; the sides, the first kickoff
+/// and our goalkeeper's id change with the seed.
+pub fn match_setup(seed: u64, options: &MatchOptions) -> Setup {
+    let field = FieldConfig {
+        division: options.division,
+        ..FieldConfig::default()
+    }
+    .field();
+    let robots = field.size.robots_per_team.max(1);
+    let referee = RefereeConfig {
+        half_duration_s: options.half_duration_s,
+        blue_on_positive_half: seed.is_multiple_of(2),
+        first_kickoff: if seed % 4 < 2 {
+            TeamColor::Yellow
+        } else {
+            TeamColor::Blue
+        },
+        yellow_goalkeeper: (seed % u64::from(robots)) as u32,
+        blue_goalkeeper: 0,
+        ..RefereeConfig::default()
+    };
+    Setup {
+        field,
+        robot: RobotModel::default(),
+        our_color: TeamColor::Yellow,
+        tick_s: TICK_S,
+        config: SimConfig {
+            seed,
+            referee,
+            ..SimConfig::default()
+        },
+    }
+}
+
+/// Plays match `seed` to the end: the sim's world, our strategy and planner, the basic
+/// team as the opponent.
+pub fn play_match(seed: u64, options: &MatchOptions) -> MatchResult {
+    let started = Instant::now();
+    let setup = match_setup(seed, options);
+    let field = setup.field.clone();
+    let model = setup.robot.clone();
+    let mut simulation = Simulation::new(setup, 0);
+    let mut strategy = Strategy::new(
+        StrategyConfig {
+            seed,
+            ..options.strategy.clone()
+        },
+        field.clone(),
+        model.clone(),
+    );
+    let mut planner = TeamPlanner::new(options.planner.clone(), field, model);
+    let mut noise_rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_0f1d);
+    let mut world;
+    let mut referee = RefereeFrame::zeroed();
+    let mut tasks = TaskFrame::zeroed();
+    let mut commands = CommandFrame::zeroed();
+    let mut debug = DebugFrame::zeroed();
+    let mut strategy_ns = Vec::new();
+    let (mut in_play, mut ours) = (0u64, 0u64);
+    let mut frames = 0u64;
+    // Two halves, the break and restarts fit well within this.
+    let limit_frames = ((options.half_duration_s * 2.0 + 300.0) / TICK_S) as u64;
+    while simulation.referee().stage() != RefereeStage::PostGame && frames < limit_frames {
+        world = WorldFrame::zeroed();
+        simulation.write_world(&options.noise, &mut noise_rng, &mut world);
+        simulation.write_referee(&mut referee);
+        let frame_id = simulation.last_frame_id().unwrap_or(0);
+        let t = Instant::now();
+        strategy.tick(&world, Some(&referee), &mut tasks);
+        strategy_ns.push(t.elapsed().as_nanos() as u64);
+        debug.path_count = 0;
+        planner.plan(&world, &tasks, frame_id, TICK_S, &mut commands, &mut debug);
+        let mut radio = RadioFrame::zeroed();
+        radio.team_color = TeamColor::Yellow as u32;
+        radio.robots = commands.robots;
+        simulation.step(Some(&radio));
+        frames += 1;
+        if simulation.referee().in_play() {
+            in_play += 1;
+            if simulation
+                .physics()
+                .ball
+                .last_touch
+                .is_some_and(|(team, _)| team == TeamColor::Yellow)
+            {
+                ours += 1;
+            }
+        }
+    }
+    MatchResult {
+        seed,
+        goals_for: simulation.referee().score(TeamColor::Yellow),
+        goals_against: simulation.referee().score(TeamColor::Blue),
+        possession: if in_play == 0 {
+            0.0
+        } else {
+            ours as f64 / in_play as f64
+        },
+        frames,
+        strategy_ns,
+        wall_s: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Plays every seed in `seeds` on `threads` threads (results in seed order).
+pub fn play_matches(seeds: &[u64], options: &MatchOptions, threads: usize) -> Vec<MatchResult> {
+    run_parallel(seeds, threads, |&seed| play_match(seed, options))
+}
+
+/// `work` for every item on `threads` threads, results in item order.
+pub fn run_parallel<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    work: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let mut results: Vec<(usize, R)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads.max(1))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut out = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(item) = items.get(k) else {
+                            break;
+                        };
+                        out.push((k, work(item)));
+                    }
+                    out
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    results.sort_by_key(|(k, _)| *k);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
+/// The machine's cores (at least one).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The defense of a Table 2 trial.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Defense {
+    /// DeltaDefense: two defenders and the goalkeeper moving with the ball.
+    Delta,
+    /// Two robots between the ball's first position and the goal centre, standing still,
+    /// plus the goalkeeper.
+    Basic,
+}
+
+/// How a trial ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// The defense touched the ball first (or no shot came in time).
+    Defense,
+    /// The ball left the field (or went into the other goal) untouched by the defense.
+    Out,
+    /// A goal.
+    Goal,
+}
+
+/// Counts of one run of trials.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TrialCounts {
+    /// Defenses.
+    pub defenses: u32,
+    /// Balls out.
+    pub out: u32,
+    /// Goals.
+    pub goals: u32,
+    /// Trials in which the attacker did not shoot in time (counted as defenses too).
+    pub no_shot: u32,
+}
+
+impl TrialCounts {
+    /// Trials.
+    pub fn total(&self) -> u32 {
+        self.defenses + self.out + self.goals
+    }
+}
+
+/// A trial gives up waiting for the shot after this, s.
+const SHOT_LIMIT_S: f64 = 8.0;
+/// A shot that neither scores nor leaves nor meets the defense in this long is stopped
+/// (a defense), s.
+const AFTER_SHOT_LIMIT_S: f64 = 4.0;
+const ATTACKER: u32 = 0;
+const KEEPER: u32 = 0;
+
+/// One team's world in its own frame from the physics' truth plus `noise`.
+pub fn world_from_physics(
+    physics: &Physics,
+    color: TeamColor,
+    our_side: Side,
+    noise: &WorldNoise,
+    rng: &mut impl Rng,
+    time_s: f64,
+) -> WorldFrame {
+    let frame = OurFrame::defending(our_side);
+    let mut gauss = |sigma: f64| {
+        let sum: f64 = (0..4).map(|_| rng.random::<f64>() - 0.5).sum();
+        sum * sigma * 3f64.sqrt()
+    };
+    let mut world = WorldFrame::zeroed();
+    world.predicted_time_ns = (time_s * 1e9) as u64;
+    world.our_color = color as u32;
+    let ball = &physics.ball;
+    let at = frame.point(ball.position.xy());
+    let v = frame.vector(ball.velocity.xy());
+    world.ball = ipc_types::BallState {
+        valid: 1,
+        reserved: 0,
+        position: [
+            (at.x + gauss(noise.position_m)) as f32,
+            (at.y + gauss(noise.position_m)) as f32,
+            ball.position.z as f32,
+        ],
+        velocity: [
+            (v.x + gauss(noise.velocity_m_s)) as f32,
+            (v.y + gauss(noise.velocity_m_s)) as f32,
+            ball.velocity.z as f32,
+        ],
+    };
+    for robot in &physics.robots {
+        let slots = if robot.team == color {
+            &mut world.ours
+        } else {
+            &mut world.theirs
+        };
+        let Some(slot) = slots.get_mut(robot.id as usize) else {
+            continue;
+        };
+        let at = frame.point(robot.position);
+        let v = frame.vector(robot.velocity);
+        *slot = RobotState {
+            valid: 1,
+            heading: field::wrap_angle(frame.heading(robot.heading) + gauss(noise.heading_rad))
+                as f32,
+            position: [
+                (at.x + gauss(noise.position_m)) as f32,
+                (at.y + gauss(noise.position_m)) as f32,
+            ],
+            velocity: [
+                (v.x + gauss(noise.velocity_m_s)) as f32,
+                (v.y + gauss(noise.velocity_m_s)) as f32,
+            ],
+            angular_velocity: robot.angular_velocity as f32,
+            reserved: 0,
+        };
+    }
+    world
+}
+
+/// Applies a planner's commands to `team`'s robots.
+fn obey(physics: &mut Physics, model: &RobotModel, team: TeamColor, commands: &[RobotCommand]) {
+    for robot in physics.robots.iter_mut().filter(|r| r.team == team) {
+        let Some(command) = commands.get(robot.id as usize) else {
+            continue;
+        };
+        let (setpoint, kick, dribbler) = if command.active != 0 {
+            (
+                Setpoint::Body(BodyVelocity {
+                    forward: f64::from(command.velocity[0]),
+                    left: f64::from(command.velocity[1]),
+                    angular: f64::from(command.angular_velocity),
+                }),
+                Kick {
+                    flat_speed: f64::from(command.kick_speed),
+                    chip_speed: f64::from(command.chip_speed),
+                    trigger: KickTrigger::from_repr(command.kick_trigger).unwrap_or_default(),
+                },
+                f64::from(command.dribbler),
+            )
+        } else {
+            (
+                Setpoint::Body(BodyVelocity::default()),
+                Kick {
+                    flat_speed: 0.0,
+                    chip_speed: 0.0,
+                    trigger: KickTrigger::StandDown,
+                },
+                0.0,
+            )
+        };
+        robot.command(model, setpoint, kick, dribbler);
+    }
+}
+
+/// Settings of the Table 2 experiment.
+#[derive(Clone, Debug)]
+pub struct DefenseOptions {
+    /// The field (the paper's by default).
+    pub division: Division,
+    /// Noise on both teams' worlds.
+    pub noise: WorldNoise,
+    /// The strategy's settings (both teams).
+    pub strategy: StrategyConfig,
+    /// The planner's settings (both teams).
+    pub planner: PlannerConfig,
+}
+
+impl Default for DefenseOptions {
+    fn default() -> Self {
+        Self {
+            division: Division::Paper,
+            noise: WorldNoise::default(),
+            strategy: StrategyConfig::default(),
+            planner: lockstep_planner(),
+        }
+    }
+}
+
+/// One run of `trials` Table 2 trials against `defense`, from `seed`.
+pub fn defense_run(
+    seed: u64,
+    defense: Defense,
+    trials: u32,
+    options: &DefenseOptions,
+) -> TrialCounts {
+    let field = FieldConfig {
+        division: options.division,
+        ..FieldConfig::default()
+    }
+    .field();
+    let model = RobotModel::default();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut counts = TrialCounts::default();
+    let mut physics = Physics::new(field.clone(), model.clone(), Default::default(), seed);
+    // Blue defends the negative half (its frame is the field's); yellow attacks it.
+    let (attack, defend) = (TeamColor::Yellow, TeamColor::Blue);
+    let mut attack_planner =
+        TeamPlanner::new(options.planner.clone(), field.clone(), model.clone());
+    let mut defend_planner =
+        TeamPlanner::new(options.planner.clone(), field.clone(), model.clone());
+    let mut aim_rng = Pcg64Mcg::seed_from_u64(seed ^ 0xa1u64);
+    let mut frame_id = 0u64;
+    let mut time_s = 0.0;
+    for _ in 0..trials {
+        let outcome = trial(
+            &field,
+            &model,
+            &mut physics,
+            &mut rng,
+            &mut aim_rng,
+            defense,
+            options,
+            (attack, defend),
+            (&mut attack_planner, &mut defend_planner),
+            &mut frame_id,
+            &mut time_s,
+        );
+        match outcome {
+            (Outcome::Defense, shot) => {
+                counts.defenses += 1;
+                if !shot {
+                    counts.no_shot += 1;
+                }
+            }
+            (Outcome::Out, _) => counts.out += 1,
+            (Outcome::Goal, _) => counts.goals += 1,
+        }
+    }
+    counts
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trial(
+    field: &Field,
+    model: &RobotModel,
+    physics: &mut Physics,
+    rng: &mut Pcg64Mcg,
+    aim_rng: &mut Pcg64Mcg,
+    defense: Defense,
+    options: &DefenseOptions,
+    (attack, defend): (TeamColor, TeamColor),
+    (attack_planner, defend_planner): (&mut TeamPlanner, &mut TeamPlanner),
+    frame_id: &mut u64,
+    time_s: &mut f64,
+) -> (Outcome, bool) {
+    let hl = field.half_length();
+    let hw = field.half_width();
+    let depth = f64::from(field.size.defense_area_depth);
+    // The ball at random in the attacker's offensive half (the field's negative x),
+    // outside the defense area.
+    let ball = loop {
+        let p = Point2::new(
+            rng.random_range(-hl + 0.2..-0.2),
+            rng.random_range(-hw + 0.2..hw - 0.2),
+        );
+        if !field.in_defense_area(Side::Negative, p, 0.35) {
+            break p;
+        }
+    };
+    physics.robots.clear();
+    physics.place_ball(ball);
+    let goal = field.goal_center(Side::Negative);
+    // The attacker starts half a metre from the ball, on its far side from the goal.
+    let away = (ball - goal).normalize();
+    let spread = rng.random_range(-0.6..0.6);
+    let start = field.clamp_inside(ball + nalgebra::Rotation2::new(spread) * away * 0.5, 0.1);
+    physics.robots.push(Robot::new(
+        attack,
+        ATTACKER,
+        start,
+        (ball - start).y.atan2((ball - start).x),
+    ));
+    // The defense in its places for this ball.
+    let scene = Scene::from_world(
+        field,
+        &world_from_physics(
+            physics,
+            defend,
+            Side::Negative,
+            &WorldNoise::default(),
+            rng,
+            0.0,
+        ),
+    );
+    let s = Situation {
+        field,
+        model,
+        config: &options.strategy,
+        scene: &scene,
+    };
+    let keeper = skills::goalkeeper_position(&s);
+    let places = match defense {
+        Defense::Delta => skills::delta_positions(&s),
+        Defense::Basic => {
+            let direction = (ball - goal).normalize();
+            let across = Vector2::new(-direction.y, direction.x);
+            let mut at = goal + direction * (depth + 0.3);
+            while field.in_defense_area(Side::Negative, at, 0.1) {
+                at += direction * 0.05;
+            }
+            [at + across * 0.12, at - across * 0.12]
+        }
+    };
+    physics.robots.push(Robot::new(defend, KEEPER, keeper, 0.0));
+    for (k, place) in places.iter().enumerate() {
+        physics
+            .robots
+            .push(Robot::new(defend, 1 + k as u32, *place, 0.0));
+    }
+    let mut events = Vec::new();
+    let mut tasks;
+    let mut commands = CommandFrame::zeroed();
+    let mut debug = DebugFrame::zeroed();
+    let mut shot_at: Option<f64> = None;
+    let started = *time_s;
+    loop {
+        // The attacker's frame is turned: it attacks the field's negative goal.
+        let attack_world = world_from_physics(
+            physics,
+            attack,
+            Side::Positive,
+            &options.noise,
+            rng,
+            *time_s,
+        );
+        let defend_world = world_from_physics(
+            physics,
+            defend,
+            Side::Negative,
+            &options.noise,
+            rng,
+            *time_s,
+        );
+        // Attacker: ShootToGoal until the shot, then it stands.
+        tasks = TaskFrame::zeroed();
+        {
+            let scene = Scene::from_world(field, &attack_world);
+            let s = Situation {
+                field,
+                model,
+                config: &options.strategy,
+                scene: &scene,
+            };
+            if let (Some(robot), Some(b)) = (scene.our(ATTACKER as usize), scene.ball) {
+                let action = if shot_at.is_none() {
+                    let aim = s.aim(b.position, robot.id, aim_rng);
+                    skills::shoot_to_goal(&s, robot, &aim)
+                } else {
+                    strategy::Action::stand(robot.position, robot.heading)
+                };
+                tasks.robots[ATTACKER as usize] = action.task;
+            }
+        }
+        attack_planner.plan(
+            &attack_world,
+            &tasks,
+            *frame_id,
+            TICK_S,
+            &mut commands,
+            &mut debug,
+        );
+        obey(physics, model, attack, &commands.robots);
+        tasks = TaskFrame::zeroed();
+        {
+            let scene = Scene::from_world(field, &defend_world);
+            let s = Situation {
+                field,
+                model,
+                config: &options.strategy,
+                scene: &scene,
+            };
+            if let Some(robot) = scene.our(KEEPER as usize) {
+                tasks.robots[KEEPER as usize] = skills::defend_goal(&s, robot).task;
+            }
+            if defense == Defense::Delta {
+                for k in 0..2 {
+                    if let Some(robot) = scene.our(1 + k) {
+                        tasks.robots[1 + k] = skills::delta_defense(&s, robot, k).task;
+                    }
+                }
+            }
+        }
+        defend_planner.plan(
+            &defend_world,
+            &tasks,
+            *frame_id,
+            TICK_S,
+            &mut commands,
+            &mut debug,
+        );
+        obey(physics, model, defend, &commands.robots);
+        let substeps = 16;
+        for _ in 0..substeps {
+            physics.step(TICK_S / f64::from(substeps), &mut events);
+        }
+        *time_s += TICK_S;
+        *frame_id += 1;
+        let shot = shot_at.is_some();
+        if let Some(event) = events.first().copied() {
+            events.clear();
+            return match event {
+                Event::Goal {
+                    side: Side::Negative,
+                } => (Outcome::Goal, true),
+                _ => (Outcome::Out, shot),
+            };
+        }
+        if physics
+            .ball
+            .last_touch
+            .is_some_and(|(team, _)| team == defend)
+        {
+            return (Outcome::Defense, shot);
+        }
+        let speed = physics.ball.velocity.xy().norm();
+        if shot_at.is_none()
+            && speed > 1.5
+            && physics
+                .ball
+                .last_touch
+                .is_some_and(|(team, _)| team == attack)
+            && !attacker_holds(physics)
+        {
+            shot_at = Some(*time_s);
+        }
+        match shot_at {
+            None if *time_s - started > SHOT_LIMIT_S => return (Outcome::Defense, false),
+            Some(t) if *time_s - t > AFTER_SHOT_LIMIT_S || (speed < 0.05 && *time_s - t > 0.5) => {
+                return (Outcome::Defense, true);
+            }
+            _ => {}
+        }
+    }
+}
+
+fn attacker_holds(physics: &Physics) -> bool {
+    matches!(physics.ball.motion, sim::physics::BallMotion::Held { .. })
+}
