@@ -35,28 +35,47 @@ const HEADING_NOISE_RAD: f64 = 0.03;
 const ROBOT_MISS: f64 = 0.05;
 /// Share of ball detections missed.
 const BALL_MISS: f64 = 0.1;
+/// A truth ball moving farther than this in one frame was placed, m.
+const PLACEMENT_JUMP_M: f64 = 0.3;
+/// Frames after a placement in which the ball is not scored.
+const PLACEMENT_GRACE_FRAMES: u64 = 5;
 /// Seconds of play before scoring starts, while tracks are confirmed.
 const SETTLE_S: f64 = 1.0;
 
-/// Root-mean-square error accumulator.
+/// Errors of one quantity: root mean square and percentiles.
 #[derive(Default)]
-struct Rms {
-    sum: f64,
-    count: u64,
+struct Spread {
+    errors: Vec<f64>,
 }
 
-impl Rms {
+impl Spread {
     fn add(&mut self, error: f64) {
-        self.sum += error * error;
-        self.count += 1;
+        self.errors.push(error.abs());
     }
 
-    fn value(&self) -> f64 {
-        if self.count == 0 {
-            f64::NAN
-        } else {
-            (self.sum / self.count as f64).sqrt()
+    fn rms(&self) -> f64 {
+        if self.errors.is_empty() {
+            return f64::NAN;
         }
+        (self.errors.iter().map(|e| e * e).sum::<f64>() / self.errors.len() as f64).sqrt()
+    }
+
+    fn percentile(&self, p: f64) -> f64 {
+        let mut sorted = self.errors.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted
+            .get(((sorted.len() as f64 * p) as usize).min(sorted.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(f64::NAN)
+    }
+
+    /// RMS, p50 and p95, scaled by `unit`.
+    fn json(&self, unit: f64) -> serde_json::Value {
+        json!({
+            "rms": self.rms() * unit,
+            "p50": self.percentile(0.5) * unit,
+            "p95": self.percentile(0.95) * unit,
+        })
     }
 }
 
@@ -64,21 +83,21 @@ impl Rms {
 /// velocity.
 #[derive(Default)]
 struct Errors {
-    robot_position: Rms,
-    robot_heading: Rms,
-    robot_velocity: Rms,
-    ball_position: Rms,
-    ball_velocity: Rms,
+    robot_position: Spread,
+    robot_heading: Spread,
+    robot_velocity: Spread,
+    ball_position: Spread,
+    ball_velocity: Spread,
 }
 
 impl Errors {
     fn json(&self) -> serde_json::Value {
         json!({
-            "robot_position_rms_mm": self.robot_position.value() * 1e3,
-            "robot_heading_rms_deg": self.robot_heading.value().to_degrees(),
-            "robot_velocity_rms_m_s": self.robot_velocity.value(),
-            "ball_position_rms_mm": self.ball_position.value() * 1e3,
-            "ball_velocity_rms_m_s": self.ball_velocity.value(),
+            "robot_position_mm": self.robot_position.json(1e3),
+            "robot_heading_deg": self.robot_heading.json(180.0 / std::f64::consts::PI),
+            "robot_velocity_m_s": self.robot_velocity.json(1.0),
+            "ball_position_mm": self.ball_position.json(1e3),
+            "ball_velocity_m_s": self.ball_velocity.json(1.0),
         })
     }
 }
@@ -114,6 +133,9 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     let (mut filtered, mut raw) = (Errors::default(), Errors::default());
     let mut previous: HashMap<(TeamColor, u32), (Point2<f64>, u64)> = HashMap::new();
     let mut previous_ball: Option<(Point2<f64>, u64)> = None;
+    // The simulator places the ball by moving it; the tracker needs a few frames to
+    // believe a ball that jumped, and those frames are counted apart.
+    let (mut truth_ball_before, mut placed_until, mut after_placement) = (None, 0u64, 0u64);
     let mut per_frame = new_histogram();
     let mut world = WorldFrame::zeroed();
     let frames = (seconds / support::TICK_S) as u64;
@@ -162,14 +184,29 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
             }
         }
         let ball = &physics.ball;
-        let ball_seen = field.contains(ball.position.xy()) && rng.random::<f64>() >= BALL_MISS;
+        let jumped = truth_ball_before.is_some_and(|before: Point2<f64>| {
+            (ball.position.xy() - before).norm() > PLACEMENT_JUMP_M
+        });
+        if jumped {
+            placed_until = frame + PLACEMENT_GRACE_FRAMES;
+        }
+        truth_ball_before = Some(ball.position.xy());
+        // The camera sees the whole carpet, boundary included, but not a ball in the air.
+        let carpet = Point2::new(
+            field.half_length() + f64::from(field.size.boundary_width),
+            field.half_width() + f64::from(field.size.boundary_width),
+        );
+        let ball_seen = ball.position.x.abs() <= carpet.x
+            && ball.position.y.abs() <= carpet.y
+            && ball.position.z < 0.05
+            && rng.random::<f64>() >= BALL_MISS;
         if ball_seen {
             let measured = ball.position.xy()
                 + Vector2::new(
                     position_noise.sample(&mut rng),
                     position_noise.sample(&mut rng),
                 );
-            if scored {
+            if scored && frame > placed_until {
                 raw.ball_position
                     .add((measured - ball.position.xy()).norm());
                 if let Some((before, at)) = previous_ball {
@@ -209,9 +246,8 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
             if state.valid == 0 {
                 continue;
             }
-            filtered
-                .robot_position
-                .add((point(state.position) - robot.position).norm());
+            let error = (point(state.position) - robot.position).norm();
+            filtered.robot_position.add(error);
             filtered
                 .robot_heading
                 .add(angle_error(f64::from(state.heading), robot.heading));
@@ -219,12 +255,13 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
                 .robot_velocity
                 .add((vector(state.velocity) - robot.velocity).norm());
         }
-        if world.ball.valid != 0 && ball.position.z < 0.01 {
+        if frame <= placed_until {
+            after_placement += 1;
+        } else if world.ball.valid != 0 && ball.position.z < 0.05 {
             let [x, y, _] = world.ball.position;
             let [vx, vy, _] = world.ball.velocity;
-            filtered
-                .ball_position
-                .add((point([x, y]) - ball.position.xy()).norm());
+            let error = (point([x, y]) - ball.position.xy()).norm();
+            filtered.ball_position.add(error);
             filtered
                 .ball_velocity
                 .add((vector([vx, vy]) - ball.velocity.xy()).norm());
@@ -236,28 +273,37 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     println!("\n{robots} v {robots}: {frames} frames, tracker time per frame (update + world)");
     println!("{}", support::latency_header("tracker"));
     println!("{}", support::latency_row("per frame", &time));
+    println!("ball not scored in {after_placement} frames right after the simulator placed it");
     println!(
-        "{:<10} {:>12} {:>12} {:>12} {:>12} {:>12}",
-        "RMS error", "robot mm", "heading deg", "robot m/s", "ball mm", "ball m/s"
+        "{:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
+        "error rms/p95", "robot mm", "heading deg", "robot m/s", "ball mm", "ball m/s"
     );
     for (label, errors) in [("raw", &raw), ("filtered", &filtered)] {
+        let cell = |spread: &Spread, unit: f64| {
+            format!(
+                "{:.2}/{:.2}",
+                spread.rms() * unit,
+                spread.percentile(0.95) * unit
+            )
+        };
         println!(
-            "{label:<10} {:>12.2} {:>12.2} {:>12.3} {:>12.2} {:>12.3}",
-            errors.robot_position.value() * 1e3,
-            errors.robot_heading.value().to_degrees(),
-            errors.robot_velocity.value(),
-            errors.ball_position.value() * 1e3,
-            errors.ball_velocity.value(),
+            "{label:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
+            cell(&errors.robot_position, 1e3),
+            cell(&errors.robot_heading, 180.0 / std::f64::consts::PI),
+            cell(&errors.robot_velocity, 1.0),
+            cell(&errors.ball_position, 1e3),
+            cell(&errors.ball_velocity, 1.0),
         );
     }
-    let gain = |raw: &Rms, filtered: &Rms| raw.value() / filtered.value();
+    let gain = |raw: &Spread, filtered: &Spread| raw.rms() / filtered.rms();
     json!({
         "robots_per_team": robots,
         "frames": frames,
         "per_frame_ns": time,
+        "ball_frames_after_placement_not_scored": after_placement,
         "raw": raw.json(),
         "filtered": filtered.json(),
-        "raw_over_filtered": {
+        "raw_over_filtered_rms": {
             "robot_position": gain(&raw.robot_position, &filtered.robot_position),
             "robot_heading": gain(&raw.robot_heading, &filtered.robot_heading),
             "robot_velocity": gain(&raw.robot_velocity, &filtered.robot_velocity),

@@ -505,9 +505,13 @@ impl Tracker {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         let current = confirmed().find(|ball| Some(ball.id) == self.reported_ball);
+        // Hysteresis against two ball-like detections taking turns; but a ball that
+        // has been seen only since the current one was last seen wins at once (the
+        // ball was moved while nobody saw it, or vision lost it and found it again).
         self.reported_ball = match (current, best) {
             (Some(current), Some(best))
-                if credibility(best) <= BALL_SWITCH_RATIO * credibility(current) =>
+                if current.track.last_seen_ns >= best.track.first_seen_ns
+                    && credibility(best) <= BALL_SWITCH_RATIO * credibility(current) =>
             {
                 Some(current.id)
             }
@@ -540,6 +544,9 @@ impl RobotSlot {
             match outcome {
                 Outcome::Accepted => {
                     track.seen(now, confidence, merge_ns);
+                    // The track explains the robot: a rival candidate begun earlier
+                    // could otherwise never replace it once it goes astray.
+                    self.candidate = None;
                     return outcome;
                 }
                 Outcome::Late => return outcome,

@@ -420,3 +420,48 @@ fn geometry_updates_the_ball_model_and_names_what_it_declines() {
     assert!(tracker.robot(TeamColor::Yellow, 1).is_some());
     assert_eq!(tracker.stats().ignored, 0);
 }
+
+#[test]
+fn a_robot_turned_by_hand_is_followed_even_after_one_stray_detection() {
+    let mut tracker = tracker(&TrackerConfig::default());
+    let at = Point2::new(0.5, -1.0);
+    for n in 0..18 {
+        // Facing 0, one stray reading of 1 rad at frame 10, back to 0 at frame 11,
+        // then really turned to 1 rad: the candidate that the stray reading began must
+        // not keep the new heading from taking over.
+        let heading = if n == 10 || n >= 12 { 1.0 } else { 0.0 };
+        let mut detections = frame(0, n as f64 * FRAME_S);
+        detections.yellow.push(robot(4, at, heading));
+        tracker.update(&detections);
+        if n >= 16 {
+            let now = tracker
+                .robot(TeamColor::Yellow, 4)
+                .expect("tracked")
+                .estimate();
+            assert!((now.heading - 1.0).abs() < 0.05, "frame {n}: {now:?}");
+        }
+    }
+}
+
+#[test]
+fn a_ball_moved_while_unseen_is_reported_once_confirmed() {
+    let config = TrackerConfig {
+        latency_ms: 0.0,
+        ..TrackerConfig::default()
+    };
+    let mut tracker = tracker(&config);
+    let (before, after) = (Point2::new(-2.0, 1.0), Point2::new(1.5, -2.0));
+    for n in 0..45 {
+        let mut detections = frame(0, n as f64 * FRAME_S);
+        detections
+            .balls
+            .push(ball(if n < 30 { before } else { after }, 0.9));
+        tracker.update(&detections);
+        let confirmed = 30 + config.frames_to_confirm as usize;
+        if n >= confirmed {
+            let world = world(&tracker, TeamColor::Yellow, true);
+            let reported = position([world.ball.position[0], world.ball.position[1]]);
+            assert!((reported - after).norm() < 0.01, "frame {n}: {reported}");
+        }
+    }
+}
