@@ -59,6 +59,20 @@ enum Command {
         #[command(flatten)]
         prefix: PrefixArg,
     },
+    /// Plays a log back into the topics of a stack: the stages downstream of the
+    /// replayed topics run on recorded data (`logger inspect` shows what a log holds).
+    Replay {
+        /// The log (`*.sslog`; `logger import` makes one from a league log).
+        file: PathBuf,
+        /// With the recorded timing, or as fast as possible.
+        #[arg(long, value_enum, default_value = "recorded")]
+        speed: logger::replay::Speed,
+        /// Topics to replay, comma-separated, or `all` [default: geometry,detections,referee].
+        #[arg(long)]
+        topics: Option<String>,
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
 }
 
 #[derive(Args)]
@@ -149,6 +163,21 @@ fn run(cli: Cli) -> Result<()> {
             let prefix = Prefix::new(&prefix.prefix)?;
             control::ask(&prefix, request(ControlCommand::Release, 0))?;
             println!("operator stop released");
+            Ok(())
+        }
+        Command::Replay {
+            file,
+            speed,
+            topics,
+            prefix,
+        } => {
+            let prefix = Prefix::new(&prefix.prefix)?;
+            let topics = match topics {
+                Some(list) => logger::replay::parse_topics(&list)?,
+                None => logger::replay::DEFAULT_TOPICS.to_vec(),
+            };
+            let report = logger::replay::replay(&file, &prefix, speed, &topics)?;
+            println!("{report}");
             Ok(())
         }
     }

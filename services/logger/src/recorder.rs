@@ -255,7 +255,9 @@ impl Recorder {
         }
         if topic == TopicId::Camera
             && (self.camera_every == 0
-                || header.camera_frame_id % u64::from(self.camera_every) != 0)
+                || !header
+                    .camera_frame_id
+                    .is_multiple_of(u64::from(self.camera_every)))
         {
             return Ok(Offer::Decimated);
         }

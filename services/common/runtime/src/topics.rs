@@ -30,12 +30,22 @@ pub struct Topic<T: Frame> {
     frame: PhantomData<fn() -> T>,
 }
 
+/// Frames every topic but the camera keeps as history (one second at 60 Hz): a logger
+/// restarted within that window gets every frame it missed, and a newcomer gets the
+/// last value. Subscribers that take the newest frame see only the newest of them.
+pub const LOGGER_CATCH_UP: usize = 60;
+
+/// Stats heartbeats each stage's publisher keeps as history: a few seconds at 1 Hz,
+/// for a restarted logger.
+pub const STATS_CATCH_UP: usize = 4;
+
 impl<T: Frame> Topic<T> {
-    /// A topic with one publisher, a buffer of 2 and room for 4 subscribers.
+    /// A topic with one publisher, [`LOGGER_CATCH_UP`] frames of history, a buffer of
+    /// 2 and room for 4 subscribers.
     const fn new(name: &'static str) -> Self {
         Self {
             name,
-            history: 0,
+            history: LOGGER_CATCH_UP,
             buffer: 2,
             borrowed: 2,
             max_subscribers: 4,
@@ -70,21 +80,32 @@ impl<T: Frame> Topic<T> {
     }
 
     /// Samples a publisher of this topic preallocates (with `loaned` loans in flight).
+    /// A subscriber's buffer holds at least the history it asks for.
     pub const fn preallocated_samples(&self, loaned: usize) -> usize {
-        self.max_subscribers * (self.buffer + self.borrowed) + self.history + loaned
+        let buffer = if self.history > self.buffer {
+            self.history
+        } else {
+            self.buffer
+        };
+        self.max_subscribers * (buffer + self.borrowed) + self.history + loaned
     }
 }
 
 /// Images from the camera: vision and the logger read them, plus one spare reader (a
 /// viewer or a test). Buffer 1: a stage that falls behind only ever wants the newest.
-pub const CAMERA: Topic<CameraFrame> = Topic::new("camera").buffer(1).borrowed(1).subscribers(3);
+/// No history: 3.9 MB a frame (the logger logs it decimated anyway).
+pub const CAMERA: Topic<CameraFrame> = Topic::new("camera")
+    .history(0)
+    .buffer(1)
+    .borrowed(1)
+    .subscribers(3);
 
 /// The simulator's ground truth, for tests and experiments only. They judge every
 /// frame, so a reader may queue a few.
-pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1).buffer(8);
+pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").buffer(8);
 
 /// Field and camera geometry; late joiners get the last one.
-pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).subscribers(8);
+pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").subscribers(8);
 
 /// What vision saw.
 pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
@@ -93,7 +114,7 @@ pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
 pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(7);
 
 /// The referee's state; exactly one publisher per stack, late joiners get the last one.
-pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(8);
+pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").subscribers(8);
 
 /// The strategy's tasks: planner, logger, viewer, and a spare reader.
 pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(5);
@@ -105,7 +126,7 @@ pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
 pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
 
 /// The operator's stop from the supervisor; a restarted radio gets the last one.
-pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
+pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator");
 
 /// Paths and trees for viewers.
 pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
@@ -114,6 +135,7 @@ pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
 /// publisher until its resources are removed, hence the spare publisher slots. Read by
 /// the supervisor, the logger, the viewer and spare readers (tests).
 pub const STATS: Topic<StatsFrame> = Topic::new("stats")
+    .history(STATS_CATCH_UP)
     .buffer(16)
     .publishers(2 * ipc_types::StageId::COUNT + 2)
     .subscribers(6);
@@ -126,5 +148,30 @@ mod tests {
     fn camera_topic_stays_small() {
         let bytes = CAMERA.preallocated_samples(1) * size_of::<CameraFrame>();
         assert!(bytes < 40 << 20, "camera topic preallocates {bytes} bytes");
+    }
+
+    #[test]
+    fn history_for_the_logger_stays_small() {
+        fn bytes<T: Frame>(topic: &Topic<T>) -> usize {
+            topic.preallocated_samples(1) * size_of::<T>()
+        }
+        let publishers = [
+            bytes(&TRUTH),
+            bytes(&GEOMETRY),
+            bytes(&DETECTIONS),
+            bytes(&WORLD),
+            bytes(&REFEREE),
+            bytes(&TASKS),
+            bytes(&COMMANDS),
+            bytes(&RADIO),
+            bytes(&OPERATOR),
+            bytes(&DEBUG),
+            bytes(&STATS) * ipc_types::StageId::COUNT,
+        ];
+        let total: usize = publishers.iter().sum();
+        assert!(
+            total < 48 << 20,
+            "history costs {total} bytes: {publishers:?}"
+        );
     }
 }
