@@ -50,9 +50,9 @@ pub fn supervisor(args: &[&str]) -> Output {
         .expect("run the supervisor")
 }
 
-/// A match configuration for tests: a small camera, a short heartbeat timeout.
-pub const TEST_CONFIG: &str =
-    "[camera]\nwidth = 640\nheight = 512\n\n[supervisor]\nheartbeat_timeout_ms = 1500\n";
+/// A match configuration for tests: a small camera, a short heartbeat timeout, and the
+/// viewer on a port the system picks (so that parallel stacks never collide).
+pub const TEST_CONFIG: &str = "[camera]\nwidth = 640\nheight = 512\n\n[supervisor]\nheartbeat_timeout_ms = 1500\n\n[viewer]\naddress = \"127.0.0.1:0\"\n";
 
 /// A running supervisor under its own prefix. Dropping it kills whatever still runs
 /// and removes every resource of the prefix, so a failing test leaves nothing behind.

@@ -24,7 +24,7 @@
 
   // What the last drawing contained, for tests and for people.
   window.viewerDrawn = { robots: 0, ours: 0, theirs: 0, ball: 0, paths: 0, targets: 0, frames: 0 };
-  // Where each robot was drawn, in CSS pixels of the page.
+  // Where each robot's centre was drawn, in CSS pixels from the page's top left.
   window.viewerRobotPixels = [];
   window.viewerPause = false;
 
@@ -93,6 +93,7 @@
     const cx = cssW / 2, cy = cssH / 2;
     const X = (x) => cx + x * scale;
     const Y = (y) => cy - y * scale;
+    const box = canvas.getBoundingClientRect();
     const drawn = { robots: 0, ours: 0, theirs: 0, ball: 0, paths: 0, targets: 0, frames: window.viewerDrawn.frames + 1 };
     const pixels = [];
 
@@ -208,7 +209,7 @@
               ctx.fillText(task[1] + (task[2] ? ' / ' + task[2] : ''), x + robotPx + 1, y + robotPx + 9);
             }
           }
-          pixels.push({ x, y, team: label, id, dpr });
+          pixels.push({ x: box.left + x, y: box.top + y, team: label, id, dpr });
           drawn.robots++;
           drawn[ourTeam ? 'ours' : 'theirs']++;
         }
@@ -288,10 +289,13 @@
     c.fillStyle = '#0b0b0b';
     c.fillRect(0, 0, W, H);
     const series = s.series;
+    // The last two minutes, or what there is of them (at least ten seconds).
     const t1 = series.length ? series[series.length - 1][0] : s.uptime_s;
-    const t0 = t1 - 120;
+    const first = series.length ? series[0][0] : t1;
+    const span = Math.min(120, Math.max(10, t1 - first));
+    const t0 = t1 - span;
     const top = Math.max(s.deadline_ms * 1.2, ...series.map((p) => p[2]), 1);
-    const X = (t) => ((t - t0) / 120) * W;
+    const X = (t) => ((t - t0) / span) * W;
     const Y = (ms) => H - (ms / top) * (H - 10);
     c.strokeStyle = '#f44';
     c.setLineDash([4, 3]);
