@@ -7,7 +7,12 @@
 //! the truth, so the filters' gain is a ratio from one run. 6 v 6 (division B) and
 //! 11 v 11 (division A).
 //!
-//! `cargo bench --bench tracker` (seconds per division: `TRACKER_BENCH_S`, default 30).
+//! Then with vision in the loop: the simulator's camera renders every frame (1280 x
+//! 1024, 1000 lux, its noise and uneven light), the vision library with the built-in
+//! colour table detects, and the tracker filters; both are scored against the truth
+//! (6 v 6, one camera over the division B field).
+//!
+//! `cargo bench --bench tracker` (seconds per run: `TRACKER_BENCH_S`, default 30).
 //! Results: `target/bench/tracker.json`.
 
 #[path = "../tests/common/mod.rs"]
@@ -274,27 +279,7 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     println!("{}", support::latency_header("tracker"));
     println!("{}", support::latency_row("per frame", &time));
     println!("ball not scored in {after_placement} frames right after the simulator placed it");
-    println!(
-        "{:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
-        "error rms/p95", "robot mm", "heading deg", "robot m/s", "ball mm", "ball m/s"
-    );
-    for (label, errors) in [("raw", &raw), ("filtered", &filtered)] {
-        let cell = |spread: &Spread, unit: f64| {
-            format!(
-                "{:.2}/{:.2}",
-                spread.rms() * unit,
-                spread.percentile(0.95) * unit
-            )
-        };
-        println!(
-            "{label:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
-            cell(&errors.robot_position, 1e3),
-            cell(&errors.robot_heading, 180.0 / std::f64::consts::PI),
-            cell(&errors.robot_velocity, 1.0),
-            cell(&errors.ball_position, 1e3),
-            cell(&errors.ball_velocity, 1.0),
-        );
-    }
+    print_errors(&raw, &filtered, "raw");
     let gain = |raw: &Spread, filtered: &Spread| raw.rms() / filtered.rms();
     json!({
         "robots_per_team": robots,
@@ -319,11 +304,172 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     })
 }
 
+/// Scores `world` (the tracker's, in our frame) against `truth` (the simulator's
+/// exact world in our frame), robot by robot and for the ball.
+fn score_world(world: &WorldFrame, truth: &WorldFrame, errors: &mut Errors) {
+    let pairs = world
+        .ours
+        .iter()
+        .zip(&truth.ours)
+        .chain(world.theirs.iter().zip(&truth.theirs));
+    for (state, real) in pairs {
+        if state.valid == 0 || real.valid == 0 {
+            continue;
+        }
+        errors
+            .robot_position
+            .add((point(state.position) - point(real.position)).norm());
+        errors.robot_heading.add(angle_error(
+            f64::from(state.heading),
+            f64::from(real.heading),
+        ));
+        errors
+            .robot_velocity
+            .add((vector(state.velocity) - vector(real.velocity)).norm());
+    }
+    if world.ball.valid != 0 && truth.ball.valid != 0 && truth.ball.position[2] < 0.05 {
+        let xy = |v: [f32; 3]| [v[0], v[1]];
+        errors
+            .ball_position
+            .add((point(xy(world.ball.position)) - point(xy(truth.ball.position))).norm());
+        errors
+            .ball_velocity
+            .add((vector(xy(world.ball.velocity)) - vector(xy(truth.ball.velocity))).norm());
+    }
+}
+
+/// The tracker on our own vision's detections of rendered camera frames.
+fn with_vision(seconds: f64) -> serde_json::Value {
+    use ipc_types::{CameraFrame, DetectionFrame, RefereeFrame};
+    use vision::simulated::Match;
+    use vision::{Vision, VisionConfig};
+
+    let mut game = Match::new(21);
+    let renderer = game.renderer(1000.0, 21);
+    let table = vision::builtin::table().expect("the built-in colour table");
+    let mut vision = Vision::new(
+        &VisionConfig::default(),
+        table,
+        vec![game.camera.clone()],
+        game.patterns.clone(),
+        game.robot_model(),
+        game.field(),
+    )
+    .expect("valid vision settings");
+    let mut tracker = Tracker::new(
+        &TrackerConfig {
+            latency_ms: 0.0,
+            ..TrackerConfig::default()
+        },
+        game.field(),
+        &tracker::DEFAULT_BALL_MODEL,
+    )
+    .expect("valid tracker settings");
+    let mut camera = bytemuck::zeroed_box::<CameraFrame>();
+    let mut detections = DetectionFrame::zeroed();
+    let (mut world, mut truth) = (WorldFrame::zeroed(), WorldFrame::zeroed());
+    let mut referee = RefereeFrame::zeroed();
+    let mut rng = Pcg64Mcg::seed_from_u64(1);
+    let (mut raw, mut filtered) = (Errors::default(), Errors::default());
+    let (mut per_frame, mut truth_ball_before, mut placed_until) = (new_histogram(), None, 0);
+    let frames = (seconds / support::TICK_S) as u64;
+    for frame in 0..frames {
+        game.play(1);
+        let capture_time_ns = (game.simulation.time_s() * 1e9) as u64;
+        renderer.render(&game.simulation.scene(), frame, &mut camera);
+        vision
+            .process(&camera, capture_time_ns, &mut detections)
+            .expect("a rendered frame of the configured camera");
+        detections.header.capture_time_ns = capture_time_ns;
+        detections.header.camera_frame_id = frame;
+        let started = std::time::Instant::now();
+        tracker.update(&Detections::from(&detections));
+        game.simulation.write_referee(&mut referee);
+        tracker.write_world(
+            TeamColor::Yellow,
+            referee.blue_team_on_positive_half != 0,
+            &mut world,
+        );
+        record(&mut per_frame, started.elapsed().as_nanos() as u64);
+
+        let physics = game.simulation.physics();
+        let ball = physics.ball.position;
+        if truth_ball_before
+            .is_some_and(|before: Point2<f64>| (ball.xy() - before).norm() > PLACEMENT_JUMP_M)
+        {
+            placed_until = frame + PLACEMENT_GRACE_FRAMES;
+        }
+        truth_ball_before = Some(ball.xy());
+        if (frame as f64) * support::TICK_S <= SETTLE_S || frame <= placed_until {
+            continue;
+        }
+        // Vision's own error, field-fixed like the truth.
+        for robot in &physics.robots {
+            let (list, count) = match robot.team {
+                TeamColor::Yellow => (&detections.yellow, detections.yellow_count),
+                TeamColor::Blue => (&detections.blue, detections.blue_count),
+            };
+            if let Some(seen) = list.iter().take(count as usize).find(|d| d.id == robot.id) {
+                raw.robot_position
+                    .add((point(seen.position) - robot.position).norm());
+                raw.robot_heading
+                    .add(angle_error(f64::from(seen.heading), robot.heading));
+            }
+        }
+        if detections.ball_count > 0 && ball.z < 0.05 {
+            raw.ball_position
+                .add((point(detections.balls[0].position) - ball.xy()).norm());
+        }
+        game.simulation
+            .write_world(&support::EXACT, &mut rng, &mut truth);
+        score_world(&world, &truth, &mut filtered);
+    }
+    let time = LatencySummary::of(&per_frame);
+    println!(
+        "
+with vision in the loop, 6 v 6: {frames} rendered frames"
+    );
+    println!("{}", support::latency_header("tracker"));
+    println!("{}", support::latency_row("per frame", &time));
+    print_errors(&raw, &filtered, "vision");
+    json!({
+        "frames": frames,
+        "per_frame_ns": time,
+        "vision": raw.json(),
+        "filtered": filtered.json(),
+    })
+}
+
+fn print_errors(raw: &Errors, filtered: &Errors, raw_label: &str) {
+    println!(
+        "{:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
+        "error rms/p95", "robot mm", "heading deg", "robot m/s", "ball mm", "ball m/s"
+    );
+    for (label, errors) in [(raw_label, raw), ("filtered", filtered)] {
+        let cell = |spread: &Spread, unit: f64| {
+            format!(
+                "{:.2}/{:.2}",
+                spread.rms() * unit,
+                spread.percentile(0.95) * unit
+            )
+        };
+        println!(
+            "{label:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
+            cell(&errors.robot_position, 1e3),
+            cell(&errors.robot_heading, 180.0 / std::f64::consts::PI),
+            cell(&errors.robot_velocity, 1.0),
+            cell(&errors.ball_position, 1e3),
+            cell(&errors.ball_velocity, 1.0),
+        );
+    }
+}
+
 fn main() {
     let seconds = support::seconds_from_env("TRACKER_BENCH_S", 30.0);
     let results = json!({
         "6v6": run(Division::B, seconds),
         "11v11": run(Division::A, seconds),
+        "with_vision_6v6": with_vision(seconds),
     });
     support::write_json("tracker", &results);
 }
