@@ -66,6 +66,21 @@ fn bad_config_key_is_named() {
         &["match", "--config", config.to_str().expect("utf-8 path")],
         "noise_sigma",
     );
+    // Every stage's section is checked before any stage starts.
+    for (text, named) in [
+        ("[radio]\nwatchdog_ms = 500\n", "watchdog_ms"),
+        ("[radio]\noutput = \"carrier-pigeon\"\n", "carrier-pigeon"),
+        ("[tracker]\ngate = -1.0\n", "gate"),
+        ("[strategy]\nagression = 1.0\n", "agression"),
+        ("[vision]\ncolour_table = \"x\"\n", "colour_table"),
+        ("[logger]\ncamera_evry = 2\n", "camera_evry"),
+    ] {
+        std::fs::write(&config, text).expect("config");
+        fails_with(
+            &["match", "--config", config.to_str().expect("utf-8 path")],
+            named,
+        );
+    }
     std::fs::write(&config, "[supervisor]\nheartbeat_timeout_ms = 10\n").expect("config");
     fails_with(
         &["match", "--config", config.to_str().expect("utf-8 path")],

@@ -271,6 +271,15 @@ fn play(args: MatchArgs) -> Result<()> {
     // Each stage library checks its own section, so a typo fails here, not in a child.
     let sim: sim::SimConfig = config.section("sim")?;
     let _: planner::PlannerConfig = config.section("planner")?;
+    let _: strategy::StrategyConfig = config.section("strategy")?;
+    let vision: vision::VisionConfig = config.section("vision")?;
+    vision.validate().context("in section [vision]")?;
+    let tracker: tracker::TrackerConfig = config.section("tracker")?;
+    tracker.validate().context("in section [tracker]")?;
+    let radio: radio::RadioConfig = config.section("radio")?;
+    radio.validate().context("in section [radio]")?;
+    let logger: logger::LoggerConfig = config.section("logger")?;
+    logger.validate().context("in section [logger]")?;
     let viewer: viewer::ViewerConfig = config.section("viewer")?;
     viewer.validate().context("in section [viewer]")?;
     sim.camera
