@@ -6,7 +6,8 @@
 //!
 //! The robots of both teams wander: each drives at 1.5 m/s to a random point on the
 //! field and turns to a random heading, and picks a new point on arrival or after 3 s
-//! stopped (a robot stops rather than drive into another). Cycles of 4,000 frames at
+//! stopped (a robot stops rather than come within 0.3 m of another, centre to centre:
+//! 12 cm between hulls, as robots that avoid each other keep). Cycles of 4,000 frames at
 //! each of 4 luminance levels (400, 600, 1000 and 1600 lux: the two the network was
 //! trained at, one darker and one brighter). A robot counts as correctly detected in a
 //! frame when a detection of its team and id lies within 50 mm of it. Reported per
@@ -40,8 +41,9 @@ const THRESHOLD_LEVELS_LUX: [f64; 6] = [400.0, 640.0, 880.0, 1120.0, 1360.0, 160
 const SPEED_M_S: f64 = 1.5;
 const TURN_RAD_S: f64 = 4.0;
 const STOPPED_LIMIT_S: f64 = 3.0;
-/// Closest two robots' centres may come, m.
-const CLEARANCE_M: f64 = 0.2;
+/// Closest two robots' centres may come, m. Closer (0.2 m, hulls 2 cm apart) both
+/// methods lose and misread robots in contact alike, which says nothing about colour.
+const CLEARANCE_M: f64 = 0.3;
 const CORRECT_M: f64 = 0.05;
 const ID_ERROR_M: f64 = 0.1;
 const DT_S: f64 = 1.0 / 60.0;

@@ -67,9 +67,12 @@ fn pipeline_vision_detects_the_truth_and_sends_it_as_ssl_vision() {
     socket
         .set_read_timeout(Some(Duration::from_millis(50)))
         .expect("timeout");
+    // The tests' configuration with the full-size camera the built-in table is for.
     let config = format!(
-        "[supervisor]\nheartbeat_timeout_ms = 3000\n\n[vision.ssl_output]\nenabled = true\nport = {port}\n"
+        "{}\n[vision.ssl_output]\nenabled = true\nport = {port}\n",
+        common::TEST_CONFIG.replace("width = 640\nheight = 512", "width = 1280\nheight = 1024")
     );
+    assert!(config.contains("width = 1280"), "{config}");
     let stack = Stack::start_with("vision-flow", &config, &[]);
     let node = stack.prefix.node("vision-test").expect("node");
     let mut detections = Input::open(&node, &topics::DETECTIONS).expect("detections");

@@ -21,7 +21,19 @@
 //!    into a [`DetectionFrame`](ipc_types::DetectionFrame), configured by
 //!    [`VisionConfig`] (the `[vision]` section of the match configuration).
 //!
-//! Calibrating and running:
+//! Around the pipeline: [`builtin`] is the committed calibration the stage uses when
+//! the match configuration names no table; [`ssl_output`] encodes detections as
+//! ssl-vision's `SSL_WrapperPacket`s for the stage's standard output; [`simulated`]
+//! (feature `simulator`) reads labelled samples from the built-in simulator's frames.
+//!
+//! The binary is the stage (`vision --prefix P --config match.toml`, started by the
+//! supervisor) and the calibration tool: `vision calibrate --samples FILE --output
+//! TABLE` (or `--simulate`) trains the network, bakes the table and writes it; the
+//! stage loads `[vision] color_table` at start, so `supervisor restart vision`
+//! deploys a new one. A table file that cannot be read stops the stage with an error
+//! naming the file and the problem.
+//!
+//! Calibrating and running, as a library:
 //!
 //! ```no_run
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
