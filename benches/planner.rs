@@ -63,12 +63,13 @@ struct Trial {
     time_to_goal_s: f64,
 }
 
-/// One crossing: robot 1 from x = -3.5 to x = 3.5 through the shuttling robots.
+/// One crossing: robot 1 from x = -3.2 to x = 3.2 (just outside both defense areas,
+/// which the rules keep it out of) through the shuttling robots.
 fn cross(variant: &Variant, seed: u64) -> Trial {
     let mut simulation = simulation(Division::B, seed);
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
-    let start = Point2::new(-3.5, rng.random_range(-1.0..1.0));
-    let goal = Point2::new(3.5, rng.random_range(-1.0..1.0));
+    let start = Point2::new(-3.2, rng.random_range(-1.0..1.0));
+    let goal = Point2::new(3.2, rng.random_range(-1.0..1.0));
     let lanes = [-1.5, -0.9, -0.3, 0.3, 0.9, 1.5];
     let mut directions: Vec<f64> = lanes
         .iter()
