@@ -1,5 +1,6 @@
 //! After warm-up, processing a frame allocates nothing (section 3.2's reusable
-//! buffers): an allocator that counts proves it.
+//! buffers), and neither does encoding its detections for the standard output: an
+//! allocator that counts proves it.
 
 mod common;
 
@@ -8,6 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{Match, table};
 use ipc_types::DetectionFrame;
+use vision::ssl_output::Encoder;
 use vision::{TableKind, Vision, VisionConfig};
 
 struct Counting;
@@ -55,19 +57,23 @@ fn processing_allocates_nothing_after_warm_up() {
         })
         .collect();
     let mut out: DetectionFrame = bytemuck::Zeroable::zeroed();
+    let mut encoder = Encoder::new();
+    let mut bytes = 0;
     // Warm up on every frame once, so buffers reach their size.
     for (i, frame) in frames.iter().enumerate() {
         vision
             .process(frame, i as u64 * 16_666_667, &mut out)
             .expect("valid");
+        bytes += encoder.detection(&out, i as u32, 1.0, 1.0).len();
     }
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     for (i, frame) in frames.iter().enumerate().skip(4) {
         vision
             .process(frame, (i as u64 + 20) * 16_666_667, &mut out)
             .expect("valid");
+        bytes += encoder.detection(&out, i as u32, 1.0, 1.0).len();
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert!(out.yellow_count + out.blue_count > 0);
+    assert!(out.yellow_count + out.blue_count > 0 && bytes > 0);
     assert_eq!(after - before, 0, "allocations while processing");
 }
