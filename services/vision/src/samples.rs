@@ -49,7 +49,7 @@ pub enum SampleError {
         problem: String,
     },
     /// The file could not be read or written.
-    #[error("sample file {path}: {source}")]
+    #[error("sample file {path}")]
     Io {
         /// The file.
         path: String,

@@ -200,7 +200,7 @@ pub enum TableError {
         value: u8,
     },
     /// The file could not be read or written.
-    #[error("colour table file {path}: {source}")]
+    #[error("colour table file {path}")]
     Io {
         /// The file.
         path: String,
