@@ -496,7 +496,9 @@ fn trial(
             rng.random_range(-hl + 0.2..-0.2),
             rng.random_range(-hw + 0.2..hw - 0.2),
         );
-        if !field.in_defense_area(Side::Negative, p, 0.35) {
+        // Beyond where the defenders stand, so they can stand between it and the goal.
+        let from_goal = (p - field.goal_center(Side::Negative)).norm();
+        if from_goal > depth + 0.9 && !field.in_defense_area(Side::Negative, p, 0.35) {
             break p;
         }
     };
@@ -556,6 +558,8 @@ fn trial(
     let mut debug = DebugFrame::zeroed();
     let mut shot_at: Option<f64> = None;
     let started = *time_s;
+    // AimToGoal's random post is chosen once a trial.
+    let post_seed: u64 = aim_rng.random();
     loop {
         // The attacker's frame is turned: it attacks the field's negative goal.
         let attack_world = world_from_physics(
@@ -586,11 +590,26 @@ fn trial(
             };
             if let (Some(robot), Some(b)) = (scene.our(ATTACKER as usize), scene.ball) {
                 let action = if shot_at.is_none() {
-                    let aim = s.aim(b.position, robot.id, aim_rng);
+                    let mut post = Pcg64Mcg::seed_from_u64(post_seed);
+                    let aim = s.aim(b.position, robot.id, &mut post);
                     skills::shoot_to_goal(&s, robot, &aim)
                 } else {
                     strategy::Action::stand(robot.position, robot.heading)
                 };
+                if std::env::var_os("LOCKSTEP_DEBUG").is_some() && *frame_id % 10 == 0 {
+                    eprintln!(
+                        "t {:.2} attacker {:?} -> {:?} heading {:.2}/{:.2} kick {} has {} ball {:?} v {:?}",
+                        *time_s - started,
+                        robot.position,
+                        action.task.target_position,
+                        robot.heading,
+                        action.task.target_heading,
+                        action.task.kick_trigger,
+                        s.has_ball(robot),
+                        b.position,
+                        b.velocity
+                    );
+                }
                 tasks.robots[ATTACKER as usize] = action.task;
             }
         }
@@ -653,6 +672,18 @@ fn trial(
             .last_touch
             .is_some_and(|(team, _)| team == defend)
         {
+            if std::env::var_os("LOCKSTEP_DEBUG").is_some() {
+                eprintln!(
+                    "defense after {:.2} s: ball {:?} robots {:?}",
+                    *time_s - started,
+                    physics.ball.position,
+                    physics
+                        .robots
+                        .iter()
+                        .map(|r| (r.team, r.id, r.position))
+                        .collect::<Vec<_>>()
+                );
+            }
             return (Outcome::Defense, shot);
         }
         let speed = physics.ball.velocity.xy().norm();

@@ -47,3 +47,12 @@ fn twenty_full_matches_against_the_basic_team() {
     );
     assert!(wins * 2 > results.len(), "won {wins} of {}", results.len());
 }
+
+#[test]
+fn table2_trials_run() {
+    let options = lockstep::DefenseOptions::default();
+    let counts = lockstep::defense_run(1, lockstep::Defense::Basic, 10, &options);
+    println!("{counts:?}");
+    assert_eq!(counts.total(), 10);
+    assert!(counts.no_shot < 5, "{counts:?}");
+}

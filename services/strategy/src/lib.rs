@@ -34,7 +34,7 @@ pub mod skills;
 use field::{Field, Side};
 use ipc_types::{MAX_ROBOTS, RefereeFrame, RobotTask, Role, TaskFrame, TeamColor, WorldFrame};
 use nalgebra::Point2;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::RobotModel;
 
@@ -70,6 +70,8 @@ struct Memory {
     intent: Option<Intent>,
     /// Where the robot got the ball, while it holds it (the dribbling limit).
     possession_from: Option<Point2<f64>>,
+    /// Seeds AimToGoal's random post: one choice for each time on the ball.
+    post_seed: u64,
 }
 
 /// A pass being played.
@@ -272,6 +274,7 @@ impl Strategy {
                 .is_some_and(|b| (b.position - robot.position).norm() < ENGAGE_DISTANCE_M);
             if !near {
                 memory.intent = None;
+                memory.post_seed = self.rng.random();
             }
         }
     }
@@ -339,7 +342,8 @@ impl Strategy {
             && let Some(ball) = s.scene.ball
         {
             // A penalty is a shot.
-            let aim = s.aim(ball.position, robot.id, &mut self.rng);
+            let mut post = Pcg64Mcg::seed_from_u64(self.memory[robot.id].post_seed);
+            let aim = s.aim(ball.position, robot.id, &mut post);
             return skills::shoot_to_goal(s, robot, &aim).role(slot.role);
         }
         let action = match slot.role {
@@ -426,7 +430,8 @@ impl Strategy {
             return Action::stand(robot.position, robot.heading);
         };
         let id = robot.id;
-        let aim = s.aim(ball.position, id, &mut self.rng);
+        let mut post = Pcg64Mcg::seed_from_u64(self.memory[id].post_seed);
+        let aim = s.aim(ball.position, id, &mut post);
         let goal = s.field.goal_center(Side::Positive);
         let goal_distance = (goal - ball.position).norm();
         let shot_ok = shots_allowed

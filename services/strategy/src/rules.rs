@@ -20,17 +20,24 @@ use crate::skills::{self, Situation};
 
 /// A placed ball this close to its target is let go, m.
 const PLACED_M: f64 = 0.08;
+/// How far outside the field lines a target may lie, m.
+const OUTSIDE_LINES_M: f64 = 0.25;
 /// Distance kept behind the ball at a penalty beyond the rules' 1 m, m.
 const PENALTY_MARGIN_M: f64 = 0.15;
 
 /// `point` where a robot may stand: inside the field lines (a little inside), out of
 /// both defense areas with a hull and a margin to spare (the goalkeeper may use ours).
 pub fn legal_place(s: &Situation, point: Point2<f64>, goalkeeper: bool) -> Point2<f64> {
+    // A little outside the lines at most (to play a ball on a line from outside).
     let (wx, wy) = s.field.wall_extent();
     let inner = s.hull() + 0.05;
+    let (x, y) = (
+        (s.field.half_length() + OUTSIDE_LINES_M).min(wx - inner),
+        (s.field.half_width() + OUTSIDE_LINES_M).min(wy - inner),
+    );
     let mut p = Point2::new(
-        finite_or(point.x, 0.0).clamp(-wx + inner, wx - inner),
-        finite_or(point.y, 0.0).clamp(-wy + inner, wy - inner),
+        finite_or(point.x, 0.0).clamp(-x, x),
+        finite_or(point.y, 0.0).clamp(-y, y),
     );
     let grow = s.hull() + s.config.defense_area_margin_m;
     p = s.field.outside_defense_area(Side::Positive, p, grow);

@@ -385,6 +385,20 @@ pub fn delta_positions(s: &Situation) -> [Point2<f64>; 2] {
         for place in &mut places {
             *place = field.outside_defense_area(Side::Negative, *place, grow);
         }
+        if (places[0] - places[1]).norm() < apart {
+            // Pushed onto one point of the area's edge: side by side along that edge.
+            let front_x = -field.half_length() + f64::from(field.size.defense_area_depth) + grow;
+            let along = if (mid.x - front_x).abs() < 0.05 {
+                Vector2::new(0.0, 1.0)
+            } else {
+                Vector2::new(1.0, 0.0)
+            };
+            let mid = field.outside_defense_area(Side::Negative, mid, grow);
+            places = [mid + along * apart / 2.0, mid - along * apart / 2.0];
+            if places[0].y < places[1].y {
+                places.swap(0, 1);
+            }
+        }
     }
     places
 }
