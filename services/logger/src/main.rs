@@ -143,7 +143,7 @@ fn tap<T: Frame>(
     stage.wake_on(topic)?;
     Ok(Box::new(Tapped {
         topic: id,
-        input: stage.subscribe(topic)?,
+        input: Input::open_catching_up(stage.node(), topic)?,
         key,
     }))
 }

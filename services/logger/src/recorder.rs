@@ -11,8 +11,9 @@
 //!
 //! **The restart window.** The topics keep their last frames as iceoryx2 history
 //! ([`runtime::topics::LOGGER_CATCH_UP`] frames, one second at 60 Hz; stats: the last
-//! [`runtime::topics::STATS_CATCH_UP`] heartbeats of each stage), which a new subscriber
-//! gets at once. So a logger back within that window finds every frame it missed.
+//! [`runtime::topics::STATS_CATCH_UP`] heartbeats of each stage), which the logger's
+//! subscribers ([`runtime::Input::open_catching_up`]) get at once; other stages ask
+//! only for the topic's usual history. So a logger back within that window finds every frame it missed.
 //! Frames it already has (published no later than the newest it has of that topic) are
 //! dropped; a gap in a publisher's sequence numbers is counted as lost, warned about and
 //! noted in an [`EventKind::Lost`] event. A sequence number that goes back means the

@@ -43,6 +43,23 @@ impl<T: Frame> Input<T> {
         })
     }
 
+    /// Subscribes to `topic` asking for its logger catch-up ([`Topic::catch_up`]) rather
+    /// than its history: a restarted logger gets the frames it missed.
+    pub fn open_catching_up(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
+        let subscriber = pubsub_service(node, topic)?
+            .subscriber_builder()
+            .buffer_size(topic.max_buffer())
+            .history_request(topic.kept())
+            .create()
+            .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
+        Ok(Self {
+            topic: topic.name,
+            subscriber,
+            newest: None,
+            sequences: SequenceGaps::default(),
+        })
+    }
+
     /// Takes the newest frame that arrived since the last call, for a trigger topic.
     ///
     /// Older queued frames are dropped, and every frame of the publisher this stage
@@ -258,8 +275,8 @@ fn pubsub_service<T: Frame>(
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>> {
     node.service_builder(&service_name(topic.name)?)
         .publish_subscribe::<T>()
-        .history_size(topic.history)
-        .subscriber_max_buffer_size(topic.buffer.max(topic.history))
+        .history_size(topic.kept())
+        .subscriber_max_buffer_size(topic.max_buffer())
         .subscriber_max_borrowed_samples(topic.borrowed)
         .max_subscribers(topic.max_subscribers)
         .max_publishers(topic.max_publishers)

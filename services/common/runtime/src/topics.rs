@@ -19,6 +19,9 @@ pub struct Topic<T: Frame> {
     pub name: &'static str,
     /// Frames kept for subscribers that connect later.
     pub history: usize,
+    /// Frames kept for a logger that connects later ([`crate::Input::open_catching_up`]):
+    /// it gets up to this many, other subscribers only `history`.
+    pub catch_up: usize,
     /// Frames queued per subscriber; the oldest is dropped when full.
     pub buffer: usize,
     /// Frames a subscriber may hold at once.
@@ -30,22 +33,23 @@ pub struct Topic<T: Frame> {
     frame: PhantomData<fn() -> T>,
 }
 
-/// Frames every topic but the camera keeps as history (one second at 60 Hz): a logger
-/// restarted within that window gets every frame it missed, and a newcomer gets the
-/// last value. Subscribers that take the newest frame see only the newest of them.
+/// Frames every topic but the camera keeps for a restarted logger (one second at 60
+/// Hz): a logger back within that window gets every frame it missed. Only the logger
+/// asks for them; every other subscriber gets the topic's `history`.
 pub const LOGGER_CATCH_UP: usize = 60;
 
-/// Stats heartbeats each stage's publisher keeps as history: a few seconds at 1 Hz,
-/// for a restarted logger.
+/// Stats heartbeats each stage's publisher keeps for a restarted logger: a few seconds
+/// at 1 Hz.
 pub const STATS_CATCH_UP: usize = 4;
 
 impl<T: Frame> Topic<T> {
-    /// A topic with one publisher, [`LOGGER_CATCH_UP`] frames of history, a buffer of
-    /// 2 and room for 4 subscribers.
+    /// A topic with one publisher, no history ([`LOGGER_CATCH_UP`] frames for a
+    /// logger), a buffer of 2 and room for 4 subscribers.
     const fn new(name: &'static str) -> Self {
         Self {
             name,
-            history: LOGGER_CATCH_UP,
+            history: 0,
+            catch_up: LOGGER_CATCH_UP,
             buffer: 2,
             borrowed: 2,
             max_subscribers: 4,
@@ -56,6 +60,11 @@ impl<T: Frame> Topic<T> {
 
     const fn history(mut self, frames: usize) -> Self {
         self.history = frames;
+        self
+    }
+
+    const fn catch_up(mut self, frames: usize) -> Self {
+        self.catch_up = frames;
         self
     }
 
@@ -79,15 +88,28 @@ impl<T: Frame> Topic<T> {
         self
     }
 
-    /// Samples a publisher of this topic preallocates (with `loaned` loans in flight).
-    /// A subscriber's buffer holds at least the history it asks for.
-    pub const fn preallocated_samples(&self, loaned: usize) -> usize {
-        let buffer = if self.history > self.buffer {
+    /// History the service keeps: enough for the logger's catch-up.
+    pub const fn kept(&self) -> usize {
+        if self.catch_up > self.history {
+            self.catch_up
+        } else {
             self.history
+        }
+    }
+
+    /// The largest buffer a subscriber may ask for: the logger's holds its catch-up.
+    pub const fn max_buffer(&self) -> usize {
+        let kept = self.kept();
+        if kept > self.buffer {
+            kept
         } else {
             self.buffer
-        };
-        self.max_subscribers * (buffer + self.borrowed) + self.history + loaned
+        }
+    }
+
+    /// Samples a publisher of this topic preallocates (with `loaned` loans in flight).
+    pub const fn preallocated_samples(&self, loaned: usize) -> usize {
+        self.max_subscribers * (self.max_buffer() + self.borrowed) + self.kept() + loaned
     }
 }
 
@@ -95,17 +117,17 @@ impl<T: Frame> Topic<T> {
 /// viewer or a test). Buffer 1: a stage that falls behind only ever wants the newest.
 /// No history: 3.9 MB a frame (the logger logs it decimated anyway).
 pub const CAMERA: Topic<CameraFrame> = Topic::new("camera")
-    .history(0)
+    .catch_up(0)
     .buffer(1)
     .borrowed(1)
     .subscribers(3);
 
 /// The simulator's ground truth, for tests and experiments only. They judge every
 /// frame, so a reader may queue a few.
-pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").buffer(8);
+pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1).buffer(8);
 
 /// Field and camera geometry; late joiners get the last one.
-pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").subscribers(8);
+pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).subscribers(8);
 
 /// What vision saw.
 pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
@@ -114,7 +136,7 @@ pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
 pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(7);
 
 /// The referee's state; exactly one publisher per stack, late joiners get the last one.
-pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").subscribers(8);
+pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(8);
 
 /// The strategy's tasks: planner, logger, viewer, and a spare reader.
 pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(5);
@@ -126,7 +148,7 @@ pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
 pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
 
 /// The operator's stop from the supervisor; a restarted radio gets the last one.
-pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator");
+pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
 
 /// Paths and trees for viewers.
 pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
@@ -135,7 +157,7 @@ pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
 /// publisher until its resources are removed, hence the spare publisher slots. Read by
 /// the supervisor, the logger, the viewer and spare readers (tests).
 pub const STATS: Topic<StatsFrame> = Topic::new("stats")
-    .history(STATS_CATCH_UP)
+    .catch_up(STATS_CATCH_UP)
     .buffer(16)
     .publishers(2 * ipc_types::StageId::COUNT + 2)
     .subscribers(6);
