@@ -596,20 +596,6 @@ fn trial(
                 } else {
                     strategy::Action::stand(robot.position, robot.heading)
                 };
-                if std::env::var_os("LOCKSTEP_DEBUG").is_some() && *frame_id % 10 == 0 {
-                    eprintln!(
-                        "t {:.2} attacker {:?} -> {:?} heading {:.2}/{:.2} kick {} has {} ball {:?} v {:?}",
-                        *time_s - started,
-                        robot.position,
-                        action.task.target_position,
-                        robot.heading,
-                        action.task.target_heading,
-                        action.task.kick_trigger,
-                        s.has_ball(robot),
-                        b.position,
-                        b.velocity
-                    );
-                }
                 tasks.robots[ATTACKER as usize] = action.task;
             }
         }
@@ -672,18 +658,6 @@ fn trial(
             .last_touch
             .is_some_and(|(team, _)| team == defend)
         {
-            if std::env::var_os("LOCKSTEP_DEBUG").is_some() {
-                eprintln!(
-                    "defense after {:.2} s: ball {:?} robots {:?}",
-                    *time_s - started,
-                    physics.ball.position,
-                    physics
-                        .robots
-                        .iter()
-                        .map(|r| (r.team, r.id, r.position))
-                        .collect::<Vec<_>>()
-                );
-            }
             return (Outcome::Defense, shot);
         }
         let speed = physics.ball.velocity.xy().norm();

@@ -620,7 +620,7 @@ impl Strategy {
                 // Clear: chip straight away from our goal.
                 let target = from + away * 3.0;
                 let _ = role;
-                skills::pass_to(s, robot, target, PassKind::Lift)
+                skills::clear_to(s, robot, target)
             }
         }
     }

@@ -25,7 +25,7 @@ const CONTACT_SPEED_M_S: f64 = 1.2;
 /// Extra distance behind the ball where the approach lines up, m.
 const LINE_UP_GAP_M: f64 = 0.1;
 /// A ball this close to the robot's front point is held, m.
-const HOLD_DISTANCE_M: f64 = 0.035;
+const HOLD_DISTANCE_M: f64 = 0.022;
 /// Speed of a ball being carried while dribbling, m/s.
 const DRIBBLE_SPEED_M_S: f64 = 1.2;
 /// A robot further round the ball than this from behind it catches the ball straight on
@@ -172,7 +172,9 @@ pub fn kick_ball_within(
             .unwrap_or_else(|| robot.forward());
         let heading = angle_of(compensated(wanted, robot.velocity, speed.max(0.5)));
         let error = wrap_angle(heading - robot.heading).abs();
-        let action = Action::move_to(robot.position, heading, 0.3).dribbler(true);
+        // Lean onto the ball so the dribbler keeps it.
+        let action =
+            Action::move_to(robot.position + robot.forward() * 0.03, heading, 0.3).dribbler(true);
         return if error < tolerance && robot.velocity.norm() < 0.5 {
             action.kick(speed, mode, KickTrigger::OnBreakBeam)
         } else {
@@ -204,6 +206,7 @@ pub fn kick_ball_within(
         .try_normalize(1e-9)
         .map_or(0.0, |d| d.dot(&direction));
     let heading = angle_of(direction);
+    let kick_speed = speed;
     if behind_line < CAPTURE_FROM_SIDE_DEG.to_radians().cos() && mode != KickMode::None {
         // On the wrong side of the ball: catch it straight on with the dribbler, then
         // turn with it (faster than going round it).
@@ -214,8 +217,14 @@ pub fn kick_ball_within(
         } else {
             s.max_speed()
         };
-        return Action::move_to(at + straight * 0.05, angle_of(straight), speed)
+        let action = Action::move_to(at + straight * 0.05, angle_of(straight), speed)
             .dribbler(distance < 0.6);
+        // A wide tolerance (a clearance) kicks at the first touch when facing near enough.
+        return if tolerance > 0.3 && straight.dot(&direction) > tolerance.cos() {
+            action.kick(kick_speed, mode, KickTrigger::OnBreakBeam)
+        } else {
+            action
+        };
     }
     let lined_up = distance < front + LINE_UP_GAP_M + 0.08
         && facing > 20f64.to_radians().cos()
@@ -257,8 +266,8 @@ pub fn shoot_to_goal(s: &Situation, robot: &RobotView, aim: &Aim) -> Action {
         .config
         .kick_heading_tolerance_deg
         .to_radians()
-        .min(if aim.open { aim.open_rad / 4.0 } else { 0.02 })
-        .max(0.004);
+        .min(if aim.open { aim.open_rad / 4.0 } else { 0.025 })
+        .max(0.025);
     kick_ball_within(
         s,
         robot,
@@ -355,7 +364,18 @@ pub fn dribble_to_position(s: &Situation, robot: &RobotView, point: Point2<f64>)
 
 /// TackleBall: go to the ball and kick it away from our goal, toward `away`.
 pub fn tackle_ball(s: &Situation, robot: &RobotView, away: Point2<f64>) -> Action {
-    kick_ball(s, robot, away, 4.0, KickMode::Flat).skill(Skill::TackleBall)
+    kick_ball_within(s, robot, away, 4.0, KickMode::Flat, CLEAR_TOLERANCE_RAD)
+        .skill(Skill::TackleBall)
+}
+
+/// Heading tolerance of a clearance: anything roughly away will do, rad.
+pub const CLEAR_TOLERANCE_RAD: f64 = 0.8;
+
+/// A clearance: a chip toward `target`, kicked at the first touch when roughly facing it.
+pub fn clear_to(s: &Situation, robot: &RobotView, target: Point2<f64>) -> Action {
+    let speed = s.model.limits.max_chip_speed;
+    kick_ball_within(s, robot, target, speed, KickMode::Chip, CLEAR_TOLERANCE_RAD)
+        .skill(Skill::PassToLift)
 }
 
 /// The two DeltaDefense places: just outside our defense area, on the lines from the
