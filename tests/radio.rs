@@ -296,7 +296,11 @@ fn match_flowing(name: &str, config: &str) -> (Stack, Observer, RadioLog) {
 #[test]
 fn pipeline_a_dead_planner_stops_the_robots_until_it_is_back() {
     // Restarts wait a second, so the watchdog has the robots for a while.
-    let config = format!("{TEST_CONFIG}restart_backoff_initial_ms = 1000\n");
+    let config = TEST_CONFIG.replace(
+        "[supervisor]\n",
+        "[supervisor]\nrestart_backoff_initial_ms = 1000\n",
+    );
+    assert!(config.contains("restart_backoff_initial_ms"));
     let (_stack, mut observer, mut radio) = match_flowing("radiowd", &config);
     let planner = observer.pids(StageId::Planner)[0];
 

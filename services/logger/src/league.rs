@@ -25,16 +25,11 @@ use anyhow::{Context as _, Result, bail};
 use field::Field;
 use ipc_types::{
     DetectedBall, DetectedRobot, DetectionFrame, FrameHeader, GeometryFrame, MAX_BALLS, MAX_ROBOTS,
-    NO_COMMAND, RefereeFrame,
+    RefereeFrame,
 };
-use ssl_proto::Message;
 use ssl_proto::log_file::{self, LogError as LeagueError, MessageType};
-use ssl_proto::referee::{Point, Referee, TeamInfo as WireTeamInfo};
-use ssl_proto::vision::{
-    SslBallModelChipFixedLoss, SslBallModelStraightTwoPhase, SslDetectionBall, SslDetectionFrame,
-    SslDetectionRobot, SslGeometryCameraCalibration, SslGeometryData, SslGeometryFieldSize,
-    SslGeometryModels, SslWrapperPacket,
-};
+use ssl_proto::vision::{SslDetectionFrame, SslWrapperPacket};
+use ssl_proto::{Message, frames};
 use tracker::Detections;
 use tracker::league::{RefereeDecoder, VisionDecoder};
 
@@ -44,163 +39,31 @@ use crate::payload::{TopicId, decode, encode};
 /// Errors kept word for word in a report; the rest are counted.
 const ERRORS_KEPT: usize = 10;
 
-fn mm(metres: f32) -> f32 {
-    metres * 1000.0
-}
-
 fn unix_s(header: &FileHeader, monotonic_ns: u64) -> f64 {
     header.unix_ns(monotonic_ns) as f64 / 1e9
 }
 
 /// A detection frame as ssl-vision's wrapper packet.
 pub fn detection_packet(frame: &DetectionFrame, header: &FileHeader) -> SslWrapperPacket {
-    let robots = |list: &[DetectedRobot], count: u32| {
-        list.iter()
-            .take((count as usize).min(MAX_ROBOTS))
-            .map(|robot| SslDetectionRobot {
-                confidence: robot.confidence,
-                robot_id: Some(robot.id),
-                x: mm(robot.position[0]),
-                y: mm(robot.position[1]),
-                orientation: Some(robot.heading),
-                pixel_x: robot.pixel[0],
-                pixel_y: robot.pixel[1],
-                height: Some(mm(robot.height)),
-            })
-            .collect()
-    };
-    let balls = frame
-        .balls
-        .iter()
-        .take((frame.ball_count as usize).min(MAX_BALLS))
-        .map(|ball: &DetectedBall| SslDetectionBall {
-            confidence: ball.confidence,
-            area: Some(ball.area_px),
-            x: mm(ball.position[0]),
-            y: mm(ball.position[1]),
-            z: Some(mm(ball.height)),
-            pixel_x: ball.pixel[0],
-            pixel_y: ball.pixel[1],
-        })
-        .collect();
+    let mut detection = SslDetectionFrame::default();
+    frames::fill_detection(
+        &mut detection,
+        frame,
+        frame.header.camera_frame_id as u32,
+        unix_s(header, frame.header.capture_time_ns),
+        unix_s(header, frame.header.publish_time_ns),
+    );
     SslWrapperPacket {
-        detection: Some(SslDetectionFrame {
-            frame_number: frame.header.camera_frame_id as u32,
-            t_capture: unix_s(header, frame.header.capture_time_ns),
-            t_sent: unix_s(header, frame.header.publish_time_ns),
-            camera_id: frame.camera_id,
-            balls,
-            robots_yellow: robots(&frame.yellow, frame.yellow_count),
-            robots_blue: robots(&frame.blue, frame.blue_count),
-            t_capture_camera: None,
-        }),
+        detection: Some(detection),
         geometry: None,
     }
 }
 
-/// A geometry frame as ssl-vision's geometry packet (no field lines: the stack does
-/// not keep them).
+/// A geometry frame as ssl-vision's geometry packet.
 pub fn geometry_packet(frame: &GeometryFrame) -> SslWrapperPacket {
-    let f = &frame.field;
-    let int_mm = |metres: f32| (metres * 1000.0).round() as i32;
-    let model = &frame.ball_model;
-    let models = (model.acc_slide < 0.0 && model.acc_roll < 0.0).then(|| SslGeometryModels {
-        straight_two_phase: Some(SslBallModelStraightTwoPhase {
-            acc_slide: f64::from(model.acc_slide) * 1000.0,
-            acc_roll: f64::from(model.acc_roll) * 1000.0,
-            k_switch: f64::from(model.k_switch),
-        }),
-        chip_fixed_loss: Some(SslBallModelChipFixedLoss {
-            damping_xy_first_hop: f64::from(model.chip_damping_xy_first_hop),
-            damping_xy_other_hops: f64::from(model.chip_damping_xy_other_hops),
-            damping_z: f64::from(model.chip_damping_z),
-        }),
-    });
-    let calib = frame
-        .cameras
-        .iter()
-        .take((frame.camera_count as usize).min(frame.cameras.len()))
-        .map(|c| SslGeometryCameraCalibration {
-            camera_id: c.camera_id,
-            focal_length: c.focal_length_px,
-            principal_point_x: c.principal_point_px[0],
-            principal_point_y: c.principal_point_px[1],
-            distortion: c.distortion,
-            q0: c.rotation[0],
-            q1: c.rotation[1],
-            q2: c.rotation[2],
-            q3: c.rotation[3],
-            tx: mm(c.translation[0]),
-            ty: mm(c.translation[1]),
-            tz: mm(c.translation[2]),
-            derived_camera_world_tx: Some(mm(c.position[0])),
-            derived_camera_world_ty: Some(mm(c.position[1])),
-            derived_camera_world_tz: Some(mm(c.position[2])),
-            pixel_image_width: Some(c.image_width),
-            pixel_image_height: Some(c.image_height),
-        })
-        .collect();
     SslWrapperPacket {
         detection: None,
-        geometry: Some(SslGeometryData {
-            field: SslGeometryFieldSize {
-                field_length: int_mm(f.field_length),
-                field_width: int_mm(f.field_width),
-                goal_width: int_mm(f.goal_width),
-                goal_depth: int_mm(f.goal_depth),
-                boundary_width: int_mm(f.boundary_width),
-                field_lines: Vec::new(),
-                field_arcs: Vec::new(),
-                penalty_area_depth: Some(int_mm(f.defense_area_depth)),
-                penalty_area_width: Some(int_mm(f.defense_area_width)),
-                center_circle_radius: Some(int_mm(f.center_circle_radius)),
-                line_thickness: Some(int_mm(f.line_thickness)),
-                goal_center_to_penalty_mark: Some(int_mm(f.goal_center_to_penalty_mark)),
-                goal_height: Some(int_mm(f.goal_height)),
-                ball_radius: Some(mm(f.ball_radius)),
-                max_robot_radius: Some(mm(f.max_robot_radius)),
-            },
-            calib,
-            models,
-        }),
-    }
-}
-
-/// A referee frame as the game controller's message (team names are not in frames:
-/// `yellow` and `blue`).
-pub fn referee_message(frame: &RefereeFrame) -> Referee {
-    let team = |info: &ipc_types::TeamInfo, name: &str| WireTeamInfo {
-        name: name.to_owned(),
-        score: info.score,
-        red_cards: info.red_cards,
-        yellow_card_times: Vec::new(),
-        yellow_cards: info.yellow_cards,
-        timeouts: info.timeouts,
-        timeout_time: info.timeout_time_us,
-        goalkeeper: info.goalkeeper,
-        foul_counter: Some(info.foul_counter),
-        ball_placement_failures: Some(info.ball_placement_failures),
-        can_place_ball: Some(info.can_place_ball != 0),
-        max_allowed_bots: Some(info.max_allowed_bots),
-        ..WireTeamInfo::default()
-    };
-    Referee {
-        packet_timestamp: frame.packet_timestamp_us,
-        stage: frame.stage as i32,
-        stage_time_left: Some(frame.stage_time_left_us),
-        command: frame.command as i32,
-        command_counter: frame.command_counter,
-        command_timestamp: frame.command_timestamp_us,
-        yellow: team(&frame.yellow, "yellow"),
-        blue: team(&frame.blue, "blue"),
-        designated_position: (frame.has_designated_position != 0).then(|| Point {
-            x: mm(frame.designated_position[0]),
-            y: mm(frame.designated_position[1]),
-        }),
-        blue_team_on_positive_half: Some(frame.blue_team_on_positive_half != 0),
-        next_command: (frame.next_command != NO_COMMAND).then_some(frame.next_command as i32),
-        current_action_time_remaining: Some(frame.action_time_remaining_us),
-        ..Referee::default()
+        geometry: Some(frames::geometry_data(frame)),
     }
 }
 
@@ -289,7 +152,7 @@ pub fn export<R: Read + std::io::Seek, W: Write>(
                 decode::<RefereeFrame>(TopicId::Referee, payload).map(|frame| {
                     (
                         MessageType::Refbox2013,
-                        referee_message(&frame).encode_to_vec(),
+                        frames::referee_message(&frame).encode_to_vec(),
                     )
                 })
             }
@@ -793,7 +656,7 @@ mod tests {
         referee.packet_timestamp_us = 1_700_000_000_200_000;
         referee.command = 1;
         referee.command_counter = 3;
-        referee.next_command = NO_COMMAND;
+        referee.next_command = ipc_types::NO_COMMAND;
         referee.yellow.max_allowed_bots = 6;
         referee.blue.max_allowed_bots = 6;
         referee.header.publish_time_ns = 1_200_000_000;

@@ -19,11 +19,7 @@ use rand::{Rng, RngExt};
 use robot_model::BodyVelocity;
 use serde::{Deserialize, Serialize};
 use ssl_proto::Message;
-use ssl_proto::vision::{
-    SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslFieldCircularArc,
-    SslFieldLineSegment, SslFieldShapeType, SslGeometryCameraCalibration, SslGeometryData,
-    SslGeometryFieldSize, SslGeometryModels, SslWrapperPacket, Vector2f,
-};
+use ssl_proto::vision::{SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslWrapperPacket};
 
 use crate::physics::Kick;
 use crate::simulation::Simulation;
@@ -300,142 +296,11 @@ pub fn detection_packet(
 
 /// The field, cameras and ball model as ssl-vision's geometry packet (millimetres).
 pub fn geometry_packet(simulation: &Simulation, cameras: &[CameraModel]) -> SslWrapperPacket {
-    let field = &simulation.setup().field;
-    let size = &field.size;
-    let (l, w) = (field.half_length(), field.half_width());
-    let depth = f64::from(size.defense_area_depth);
-    let half_defense = f64::from(size.defense_area_width) / 2.0;
-    let thickness = mm(f64::from(size.line_thickness));
-    let line =
-        |name: &str, kind: SslFieldShapeType, a: (f64, f64), b: (f64, f64)| SslFieldLineSegment {
-            name: name.to_owned(),
-            p1: Vector2f {
-                x: mm(a.0),
-                y: mm(a.1),
-            },
-            p2: Vector2f {
-                x: mm(b.0),
-                y: mm(b.1),
-            },
-            thickness,
-            r#type: Some(kind as i32),
-        };
-    use SslFieldShapeType as T;
-    let field_lines = vec![
-        line("TopTouchLine", T::TopTouchLine, (-l, w), (l, w)),
-        line("BottomTouchLine", T::BottomTouchLine, (-l, -w), (l, -w)),
-        line("LeftGoalLine", T::LeftGoalLine, (-l, -w), (-l, w)),
-        line("RightGoalLine", T::RightGoalLine, (l, -w), (l, w)),
-        line("HalfwayLine", T::HalfwayLine, (0.0, -w), (0.0, w)),
-        line("CenterLine", T::CenterLine, (-l, 0.0), (l, 0.0)),
-        line(
-            "LeftPenaltyStretch",
-            T::LeftPenaltyStretch,
-            (-l + depth, -half_defense),
-            (-l + depth, half_defense),
-        ),
-        line(
-            "RightPenaltyStretch",
-            T::RightPenaltyStretch,
-            (l - depth, -half_defense),
-            (l - depth, half_defense),
-        ),
-        line(
-            "LeftFieldLeftPenaltyStretch",
-            T::LeftFieldLeftPenaltyStretch,
-            (-l, -half_defense),
-            (-l + depth, -half_defense),
-        ),
-        line(
-            "LeftFieldRightPenaltyStretch",
-            T::LeftFieldRightPenaltyStretch,
-            (-l, half_defense),
-            (-l + depth, half_defense),
-        ),
-        line(
-            "RightFieldLeftPenaltyStretch",
-            T::RightFieldLeftPenaltyStretch,
-            (l, half_defense),
-            (l - depth, half_defense),
-        ),
-        line(
-            "RightFieldRightPenaltyStretch",
-            T::RightFieldRightPenaltyStretch,
-            (l, -half_defense),
-            (l - depth, -half_defense),
-        ),
-    ];
-    let field_arcs = vec![SslFieldCircularArc {
-        name: "CenterCircle".to_owned(),
-        center: Vector2f { x: 0.0, y: 0.0 },
-        radius: mm(f64::from(size.center_circle_radius)),
-        a1: 0.0,
-        a2: std::f32::consts::TAU,
-        thickness,
-        r#type: Some(T::CenterCircle as i32),
-    }];
-    let calib = cameras
-        .iter()
-        .map(|camera| {
-            let c = camera.calibration();
-            SslGeometryCameraCalibration {
-                camera_id: c.camera_id,
-                focal_length: c.focal_length_px,
-                principal_point_x: c.principal_point_px[0],
-                principal_point_y: c.principal_point_px[1],
-                distortion: c.distortion,
-                q0: c.rotation[0],
-                q1: c.rotation[1],
-                q2: c.rotation[2],
-                q3: c.rotation[3],
-                tx: c.translation[0] * 1000.0,
-                ty: c.translation[1] * 1000.0,
-                tz: c.translation[2] * 1000.0,
-                derived_camera_world_tx: Some(c.position[0] * 1000.0),
-                derived_camera_world_ty: Some(c.position[1] * 1000.0),
-                derived_camera_world_tz: Some(c.position[2] * 1000.0),
-                pixel_image_width: Some(c.image_width),
-                pixel_image_height: Some(c.image_height),
-            }
-        })
-        .collect();
-    let ball = &simulation.setup().config.ball;
+    let mut geometry: ipc_types::GeometryFrame = bytemuck::Zeroable::zeroed();
+    simulation.write_geometry(&mut geometry, cameras);
     SslWrapperPacket {
         detection: None,
-        geometry: Some(SslGeometryData {
-            field: SslGeometryFieldSize {
-                field_length: mm(f64::from(size.field_length)) as i32,
-                field_width: mm(f64::from(size.field_width)) as i32,
-                goal_width: mm(f64::from(size.goal_width)) as i32,
-                goal_depth: mm(f64::from(size.goal_depth)) as i32,
-                boundary_width: mm(f64::from(size.boundary_width)) as i32,
-                field_lines,
-                field_arcs,
-                penalty_area_depth: Some(mm(depth) as i32),
-                penalty_area_width: Some(mm(2.0 * half_defense) as i32),
-                center_circle_radius: Some(mm(f64::from(size.center_circle_radius)) as i32),
-                line_thickness: Some(thickness as i32),
-                goal_center_to_penalty_mark: Some(
-                    mm(f64::from(size.goal_center_to_penalty_mark)) as i32
-                ),
-                goal_height: Some(mm(f64::from(size.goal_height)) as i32),
-                ball_radius: Some(mm(f64::from(size.ball_radius))),
-                max_robot_radius: Some(mm(f64::from(size.max_robot_radius))),
-            },
-            calib,
-            models: Some(SslGeometryModels {
-                straight_two_phase: Some(ssl_proto::vision::SslBallModelStraightTwoPhase {
-                    acc_slide: ball.acc_slide * 1000.0,
-                    acc_roll: ball.acc_roll * 1000.0,
-                    k_switch: ball.k_switch,
-                }),
-                chip_fixed_loss: Some(ssl_proto::vision::SslBallModelChipFixedLoss {
-                    damping_xy_first_hop: ball.chip_damping_xy_first_hop,
-                    damping_xy_other_hops: ball.chip_damping_xy_other_hops,
-                    damping_z: ball.chip_damping_z,
-                }),
-            }),
-        }),
+        geometry: Some(ssl_proto::frames::geometry_data(&geometry)),
     }
 }
 
@@ -446,41 +311,9 @@ pub fn encode(packet: &SslWrapperPacket) -> Vec<u8> {
 
 /// The built-in referee's state as the game controller's `Referee` message.
 pub fn referee_packet(frame: &ipc_types::RefereeFrame) -> ssl_proto::referee::Referee {
-    use ssl_proto::referee::{Point, Referee, TeamInfo};
-    let team = |info: &ipc_types::TeamInfo, name: &str| TeamInfo {
-        name: name.to_owned(),
-        score: info.score,
-        red_cards: info.red_cards,
-        yellow_card_times: Vec::new(),
-        yellow_cards: info.yellow_cards,
-        timeouts: info.timeouts,
-        timeout_time: info.timeout_time_us,
-        goalkeeper: info.goalkeeper,
-        foul_counter: Some(info.foul_counter),
-        ball_placement_failures: Some(info.ball_placement_failures),
-        can_place_ball: Some(info.can_place_ball != 0),
-        max_allowed_bots: Some(info.max_allowed_bots),
-        ..TeamInfo::default()
-    };
-    Referee {
-        packet_timestamp: frame.packet_timestamp_us,
-        stage: frame.stage as i32,
-        stage_time_left: Some(frame.stage_time_left_us),
-        command: frame.command as i32,
-        command_counter: frame.command_counter,
-        command_timestamp: frame.command_timestamp_us,
-        yellow: team(&frame.yellow, "yellow"),
-        blue: team(&frame.blue, "blue"),
-        designated_position: (frame.has_designated_position != 0).then(|| Point {
-            x: frame.designated_position[0] * 1000.0,
-            y: frame.designated_position[1] * 1000.0,
-        }),
-        blue_team_on_positive_half: Some(frame.blue_team_on_positive_half != 0),
-        next_command: (frame.next_command != ipc_types::NO_COMMAND)
-            .then_some(frame.next_command as i32),
-        current_action_time_remaining: Some(frame.action_time_remaining_us),
+    ssl_proto::referee::Referee {
         source_identifier: Some("ssl-stack simulator".to_owned()),
-        ..Referee::default()
+        ..ssl_proto::frames::referee_message(frame)
     }
 }
 

@@ -30,6 +30,7 @@
 
 pub use prost::{DecodeError, Message};
 
+pub mod frames;
 pub mod log_file;
 pub mod udp;
 
