@@ -54,14 +54,7 @@ fn pipeline_match_flows_through_every_stage() {
         .map(|s| (s.camera_frame_id, s.capture_time_ns))
         .collect();
     for topic in ["detections", "world", "tasks", "commands", "radio"] {
-        // The radio's watchdog stops derive from no camera frame: capture time 0.
-        let seen: Vec<_> = observer
-            .seen(topic)
-            .iter()
-            .copied()
-            .filter(|s| s.capture_time_ns > 0)
-            .collect();
-        let seen = seen.as_slice();
+        let seen = observer.seen(topic);
         assert!(seen.len() >= 30, "{topic}: {} frames", seen.len());
         let mut matched = 0;
         for frame in seen {

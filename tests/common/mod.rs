@@ -233,7 +233,7 @@ impl Records {
 }
 
 /// Watches a stack from a node of its own: every stats frame and every frame of the
-/// pipeline's small topics.
+/// pipeline's small topics that derives from a camera frame.
 pub struct Observer {
     records: Records,
     inputs: Vec<Box<dyn Drain>>,
@@ -264,6 +264,11 @@ impl<T: Frame> Drain for Watched<T> {
         self.input
             .drain(|frame| {
                 let header = frame.header();
+                // Frames derived from no camera frame (the radio's watchdog stops) say
+                // nothing about the flow of camera frames.
+                if header.capture_time_ns == 0 {
+                    return;
+                }
                 list.push(Seen {
                     camera_frame_id: header.camera_frame_id,
                     capture_time_ns: header.capture_time_ns,
