@@ -22,40 +22,13 @@ use logger::{Summary, TopicId};
 use nix::sys::signal::Signal;
 use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
-use support::{latency_header, latency_row, ratio, seconds_from_env, write_json};
+use support::{
+    cpu_seconds, latency_from_json, latency_header, latency_row, ratio, seconds_from_env,
+    write_json,
+};
 
 /// The default camera (1280 x 1024 at 60 Hz), logging one camera frame a second.
 const MATCH_CONFIG: &str = "[logger]\ncamera_every = 60\n";
-
-fn summary(value: &Value) -> LatencySummary {
-    let get = |key: &str| value[key].as_u64().unwrap_or(0);
-    LatencySummary {
-        count: get("count"),
-        p50: get("p50"),
-        p90: get("p90"),
-        p99: get("p99"),
-        p999: get("p999"),
-        max: get("max"),
-    }
-}
-
-/// CPU time of process `pid` so far, s (user + system).
-fn cpu_s(pid: u32) -> f64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-    let fields: Vec<&str> = stat
-        .rsplit_once(')')
-        .map_or("", |(_, rest)| rest)
-        .split_whitespace()
-        .collect();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
-    // utime and stime, fields 14 and 15, in clock ticks (100 a second on Linux).
-    (ticks(11) + ticks(12)) / 100.0
-}
 
 /// Plays a match for `seconds`; returns its report, the logger's CPU share over the
 /// middle of it, and its log (if it wrote one).
@@ -70,14 +43,14 @@ fn play(name: &str, seconds: f64, bin_dir: Option<&str>) -> (Value, f64, Option<
         !o.pids(StageId::Logger).is_empty() && o.newest_id("radio").is_some_and(|id| id > 60)
     });
     let logger = *observer.pids(StageId::Logger).last().expect("logger");
-    let (cpu0, t0) = (cpu_s(logger), Instant::now());
+    let (cpu0, t0) = (cpu_seconds(logger), Instant::now());
     let deadline = t0 + Duration::from_secs_f64(seconds);
     observer.wait_until(
         "the match to end",
         Duration::from_secs_f64(seconds + 30.0),
         |_| Instant::now() >= deadline,
     );
-    let share = (cpu_s(logger) - cpu0) / t0.elapsed().as_secs_f64();
+    let share = (cpu_seconds(logger) - cpu0) / t0.elapsed().as_secs_f64();
     drop(observer);
     stack.signal(Signal::SIGTERM);
     assert!(
@@ -290,8 +263,8 @@ fn main() {
     let (with, cpu_share, log) = play("bench-log", seconds, None);
     let log = log.expect("the logger wrote a log");
     let (e2e_with, e2e_without) = (
-        summary(&with["end_to_end_ns"]),
-        summary(&without["end_to_end_ns"]),
+        latency_from_json(&with["end_to_end_ns"]),
+        latency_from_json(&without["end_to_end_ns"]),
     );
     println!("{}", latency_header("end to end"));
     println!("{}", latency_row("  with the logger", &e2e_with));

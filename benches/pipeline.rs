@@ -12,22 +12,12 @@ mod support;
 use common::Stack;
 use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
-use support::{latency_header, latency_row, ratio, seconds_from_env, write_json};
+use support::{
+    latency_from_json, latency_header, latency_row, ratio, seconds_from_env, write_json,
+};
 
 /// The default match configuration: the full 1280 x 1024 camera at 60 Hz.
 const MATCH_CONFIG: &str = "";
-
-fn summary(value: &Value) -> LatencySummary {
-    let get = |key: &str| value[key].as_u64().unwrap_or(0);
-    LatencySummary {
-        count: get("count"),
-        p50: get("p50"),
-        p90: get("p90"),
-        p99: get("p99"),
-        p999: get("p999"),
-        max: get("max"),
-    }
-}
 
 fn play(name: &str, seconds: f64, bin_dir: Option<&str>) -> Value {
     let duration = seconds.to_string();
@@ -53,13 +43,16 @@ fn print(label: &str, report: &Value) {
         for (stage, entry) in stages {
             println!(
                 "{}",
-                latency_row(&format!("  {stage}"), &summary(&entry["processing_ns"]))
+                latency_row(
+                    &format!("  {stage}"),
+                    &latency_from_json(&entry["processing_ns"])
+                )
             );
         }
     }
     println!(
         "{}",
-        latency_row("  end to end", &summary(&report["end_to_end_ns"]))
+        latency_row("  end to end", &latency_from_json(&report["end_to_end_ns"]))
     );
 }
 
@@ -83,8 +76,8 @@ fn main() {
     print("full pipeline", &full);
 
     let (full_e2e, bare_e2e) = (
-        summary(&full["end_to_end_ns"]),
-        summary(&bare["end_to_end_ns"]),
+        latency_from_json(&full["end_to_end_ns"]),
+        latency_from_json(&bare["end_to_end_ns"]),
     );
     let ratios = json!({
         "end_to_end_p50": ratio(full_e2e.p50, bare_e2e.p50),

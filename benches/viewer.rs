@@ -17,44 +17,14 @@ use std::time::{Duration, Instant};
 use common::{Stack, own_ports};
 use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
-use support::{latency_header, latency_row, ratio, seconds_from_env, write_json};
+use support::{
+    cpu_seconds, latency_from_json, latency_header, latency_row, ratio, seconds_from_env,
+    write_json,
+};
 
 /// The default camera (1280 x 1024 at 60 Hz), the viewer on a port of this run's own.
 fn config(port: u16) -> String {
     format!("[viewer]\naddress = \"127.0.0.1:{port}\"\n")
-}
-
-/// Linux reports process times in USER_HZ, which is 100 on every architecture.
-const USER_HZ: f64 = 100.0;
-
-fn summary(value: &Value) -> LatencySummary {
-    let get = |key: &str| value[key].as_u64().unwrap_or(0);
-    LatencySummary {
-        count: get("count"),
-        p50: get("p50"),
-        p90: get("p90"),
-        p99: get("p99"),
-        p999: get("p999"),
-        max: get("max"),
-    }
-}
-
-/// CPU seconds (user + system) process `pid` has used.
-fn cpu_seconds(pid: u32) -> f64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-    // Fields after the command name, which is in parentheses and may hold spaces.
-    let fields: Vec<&str> = stat
-        .rsplit_once(')')
-        .map(|(_, rest)| rest.split_whitespace().collect())
-        .unwrap_or_default();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
-    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name.
-    (ticks(11) + ticks(12)) / USER_HZ
 }
 
 /// Every stage's pid from `supervisor status --json`.
@@ -182,7 +152,7 @@ fn print(label: &str, run: &Run) {
     );
     println!(
         "{}",
-        latency_row("  end to end", &summary(&report["end_to_end_ns"]))
+        latency_row("  end to end", &latency_from_json(&report["end_to_end_ns"]))
     );
 }
 
@@ -207,8 +177,8 @@ fn main() {
         with.cpu["client"]["bytes_per_s"].as_f64().unwrap_or(0.0) / 1e3
     );
     let (a, b) = (
-        summary(&with.report["end_to_end_ns"]),
-        summary(&without.report["end_to_end_ns"]),
+        latency_from_json(&with.report["end_to_end_ns"]),
+        latency_from_json(&without.report["end_to_end_ns"]),
     );
     let ratios = json!({
         "end_to_end_p50": ratio(a.p50, b.p50),

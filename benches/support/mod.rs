@@ -111,3 +111,37 @@ pub fn simulation(division: Division, seed: u64) -> Simulation {
     }
     simulation
 }
+
+/// A [`LatencySummary`] read back from a report's JSON (zeros where a key is missing).
+pub fn latency_from_json(value: &serde_json::Value) -> LatencySummary {
+    let get = |key: &str| value[key].as_u64().unwrap_or(0);
+    LatencySummary {
+        count: get("count"),
+        p50: get("p50"),
+        p90: get("p90"),
+        p99: get("p99"),
+        p999: get("p999"),
+        max: get("max"),
+    }
+}
+
+/// Linux reports process times in USER_HZ, which is 100 on every architecture.
+const USER_HZ: f64 = 100.0;
+
+/// CPU seconds (user + system) process `pid` has used; 0 once it is gone.
+pub fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let fields: Vec<&str> = stat
+        .rsplit_once(')')
+        .map(|(_, rest)| rest.split_whitespace().collect())
+        .unwrap_or_default();
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name.
+    (ticks(11) + ticks(12)) / USER_HZ
+}

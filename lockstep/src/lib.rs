@@ -18,10 +18,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use bytemuck::Zeroable;
-use field::{Division, Field, FieldConfig, OurFrame, Side};
+use field::{Division, Field, FieldConfig, Side};
 use ipc_types::{
     CommandFrame, DebugFrame, KickTrigger, RadioFrame, RefereeFrame, RefereeStage, RobotCommand,
-    RobotState, TaskFrame, TeamColor, WorldFrame,
+    TaskFrame, TeamColor, WorldFrame,
 };
 use nalgebra::{Point2, Vector2};
 use planner::{PlannerConfig, TeamPlanner};
@@ -305,58 +305,8 @@ pub fn world_from_physics(
     rng: &mut impl Rng,
     time_s: f64,
 ) -> WorldFrame {
-    let frame = OurFrame::defending(our_side);
-    let mut gauss = |sigma: f64| {
-        let sum: f64 = (0..4).map(|_| rng.random::<f64>() - 0.5).sum();
-        sum * sigma * 3f64.sqrt()
-    };
     let mut world = WorldFrame::zeroed();
-    world.predicted_time_ns = (time_s * 1e9) as u64;
-    world.our_color = color as u32;
-    let ball = &physics.ball;
-    let at = frame.point(ball.position.xy());
-    let v = frame.vector(ball.velocity.xy());
-    world.ball = ipc_types::BallState {
-        valid: 1,
-        reserved: 0,
-        position: [
-            (at.x + gauss(noise.position_m)) as f32,
-            (at.y + gauss(noise.position_m)) as f32,
-            ball.position.z as f32,
-        ],
-        velocity: [
-            (v.x + gauss(noise.velocity_m_s)) as f32,
-            (v.y + gauss(noise.velocity_m_s)) as f32,
-            ball.velocity.z as f32,
-        ],
-    };
-    for robot in &physics.robots {
-        let slots = if robot.team == color {
-            &mut world.ours
-        } else {
-            &mut world.theirs
-        };
-        let Some(slot) = slots.get_mut(robot.id as usize) else {
-            continue;
-        };
-        let at = frame.point(robot.position);
-        let v = frame.vector(robot.velocity);
-        *slot = RobotState {
-            valid: 1,
-            heading: field::wrap_angle(frame.heading(robot.heading) + gauss(noise.heading_rad))
-                as f32,
-            position: [
-                (at.x + gauss(noise.position_m)) as f32,
-                (at.y + gauss(noise.position_m)) as f32,
-            ],
-            velocity: [
-                (v.x + gauss(noise.velocity_m_s)) as f32,
-                (v.y + gauss(noise.velocity_m_s)) as f32,
-            ],
-            angular_velocity: robot.angular_velocity as f32,
-            reserved: 0,
-        };
-    }
+    sim::write_world(physics, color, our_side, time_s, noise, rng, &mut world);
     world
 }
 

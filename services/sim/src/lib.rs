@@ -13,4 +13,4 @@ pub mod physics;
 pub mod referee;
 mod simulation;
 
-pub use simulation::{Setup, SimConfig, Simulation, WorldNoise};
+pub use simulation::{Setup, SimConfig, Simulation, WorldNoise, write_world};

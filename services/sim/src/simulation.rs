@@ -470,59 +470,82 @@ impl Simulation {
     /// Writes a `WorldFrame` in our frame from the truth plus `noise`, as a perfect
     /// tracker with noisy vision would (for headless experiments).
     pub fn write_world(&self, noise: &WorldNoise, rng: &mut impl Rng, world: &mut WorldFrame) {
-        let frame = OurFrame::defending(self.our_side());
-        let mut gauss = |sigma: f64| {
-            // Sum of uniforms: cheap, bounded and close enough to a normal distribution.
-            let sum: f64 = (0..4).map(|_| rng.random::<f64>() - 0.5).sum();
-            sum * sigma * 3f64.sqrt()
-        };
         world.header.camera_frame_id = self.last_frame_id.unwrap_or(0);
-        world.predicted_time_ns = (self.time_s * 1e9) as u64;
-        world.our_color = self.setup.our_color as u32;
-        let ball = &self.physics.ball;
-        let at = frame.point(ball.position.xy());
-        let velocity = frame.vector(ball.velocity.xy());
-        world.ball = ipc_types::BallState {
+        write_world(
+            &self.physics,
+            self.setup.our_color,
+            self.our_side(),
+            self.time_s,
+            noise,
+            rng,
+            world,
+        );
+    }
+}
+
+/// Writes the `WorldFrame` of `physics` in the frame of `our_color` defending
+/// `our_side` at `time_s`, from the truth plus `noise`: what a perfect tracker with
+/// noisy vision would report.
+pub fn write_world(
+    physics: &Physics,
+    our_color: TeamColor,
+    our_side: Side,
+    time_s: f64,
+    noise: &WorldNoise,
+    rng: &mut impl Rng,
+    world: &mut WorldFrame,
+) {
+    let frame = OurFrame::defending(our_side);
+    let mut gauss = |sigma: f64| {
+        // Sum of uniforms: cheap, bounded and close enough to a normal distribution.
+        let sum: f64 = (0..4).map(|_| rng.random::<f64>() - 0.5).sum();
+        sum * sigma * 3f64.sqrt()
+    };
+    world.predicted_time_ns = (time_s * 1e9) as u64;
+    world.our_color = our_color as u32;
+    let ball = &physics.ball;
+    let at = frame.point(ball.position.xy());
+    let velocity = frame.vector(ball.velocity.xy());
+    world.ball = ipc_types::BallState {
+        valid: 1,
+        reserved: 0,
+        position: [
+            (at.x + gauss(noise.position_m)) as f32,
+            (at.y + gauss(noise.position_m)) as f32,
+            ball.position.z as f32,
+        ],
+        velocity: [
+            (velocity.x + gauss(noise.velocity_m_s)) as f32,
+            (velocity.y + gauss(noise.velocity_m_s)) as f32,
+            ball.velocity.z as f32,
+        ],
+    };
+    for robot in &physics.robots {
+        let slots = if robot.team == our_color {
+            &mut world.ours
+        } else {
+            &mut world.theirs
+        };
+        let Some(slot) = slots.get_mut(robot.id as usize) else {
+            continue;
+        };
+        let at = frame.point(robot.position);
+        let velocity = frame.vector(robot.velocity);
+        *slot = ipc_types::RobotState {
             valid: 1,
-            reserved: 0,
+            heading: field::wrap_angle(frame.heading(robot.heading) + gauss(noise.heading_rad))
+                as f32,
             position: [
                 (at.x + gauss(noise.position_m)) as f32,
                 (at.y + gauss(noise.position_m)) as f32,
-                ball.position.z as f32,
             ],
             velocity: [
                 (velocity.x + gauss(noise.velocity_m_s)) as f32,
                 (velocity.y + gauss(noise.velocity_m_s)) as f32,
-                ball.velocity.z as f32,
             ],
+            angular_velocity: robot.angular_velocity as f32,
+            reserved: 0,
         };
-        for robot in &self.physics.robots {
-            let slots = if robot.team == self.setup.our_color {
-                &mut world.ours
-            } else {
-                &mut world.theirs
-            };
-            let Some(slot) = slots.get_mut(robot.id as usize) else {
-                continue;
-            };
-            let at = frame.point(robot.position);
-            let velocity = frame.vector(robot.velocity);
-            *slot = ipc_types::RobotState {
-                valid: 1,
-                heading: field::wrap_angle(frame.heading(robot.heading) + gauss(noise.heading_rad))
-                    as f32,
-                position: [
-                    (at.x + gauss(noise.position_m)) as f32,
-                    (at.y + gauss(noise.position_m)) as f32,
-                ],
-                velocity: [
-                    (velocity.x + gauss(noise.velocity_m_s)) as f32,
-                    (velocity.y + gauss(noise.velocity_m_s)) as f32,
-                ],
-                angular_velocity: robot.angular_velocity as f32,
-                reserved: 0,
-            };
-        }
     }
 }
 
