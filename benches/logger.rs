@@ -20,7 +20,6 @@ use logger::format::{Entry, LogReader};
 use logger::recorder::{LoggerConfig, Recorder};
 use logger::{Summary, TopicId};
 use nix::sys::signal::Signal;
-use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
 use support::{
     cpu_seconds, latency_from_json, latency_header, latency_row, ratio, seconds_from_env,

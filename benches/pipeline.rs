@@ -10,7 +10,6 @@ mod common;
 mod support;
 
 use common::Stack;
-use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
 use support::{
     latency_from_json, latency_header, latency_row, ratio, seconds_from_env, write_json,

@@ -15,7 +15,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use common::{Stack, own_ports};
-use runtime::stats::LatencySummary;
 use serde_json::{Value, json};
 use support::{
     cpu_seconds, latency_from_json, latency_header, latency_row, ratio, seconds_from_env,
