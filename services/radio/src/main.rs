@@ -1,6 +1,6 @@
 //! The radio stage: wakes on every command frame, sends it within the safety limits and
-//! marks the camera frame it derives from as having reached the robots; between frames
-//! it watches for commands that stopped coming.
+//! marks the camera frame it derives from as having reached the robots (as commands or
+//! as stops); between frames it watches for commands that stopped coming.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -92,10 +92,10 @@ impl Handler for RadioStage {
                 self.watchdog.feed(now);
                 let robots = outgoing(&self.limits, Some(&commands), reasons);
                 self.transmit(Some(&mut *ctx), &robots, reasons)?;
+                // The camera frame reached the robots, as commands or as stops.
+                ctx.mark_end_to_end();
                 if reasons.any() {
                     self.last_stop_ns = now;
-                } else {
-                    ctx.mark_end_to_end();
                 }
             }
             Wake::Tick => {
