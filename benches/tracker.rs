@@ -23,7 +23,7 @@ use std::collections::HashMap;
 
 use bytemuck::Zeroable;
 use field::Division;
-use ipc_types::{MAX_ROBOTS, TeamColor, WorldFrame};
+use ipc_types::{TeamColor, WorldFrame};
 use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -46,6 +46,28 @@ const PLACEMENT_JUMP_M: f64 = 0.3;
 const PLACEMENT_GRACE_FRAMES: u64 = 5;
 /// Seconds of play before scoring starts, while tracks are confirmed.
 const SETTLE_S: f64 = 1.0;
+
+/// Tells the frames right after the simulator placed the ball (moved it farther in one
+/// frame than any kick could), which the tracker rightly needs a few frames to believe.
+#[derive(Default)]
+struct Placements {
+    ball_before: Option<Point2<f64>>,
+    until_frame: u64,
+}
+
+impl Placements {
+    /// True while `frame` is within the grace after a placement of the ball now at `ball`.
+    fn just_placed(&mut self, frame: u64, ball: Point2<f64>) -> bool {
+        if self
+            .ball_before
+            .is_some_and(|before| (ball - before).norm() > PLACEMENT_JUMP_M)
+        {
+            self.until_frame = frame + PLACEMENT_GRACE_FRAMES;
+        }
+        self.ball_before = Some(ball);
+        self.until_frame > 0 && frame <= self.until_frame
+    }
+}
 
 /// Errors of one quantity: root mean square and percentiles.
 #[derive(Default)]
@@ -138,9 +160,8 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     let (mut filtered, mut raw) = (Errors::default(), Errors::default());
     let mut previous: HashMap<(TeamColor, u32), (Point2<f64>, u64)> = HashMap::new();
     let mut previous_ball: Option<(Point2<f64>, u64)> = None;
-    // The simulator places the ball by moving it; the tracker needs a few frames to
-    // believe a ball that jumped, and those frames are counted apart.
-    let (mut truth_ball_before, mut placed_until, mut after_placement) = (None, 0u64, 0u64);
+    let (mut placements, mut after_placement) = (Placements::default(), 0u64);
+    let (mut truth, mut exact) = (WorldFrame::zeroed(), Pcg64Mcg::seed_from_u64(0));
     let mut per_frame = new_histogram();
     let mut world = WorldFrame::zeroed();
     let frames = (seconds / support::TICK_S) as u64;
@@ -189,13 +210,7 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
             }
         }
         let ball = &physics.ball;
-        let jumped = truth_ball_before.is_some_and(|before: Point2<f64>| {
-            (ball.position.xy() - before).norm() > PLACEMENT_JUMP_M
-        });
-        if jumped {
-            placed_until = frame + PLACEMENT_GRACE_FRAMES;
-        }
-        truth_ball_before = Some(ball.position.xy());
+        let placed = placements.just_placed(frame, ball.position.xy());
         // The camera sees the whole carpet, boundary included, but not a ball in the air.
         let carpet = Point2::new(
             field.half_length() + f64::from(field.size.boundary_width),
@@ -211,7 +226,7 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
                     position_noise.sample(&mut rng),
                     position_noise.sample(&mut rng),
                 );
-            if scored && frame > placed_until {
+            if scored && !placed {
                 raw.ball_position
                     .add((measured - ball.position.xy()).norm());
                 if let Some((before, at)) = previous_ball {
@@ -238,39 +253,11 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
         if !scored {
             continue;
         }
-        // Yellow is us and defends the negative half: our frame is the field's.
-        for robot in &physics.robots {
-            let id = robot.id as usize;
-            if id >= MAX_ROBOTS {
-                continue;
-            }
-            let state = match robot.team {
-                TeamColor::Yellow => &world.ours[id],
-                TeamColor::Blue => &world.theirs[id],
-            };
-            if state.valid == 0 {
-                continue;
-            }
-            let error = (point(state.position) - robot.position).norm();
-            filtered.robot_position.add(error);
-            filtered
-                .robot_heading
-                .add(angle_error(f64::from(state.heading), robot.heading));
-            filtered
-                .robot_velocity
-                .add((vector(state.velocity) - robot.velocity).norm());
-        }
-        if frame <= placed_until {
+        if placed {
             after_placement += 1;
-        } else if world.ball.valid != 0 && ball.position.z < 0.05 {
-            let [x, y, _] = world.ball.position;
-            let [vx, vy, _] = world.ball.velocity;
-            let error = (point([x, y]) - ball.position.xy()).norm();
-            filtered.ball_position.add(error);
-            filtered
-                .ball_velocity
-                .add((vector([vx, vy]) - ball.velocity.xy()).norm());
         }
+        simulation.write_world(&support::EXACT, &mut exact, &mut truth);
+        score_world(&world, &truth, !placed, &mut filtered);
     }
 
     let robots = field.size.robots_per_team;
@@ -305,8 +292,8 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
 }
 
 /// Scores `world` (the tracker's, in our frame) against `truth` (the simulator's
-/// exact world in our frame), robot by robot and for the ball.
-fn score_world(world: &WorldFrame, truth: &WorldFrame, errors: &mut Errors) {
+/// exact world in our frame), robot by robot and, if `ball`, the ball on the carpet.
+fn score_world(world: &WorldFrame, truth: &WorldFrame, ball: bool, errors: &mut Errors) {
     let pairs = world
         .ours
         .iter()
@@ -327,7 +314,7 @@ fn score_world(world: &WorldFrame, truth: &WorldFrame, errors: &mut Errors) {
             .robot_velocity
             .add((vector(state.velocity) - vector(real.velocity)).norm());
     }
-    if world.ball.valid != 0 && truth.ball.valid != 0 && truth.ball.position[2] < 0.05 {
+    if ball && world.ball.valid != 0 && truth.ball.valid != 0 && truth.ball.position[2] < 0.05 {
         let xy = |v: [f32; 3]| [v[0], v[1]];
         errors
             .ball_position
@@ -371,7 +358,7 @@ fn with_vision(seconds: f64) -> serde_json::Value {
     let mut referee = RefereeFrame::zeroed();
     let mut rng = Pcg64Mcg::seed_from_u64(1);
     let (mut raw, mut filtered) = (Errors::default(), Errors::default());
-    let (mut per_frame, mut truth_ball_before, mut placed_until) = (new_histogram(), None, 0);
+    let (mut per_frame, mut placements) = (new_histogram(), Placements::default());
     let frames = (seconds / support::TICK_S) as u64;
     for frame in 0..frames {
         game.play(1);
@@ -394,13 +381,8 @@ fn with_vision(seconds: f64) -> serde_json::Value {
 
         let physics = game.simulation.physics();
         let ball = physics.ball.position;
-        if truth_ball_before
-            .is_some_and(|before: Point2<f64>| (ball.xy() - before).norm() > PLACEMENT_JUMP_M)
-        {
-            placed_until = frame + PLACEMENT_GRACE_FRAMES;
-        }
-        truth_ball_before = Some(ball.xy());
-        if (frame as f64) * support::TICK_S <= SETTLE_S || frame <= placed_until {
+        let placed = placements.just_placed(frame, ball.xy());
+        if (frame as f64) * support::TICK_S <= SETTLE_S || placed {
             continue;
         }
         // Vision's own error, field-fixed like the truth.
@@ -422,7 +404,7 @@ fn with_vision(seconds: f64) -> serde_json::Value {
         }
         game.simulation
             .write_world(&support::EXACT, &mut rng, &mut truth);
-        score_world(&world, &truth, &mut filtered);
+        score_world(&world, &truth, true, &mut filtered);
     }
     let time = LatencySummary::of(&per_frame);
     println!(
