@@ -123,18 +123,21 @@ pub fn obey(
     let ball = s.scene.ball.map(|b| b.position);
     let face_ball = |at: Point2<f64>| ball.map_or(robot.heading, |b| angle_of(b - at));
     let stop_distance = s.config.stop_ball_distance_m.max(0.5);
+    // Stand between the ball and our goal, at the distance the rules ask.
+    let guard_ball = || {
+        let b = ball.unwrap_or_else(Point2::origin);
+        let toward = (s.field.goal_center(Side::Negative) - b)
+            .try_normalize(1e-9)
+            .unwrap_or(Vector2::new(-1.0, 0.0));
+        let at = b + toward * (stop_distance + 0.1);
+        Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
+    };
     let action = match view.game {
         Game::Halt => return Action::stand(robot.position, robot.heading).role(slot.role),
         Game::Play => play,
         Game::Stop => {
             if kicker {
-                // Stand between the ball and our goal, at the distance the rules ask.
-                let b = ball.unwrap_or_else(Point2::origin);
-                let toward = (s.field.goal_center(Side::Negative) - b)
-                    .try_normalize(1e-9)
-                    .unwrap_or(Vector2::new(-1.0, 0.0));
-                let at = b + toward * (stop_distance + 0.1);
-                Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
+                guard_ball()
             } else {
                 play
             }
@@ -180,12 +183,7 @@ pub fn obey(
             if ours {
                 play
             } else if kicker {
-                let b = ball.unwrap_or_else(Point2::origin);
-                let toward = (s.field.goal_center(Side::Negative) - b)
-                    .try_normalize(1e-9)
-                    .unwrap_or(Vector2::new(-1.0, 0.0));
-                let at = b + toward * (stop_distance + 0.1);
-                Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
+                guard_ball()
             } else {
                 play
             }
