@@ -5,7 +5,9 @@
 //! robots shuttle up and down at 1 m/s, planning at 60 Hz; 15 trials for each variant:
 //! with the waypoint cache, without it, with it and an angle of approach (Fig. 11), and
 //! p = 20 %/q = 70 % against p = 35 %/q = 55 % (Fig. 12). Team: every robot of ours
-//! wanders to random targets among the basic team, 6 v 6 and 11 v 11.
+//! wanders to random targets among the basic team, 6 v 6 and 11 v 11, with the default
+//! settings and, as the baseline, with the full search again for targets missed the
+//! frame before.
 //!
 //! `cargo bench --bench planner`. Results: `target/bench/planner.json`, charts
 //! `target/bench/planner_fig11.svg` and `planner_fig12.svg`.
@@ -244,10 +246,10 @@ fn summarise(variant: &Variant, trials: &[Trial]) -> serde_json::Value {
 }
 
 /// Every robot of ours wandering to random targets for `seconds`, among the basic team.
-fn team(division: Division, seconds: f64) -> serde_json::Value {
+fn team(division: Division, seconds: f64, config: PlannerConfig) -> serde_json::Value {
     let mut simulation = simulation(division, 1);
     let mut planner = TeamPlanner::new(
-        PlannerConfig::default(),
+        config,
         simulation.setup().field.clone(),
         RobotModel::default(),
     );
@@ -304,7 +306,7 @@ fn team(division: Division, seconds: f64) -> serde_json::Value {
     );
     let success = reached as f64 / plans.max(1) as f64;
     println!(
-        "team of {robots}: per robot p50 {:.3} p99 {:.3} ms, per frame p50 {:.3} p99 {:.3} ms, success {:.1} %",
+        "{robots} robots: per robot p50 {:.3} p99 {:.3} ms, per frame p50 {:.3} p99 {:.3} ms, success {:.1} %",
         robot.p50 as f64 / 1e6,
         robot.p99 as f64 / 1e6,
         frame.p50 as f64 / 1e6,
@@ -345,7 +347,23 @@ fn main() {
         );
         results.insert(figure.to_owned(), figure_results.into());
     }
-    results.insert("team_6v6".into(), team(Division::B, 20.0));
-    results.insert("team_11v11".into(), team(Division::A, 20.0));
+    // Baseline: the full search every frame, also for targets the last plan missed.
+    let full_search = PlannerConfig {
+        retry_iterations: ErrtConfig::default().max_iterations,
+        ..PlannerConfig::default()
+    };
+    for (name, division) in [("team_6v6", Division::B), ("team_11v11", Division::A)] {
+        print!("team, defaults:      ");
+        let defaults = team(division, 20.0, PlannerConfig::default());
+        print!("team, full retries:  ");
+        let baseline = team(division, 20.0, full_search.clone());
+        let p99 = |run: &serde_json::Value| run["per_robot_ns"]["p99"].as_f64().unwrap_or(0.0);
+        let ratio = p99(&defaults) / p99(&baseline).max(1.0);
+        println!("per robot p99 {ratio:.2} of the full-retry baseline");
+        results.insert(
+            name.into(),
+            json!({ "defaults": defaults, "full_retries": baseline, "p99_ratio": ratio }),
+        );
+    }
     support::write_json("planner", &serde_json::Value::Object(results));
 }

@@ -127,6 +127,8 @@ pub struct Errt {
     /// Tree nodes: position and parent index (the root is its own parent).
     nodes: Vec<(Point2<f64>, usize)>,
     cache: Vec<Point2<f64>>,
+    /// The cache points this plan's tree has not reached yet.
+    unreached: Vec<Point2<f64>>,
 }
 
 /// The random numbers of the plan for `robot_id` in camera frame `frame_id`, so any plan
@@ -181,7 +183,10 @@ impl Errt {
         let _ = tree.add(&[start.x, start.y], 0);
         let mut closest = (0usize, (goal - start).norm());
         let mut reached = None;
-        let use_cache = config.use_cache && !self.cache.is_empty();
+        self.unreached.clear();
+        if config.use_cache {
+            self.unreached.extend_from_slice(&self.cache);
+        }
         // With an angle of approach only a sliver of the plane sees the goal through the
         // opening: half the goal-directed extensions aim just outside it, on the line.
         let entry = obstacles.gate.map(|gate| {
@@ -191,21 +196,30 @@ impl Errt {
         while iterations < config.max_iterations {
             iterations += 1;
             let roll = rng.random::<f64>();
+            let mut cached = None;
             let target = if roll < config.goal_probability {
                 match entry {
                     Some(entry) if rng.random::<bool>() => entry,
                     _ => goal,
                 }
-            } else if use_cache && roll < config.goal_probability + config.cache_probability {
-                self.cache[rng.random_range(0..self.cache.len())]
+            } else if !self.unreached.is_empty()
+                && roll < config.goal_probability + config.cache_probability
+            {
+                let pick = rng.random_range(0..self.unreached.len());
+                cached = Some(pick);
+                self.unreached[pick]
             } else {
                 sampler.sample(rng)
             };
-            let nearest = tree
-                .query(&[target.x, target.y])
-                .nearest_one::<SquaredEuclidean<f64>>()
-                .execute()
-                .item as usize;
+            // The node nearest the goal is kept anyway: no search needed for it.
+            let nearest = if target == goal {
+                closest.0
+            } else {
+                tree.query(&[target.x, target.y])
+                    .nearest_one::<SquaredEuclidean<f64>>()
+                    .execute()
+                    .item as usize
+            };
             let from = self.nodes[nearest].0;
             let toward = target - from;
             let distance = toward.norm();
@@ -219,6 +233,10 @@ impl Errt {
             };
             if !obstacles.segment_free(from, new) {
                 continue;
+            }
+            // A cache point the tree has reached has nothing more to offer this plan.
+            if let Some(pick) = cached.filter(|_| new == target) {
+                self.unreached.swap_remove(pick);
             }
             let index = self.nodes.len();
             self.nodes.push((new, nearest));

@@ -35,9 +35,12 @@ impl Shape {
         }
     }
 
+    /// True if the segment enters the shape (its end inside counts).
     fn blocks(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
         match *self {
-            Self::Circle { center, radius } => distance_to_segment(center, a, b) < radius,
+            Self::Circle { center, radius } => {
+                squared_distance_to_segment(center, a, b) < radius * radius
+            }
             Self::Rect { min, max } => segment_hits_rect(a, b, min, max),
         }
     }
@@ -100,10 +103,7 @@ impl Obstacles {
     /// True if the robot's centre may move straight from `a` to `b`.
     pub fn segment_free(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
         // The bounds are convex: both ends inside means the whole segment is.
-        if !self.point_free(b) {
-            return false;
-        }
-        if self.bounds.is_some() && !self.point_free_bounds(a) {
+        if !self.point_free_bounds(a) || !self.point_free_bounds(b) {
             return false;
         }
         if self.shapes.iter().any(|shape| shape.blocks(a, b)) {
@@ -116,6 +116,13 @@ impl Obstacles {
         self.bounds.is_none_or(|(min, max)| {
             point.x >= min.x && point.x <= max.x && point.y >= min.y && point.y <= max.y
         })
+    }
+
+    /// Drops the shapes `point` lies in: a robot caught where no free point is near
+    /// (between overlapping robots) plans as if they were not there and drives out,
+    /// rather than standing still.
+    pub fn release(&mut self, point: Point2<f64>) {
+        self.shapes.retain(|shape| !shape.contains(point));
     }
 
     /// A free point near `point` (`point` itself if free): pushed out of every shape it
@@ -163,8 +170,8 @@ impl Obstacles {
     }
 }
 
-/// Distance from `point` to the segment `a`-`b`.
-pub fn distance_to_segment(point: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
+/// Squared distance from `point` to the segment `a`-`b`.
+fn squared_distance_to_segment(point: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f64 {
     let along = b - a;
     let length2 = along.norm_squared();
     let t = if length2 > 0.0 {
@@ -172,7 +179,7 @@ pub fn distance_to_segment(point: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -
     } else {
         0.0
     };
-    (a + along * t - point).norm()
+    (a + along * t - point).norm_squared()
 }
 
 /// True if the segment passes through the open rectangle (the slab method).

@@ -38,6 +38,10 @@ pub struct PlannerConfig {
     /// goal, instead of growing a new tree (beyond the paper: most frames then cost a
     /// few segment checks).
     pub reuse_path: bool,
+    /// Extensions tried for a target the last frame's plan did not reach (beyond the
+    /// paper): a goal boxed in by robots costs this each frame instead of the full
+    /// `errt.max_iterations`, while the robot follows the best partial path.
+    pub retry_iterations: usize,
 }
 
 impl Default for PlannerConfig {
@@ -51,6 +55,7 @@ impl Default for PlannerConfig {
             approach_opening_deg: 20.0,
             debug_tree_robot: None,
             reuse_path: true,
+            retry_iterations: 500,
         }
     }
 }
@@ -72,6 +77,8 @@ struct RobotPlanner {
     controller: MotionController,
     /// The last path that reached its goal.
     last: Option<Vec<Point2<f64>>>,
+    /// The target the last plan did not reach.
+    missed: Option<[f32; 2]>,
 }
 
 impl RobotPlanner {
@@ -105,6 +112,8 @@ impl RobotPlanner {
 /// Plans for every robot of our team.
 pub struct TeamPlanner {
     config: PlannerConfig,
+    /// `config.errt` with `retry_iterations`.
+    retry: ErrtConfig,
     field: Field,
     model: RobotModel,
     robots: Vec<RobotPlanner>,
@@ -131,9 +140,15 @@ impl TeamPlanner {
                 errt: Errt::new(),
                 controller: MotionController::new(config.control.clone(), model.clone()),
                 last: None,
+                missed: None,
             })
             .collect();
+        let retry = ErrtConfig {
+            max_iterations: config.retry_iterations.min(config.errt.max_iterations),
+            ..config.errt.clone()
+        };
         Self {
+            retry,
             config,
             field,
             model,
@@ -235,14 +250,16 @@ impl TeamPlanner {
                 commands.robots[id] = RobotCommand::default();
                 self.robots[id].controller.reset();
                 self.robots[id].last = None;
+                self.robots[id].missed = None;
                 continue;
             }
             let started = Instant::now();
-            let obstacles = self.obstacles(world, id, task);
+            let mut obstacles = self.obstacles(world, id, task);
             let robot = pose(state);
-            let start = obstacles
-                .nearest_free(robot.position)
-                .unwrap_or(robot.position);
+            let start = obstacles.nearest_free(robot.position).unwrap_or_else(|| {
+                obstacles.release(robot.position);
+                robot.position
+            });
             let goal = obstacles
                 .nearest_free(point(task.target_position))
                 .unwrap_or(start);
@@ -256,17 +273,18 @@ impl TeamPlanner {
                 Some(plan) => plan,
                 None => {
                     let mut rng = plan_rng(frame_id, id as u32);
-                    planner.errt.plan(
-                        &self.config.errt,
-                        start,
-                        goal,
-                        &obstacles,
-                        &sampler,
-                        &mut rng,
-                    )
+                    let config = if planner.missed == Some(task.target_position) {
+                        &self.retry
+                    } else {
+                        &self.config.errt
+                    };
+                    planner
+                        .errt
+                        .plan(config, start, goal, &obstacles, &sampler, &mut rng)
                 }
             };
             planner.last = plan.reached.then(|| plan.path.clone());
+            planner.missed = (!plan.reached).then_some(task.target_position);
             if start != robot.position {
                 // Escaping an obstacle the robot ended up in: go to the free point first.
                 plan.path.insert(0, robot.position);

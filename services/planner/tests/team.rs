@@ -1,0 +1,104 @@
+//! The team planner on hand-built worlds: a target boxed in by robots costs the full
+//! search once and the smaller retry budget after, and a robot caught between an
+//! opponent and a defense area drives out instead of standing still.
+
+use bytemuck::Zeroable;
+use field::FieldConfig;
+use ipc_types::{CommandFrame, DebugFrame, RobotState, TaskFrame, WorldFrame};
+use planner::{PlannerConfig, RobotPlanStats, TeamPlanner};
+use robot_model::RobotModel;
+
+fn robot(x: f32, y: f32, velocity: [f32; 2]) -> RobotState {
+    RobotState {
+        valid: 1,
+        position: [x, y],
+        velocity,
+        ..RobotState::zeroed()
+    }
+}
+
+fn planner(config: PlannerConfig) -> TeamPlanner {
+    TeamPlanner::new(
+        config,
+        FieldConfig::default().field(),
+        RobotModel::default(),
+    )
+}
+
+fn plan_robot_1(
+    planner: &mut TeamPlanner,
+    world: &WorldFrame,
+    target: [f32; 2],
+    frame: u64,
+) -> (RobotPlanStats, CommandFrame) {
+    let mut tasks = TaskFrame::zeroed();
+    tasks.robots[1].active = 1;
+    tasks.robots[1].target_position = target;
+    tasks.robots[1].max_speed = 2.0;
+    let (mut commands, mut debug) = (CommandFrame::zeroed(), DebugFrame::zeroed());
+    let stats = planner.plan(world, &tasks, frame, 1.0 / 60.0, &mut commands, &mut debug);
+    let robot = stats
+        .into_iter()
+        .find(|s| s.id == 1)
+        .expect("robot 1 planned");
+    (robot, commands)
+}
+
+#[test]
+fn a_boxed_in_target_is_retried_with_the_smaller_budget() {
+    let config = PlannerConfig::default();
+    let (full, retry) = (config.errt.max_iterations, config.retry_iterations);
+    let mut planner = planner(config);
+    let mut world = WorldFrame::zeroed();
+    world.ours[1] = robot(-2.0, 0.0, [0.0, 0.0]);
+    // Six opponents 0.25 m around (1, 1): their grown circles close the ring.
+    for (k, slot) in world.theirs.iter_mut().take(6).enumerate() {
+        let angle = k as f32 * std::f32::consts::TAU / 6.0;
+        *slot = robot(
+            1.0 + 0.25 * angle.cos(),
+            1.0 + 0.25 * angle.sin(),
+            [0.0, 0.0],
+        );
+    }
+    let boxed = [1.0, 1.0];
+    let (first, _) = plan_robot_1(&mut planner, &world, boxed, 0);
+    assert!(!first.plan.reached);
+    assert_eq!(first.plan.iterations, full);
+    assert!(first.plan.path.len() >= 2, "a partial path toward the ring");
+    let (again, _) = plan_robot_1(&mut planner, &world, boxed, 1);
+    assert!(!again.plan.reached);
+    assert_eq!(again.plan.iterations, retry);
+    // A new target gets the full search again, and an open one is reached.
+    let (open, _) = plan_robot_1(&mut planner, &world, [1.0, -1.5], 2);
+    assert!(open.plan.reached);
+    let (boxed_again, _) = plan_robot_1(&mut planner, &world, boxed, 3);
+    assert_eq!(boxed_again.plan.iterations, full);
+}
+
+#[test]
+fn a_robot_caught_between_an_opponent_and_a_defense_area_drives_out() {
+    let field = FieldConfig::default().field();
+    let hull = RobotModel::default().hull_radius;
+    // Where the robot's centre may not go: their defense area, grown by the hull.
+    let edge = (field.half_length() - f64::from(field.size.defense_area_depth) - hull) as f32;
+    let mut planner = planner(PlannerConfig::default());
+    let mut world = WorldFrame::zeroed();
+    world.ours[1] = robot(edge - 0.001, 0.1, [0.0, 0.0]);
+    world.theirs[0] = robot(edge - 0.15, 0.05, [0.0, 0.0]);
+    let mut tasks = TaskFrame::zeroed();
+    tasks.robots[1].active = 1;
+    let obstacles = planner.obstacles(&world, 1, &tasks.robots[1]);
+    let at = nalgebra::Point2::new(f64::from(edge) - 0.001, 0.1);
+    assert_eq!(
+        obstacles.nearest_free(at),
+        None,
+        "pushed out of the robot it lands in the area and back: no free point near"
+    );
+    let (caught, commands) = plan_robot_1(&mut planner, &world, [0.0, 0.0], 0);
+    assert!(caught.plan.reached, "{:?}", caught.plan.path);
+    let velocity = commands.robots[1].velocity;
+    assert!(
+        velocity[0].hypot(velocity[1]) > 0.01,
+        "the robot stands still"
+    );
+}
