@@ -60,7 +60,10 @@ struct Trial {
     plan_times_ms: Vec<f64>,
     largest_tree: usize,
     reached: bool,
+    /// Our robot drove into a shuttle.
     collided: bool,
+    /// A shuttle drove into our robot while it was not closing in.
+    hit_by_shuttle: bool,
     path_length_m: f64,
     time_to_goal_s: f64,
 }
@@ -118,6 +121,7 @@ fn cross(variant: &Variant, seed: u64) -> Trial {
         largest_tree: 0,
         reached: false,
         collided: false,
+        hit_by_shuttle: false,
         path_length_m: 0.0,
         time_to_goal_s: f64::NAN,
     };
@@ -173,11 +177,15 @@ fn cross(variant: &Variant, seed: u64) -> Trial {
         };
         trial.path_length_m += (us.position - last).norm();
         last = us.position;
-        trial.collided |= physics
-            .robots
-            .iter()
-            .filter(|r| r.team == TeamColor::Blue)
-            .any(|r| (r.position - us.position).norm() < 2.0 * hull + 0.001);
+        for shuttle in physics.robots.iter().filter(|r| r.team == TeamColor::Blue) {
+            let between = shuttle.position - us.position;
+            if between.norm() < 2.0 * hull + 0.001 {
+                // Ours when we were closing in on it; the shuttles drive blind.
+                let closing = us.velocity.dot(&between.normalize());
+                trial.collided |= closing > 0.1;
+                trial.hit_by_shuttle |= closing <= 0.1;
+            }
+        }
         if (us.position - goal).norm() < 0.05 {
             trial.reached = true;
             trial.time_to_goal_s = (step + 1) as f64 * TICK_S;
@@ -225,7 +233,7 @@ fn summarise(variant: &Variant, trials: &[Trial]) -> serde_json::Value {
     let largest = trials.iter().map(|t| t.largest_tree).max().unwrap_or(0);
     let success = succeeded.len() as f64 / trials.len() as f64;
     println!(
-        "{:<28} plan p50 {:.3} p99 {:.3} max {:.3} ms, largest tree {largest}, success {:.0} %, path {:.2} m, time {:.2} s",
+        "{:<28} plan p50 {:.3} p99 {:.3} max {:.3} ms, largest tree {largest}, success {:.0} %, path {:.2} m, time {:.2} s, trials with contact: ours {}, a shuttle's {}",
         variant.name,
         times.p50 as f64 / 1e6,
         times.p99 as f64 / 1e6,
@@ -233,6 +241,8 @@ fn summarise(variant: &Variant, trials: &[Trial]) -> serde_json::Value {
         success * 100.0,
         mean(&|t| t.path_length_m),
         mean(&|t| t.time_to_goal_s),
+        trials.iter().filter(|t| t.collided).count(),
+        trials.iter().filter(|t| t.hit_by_shuttle).count(),
     );
     json!({
         "trials": trials.len(),
@@ -240,6 +250,7 @@ fn summarise(variant: &Variant, trials: &[Trial]) -> serde_json::Value {
         "largest_tree_nodes": largest,
         "success_rate": success,
         "collisions": trials.iter().filter(|t| t.collided).count(),
+        "hit_by_shuttle": trials.iter().filter(|t| t.hit_by_shuttle).count(),
         "mean_path_length_m": mean(&|t| t.path_length_m),
         "mean_time_to_goal_s": mean(&|t| t.time_to_goal_s),
     })
