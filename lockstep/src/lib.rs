@@ -75,6 +75,22 @@ pub fn lockstep_planner() -> PlannerConfig {
     config
 }
 
+/// The strategy and planner settings of the match configuration at `path`: its
+/// `[strategy]`, and its `[planner]` if it has one, else [`lockstep_planner`]; the
+/// defaults without a file.
+pub fn settings(path: Option<&std::path::Path>) -> anyhow::Result<(StrategyConfig, PlannerConfig)> {
+    let Some(path) = path else {
+        return Ok((StrategyConfig::default(), lockstep_planner()));
+    };
+    let config = runtime::MatchConfig::load(path)?;
+    let planner = if config.planner.is_empty() {
+        lockstep_planner()
+    } else {
+        config.section("planner")?
+    };
+    Ok((config.section("strategy")?, planner))
+}
+
 /// What a match came to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatchResult {
@@ -135,9 +151,30 @@ pub fn match_setup(seed: u64, options: &MatchOptions) -> Setup {
     }
 }
 
+/// What an observer of a match sees after each step.
+pub struct MatchStep<'a> {
+    /// The simulator, just stepped.
+    pub simulation: &'a Simulation,
+    /// The world our strategy saw.
+    pub world: &'a WorldFrame,
+    /// Our strategy, after its tick.
+    pub strategy: &'a Strategy,
+    /// The tasks it gave.
+    pub tasks: &'a TaskFrame,
+}
+
 /// Plays match `seed` to the end: the sim's world, our strategy and planner, the basic
 /// team as the opponent.
 pub fn play_match(seed: u64, options: &MatchOptions) -> MatchResult {
+    play_match_observed(seed, options, |_| {})
+}
+
+/// [`play_match`], showing `observe` every step (the same match, bit for bit).
+pub fn play_match_observed(
+    seed: u64,
+    options: &MatchOptions,
+    mut observe: impl FnMut(&MatchStep),
+) -> MatchResult {
     let started = Instant::now();
     let setup = match_setup(seed, options);
     let field = setup.field.clone();
@@ -177,6 +214,12 @@ pub fn play_match(seed: u64, options: &MatchOptions) -> MatchResult {
         radio.team_color = TeamColor::Yellow as u32;
         radio.robots = commands.robots;
         simulation.step(Some(&radio));
+        observe(&MatchStep {
+            simulation: &simulation,
+            world: &world,
+            strategy: &strategy,
+            tasks: &tasks,
+        });
         frames += 1;
         if simulation.referee().in_play() {
             in_play += 1;

@@ -1,6 +1,8 @@
 //! `lockstep matches --seeds 20`: full matches against the basic team, one line per
 //! match and a summary. `lockstep table2 --runs 30 --trials 100`: the paper's Table 2.
+//! `--config FILE` plays with a match configuration's `[strategy]` and `[planner]`.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -15,6 +17,9 @@ use lockstep::{
 struct Args {
     #[command(subcommand)]
     command: Command,
+    /// A match configuration: its `[strategy]` and, if given, `[planner]` are played.
+    #[arg(long, global = true)]
+    config: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -53,6 +58,13 @@ enum Command {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    let (strategy, planner) = match lockstep::settings(args.config.as_deref()) {
+        Ok(settings) => settings,
+        Err(error) => {
+            eprintln!("lockstep: {error:#}");
+            return ExitCode::FAILURE;
+        }
+    };
     match args.command {
         Command::Matches {
             seeds,
@@ -64,6 +76,8 @@ fn main() -> ExitCode {
             let options = MatchOptions {
                 half_duration_s: half_s,
                 division: if division_a { Division::A } else { Division::B },
+                strategy,
+                planner,
                 ..MatchOptions::default()
             };
             let list: Vec<u64> = (first_seed..first_seed + seeds).collect();
@@ -101,7 +115,11 @@ fn main() -> ExitCode {
             trials,
             threads,
         } => {
-            let options = DefenseOptions::default();
+            let options = DefenseOptions {
+                strategy,
+                planner,
+                ..DefenseOptions::default()
+            };
             for defense in [Defense::Delta, Defense::Basic] {
                 let seeds: Vec<u64> = (1..=runs).collect();
                 let counts = run_parallel(&seeds, threads.unwrap_or_else(cores), |&seed| {
