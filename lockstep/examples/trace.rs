@@ -34,6 +34,9 @@ fn main() {
     let mut kicks: BTreeMap<String, u32> = BTreeMap::new();
     let mut recent: VecDeque<String> = VecDeque::new();
     let mut frame = 0u64;
+    // Our last shot: where from, and what became of it.
+    let mut shot: Option<(f64, f64)> = None;
+    let mut shots: BTreeMap<String, u32> = BTreeMap::new();
     let result = play_match_observed(seed, &options, |step: &MatchStep| {
         frame += 1;
         let simulation = step.simulation;
@@ -52,6 +55,29 @@ fn main() {
                 "basic".into()
             };
             *kicks.entry(format!("{team:?} {skill}")).or_default() += 1;
+            if team == TeamColor::Yellow && skill == "ShootToGoal" {
+                shot = Some((ball.position.x, ball.position.y));
+                // What AimToGoal saw from where the ball was, in our frame.
+                let model = robot_model::RobotModel::default();
+                let scene = strategy::scene::Scene::from_world(step.strategy.field(), step.world);
+                let s = strategy::Situation {
+                    field: step.strategy.field(),
+                    model: &model,
+                    config: step.strategy.config(),
+                    scene: &scene,
+                };
+                if let Some(b) = scene.ball {
+                    let mut rng = rand_pcg::Pcg64Mcg::new(1);
+                    let aim = s.aim(b.position, id as usize, &mut rng);
+                    let goal = s.field.goal_center(field::Side::Positive);
+                    println!(
+                        "    aim open {} {:.1} deg from {:.2} m",
+                        aim.open,
+                        aim.open_rad.to_degrees(),
+                        (goal - b.position).norm()
+                    );
+                }
+            }
             let line = format!(
                 "t={t:.1} kick {team:?} {id} {skill} at ({:.2},{:.2}) v ({:.1},{:.1})",
                 ball.position.x, ball.position.y, ball.velocity.x, ball.velocity.y
@@ -60,6 +86,19 @@ fn main() {
             recent.push_back(line);
         }
         last_speed = speed;
+        if let Some((x, y)) = shot {
+            let end = match ball.last_touch {
+                Some((TeamColor::Blue, id)) => Some(format!("touched by their {id}")),
+                _ if !simulation.referee().in_play() => Some("out or goal".to_owned()),
+                _ if speed < 0.3 => Some("stopped".to_owned()),
+                _ => None,
+            };
+            if let Some(end) = end {
+                println!("t={t:.1} our shot from ({x:.2},{y:.2}): {end}");
+                *shots.entry(end).or_default() += 1;
+                shot = None;
+            }
+        }
         let command = simulation.referee().command();
         if Some(command) != last_command {
             let line = format!(
@@ -115,6 +154,7 @@ fn main() {
         }
     });
     println!("kicks {kicks:?}");
+    println!("our shots {shots:?}");
     println!(
         "final {} - {}, possession {:.1} %",
         result.goals_for,

@@ -53,6 +53,12 @@ const PASS_MAP_EVERY_FRAMES: u64 = 10;
 const ENGAGE_DISTANCE_M: f64 = 0.6;
 /// A pass not received within this after the kick is over, s.
 const PASS_TIMEOUT_S: f64 = 4.0;
+/// An opponent this close to the ball presses our defender or goalkeeper on it: it
+/// clears at the first touch instead of lining up a pass, m.
+const PRESSURE_DISTANCE_M: f64 = 1.0;
+/// The goalkeeper leaves its line only for a ball at least this far inside the defense
+/// area (a ball rolling out is the field players'), m.
+const KEEPER_CLEAR_DEPTH_M: f64 = 0.1;
 
 /// What a robot on the ball means to do with it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -461,6 +467,10 @@ impl Strategy {
             map.best
         };
         let mut intent = self.memory[id].intent.filter(|_| near);
+        if intent == Some(Intent::Shoot) && has && !aim.open {
+            // The gap closed while lining up: think again rather than shoot at a robot.
+            intent = None;
+        }
         if let Some(Intent::Dribble(point)) = intent
             && (shot_ok
                 || dribbled > s.config.max_dribble_distance_m * 0.6
@@ -486,9 +496,12 @@ impl Strategy {
                     Intent::Pass(pass)
                 } else if can_dribble {
                     Intent::Dribble(self.dribble_point(s, robot))
-                } else if shots_allowed && goal_distance <= s.config.max_shot_distance_m * 1.3 {
+                } else if shots_allowed
+                    && aim.open
+                    && goal_distance <= s.config.max_shot_distance_m * 1.3
+                {
                     Intent::Shoot
-                } else if let Some(pass) = pass_choice() {
+                } else if let Some(pass) = pass_choice().filter(|p| p.value > 0.0) {
                     Intent::Pass(pass)
                 } else {
                     Intent::Shoot
@@ -585,8 +598,14 @@ impl Strategy {
             .try_normalize(1e-9)
             .unwrap_or(nalgebra::Vector2::new(1.0, 0.0));
         let near = (from - robot.position).norm() < ENGAGE_DISTANCE_M;
-        // Decided once while on the ball.
+        let pressed = s
+            .scene
+            .theirs
+            .iter()
+            .any(|r| (r.position - from).norm() < PRESSURE_DISTANCE_M);
+        // Decided once while on the ball; pressed, it clears.
         let kept = match self.memory[robot.id].intent {
+            _ if pressed => Some(None),
             Some(Intent::Pass(choice)) if near => Some(Some(choice)),
             Some(Intent::Shoot) if near => Some(None),
             _ => None,
@@ -631,7 +650,7 @@ impl Strategy {
         };
         let in_area = s
             .field
-            .in_defense_area(Side::Negative, ball.position, -0.02);
+            .in_defense_area(Side::Negative, ball.position, -KEEPER_CLEAR_DEPTH_M);
         if (in_area && ball.velocity.norm() < 1.0) || s.has_ball(robot) {
             return self
                 .clear_or_pass(s, robot, Role::GoalKeeper)
