@@ -36,6 +36,7 @@ fn main() {
     let mut frame = 0u64;
     // Our last shot: where from, and what became of it.
     let mut shot: Option<(f64, f64)> = None;
+    let mut shot_aim = String::new();
     let mut shots: BTreeMap<String, u32> = BTreeMap::new();
     let result = play_match_observed(seed, &options, |step: &MatchStep| {
         frame += 1;
@@ -70,8 +71,8 @@ fn main() {
                     let mut rng = rand_pcg::Pcg64Mcg::new(1);
                     let aim = s.aim(b.position, id as usize, &mut rng);
                     let goal = s.field.goal_center(field::Side::Positive);
-                    println!(
-                        "    aim open {} {:.1} deg from {:.2} m",
+                    shot_aim = format!(
+                        "aim open {} {:.1} deg from {:.2} m",
                         aim.open,
                         aim.open_rad.to_degrees(),
                         (goal - b.position).norm()
@@ -89,12 +90,15 @@ fn main() {
         if let Some((x, y)) = shot {
             let end = match ball.last_touch {
                 Some((TeamColor::Blue, id)) => Some(format!("touched by their {id}")),
-                _ if !simulation.referee().in_play() => Some("out or goal".to_owned()),
+                _ if simulation.referee().score(TeamColor::Yellow) > score.0 => {
+                    Some("goal".to_owned())
+                }
+                _ if !simulation.referee().in_play() => Some("out".to_owned()),
                 _ if speed < 0.3 => Some("stopped".to_owned()),
                 _ => None,
             };
             if let Some(end) = end {
-                println!("t={t:.1} our shot from ({x:.2},{y:.2}): {end}");
+                println!("t={t:.1} our shot from ({x:.2},{y:.2}), {shot_aim}: {end}");
                 *shots.entry(end).or_default() += 1;
                 shot = None;
             }

@@ -50,6 +50,9 @@ enum Command {
         /// Trials per run.
         #[arg(long, default_value_t = 100)]
         trials: u32,
+        /// Play on the Division B field (1 m goals) instead of the paper's (0.7 m).
+        #[arg(long)]
+        division_b: bool,
         /// Threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -113,11 +116,17 @@ fn main() -> ExitCode {
         Command::Table2 {
             runs,
             trials,
+            division_b,
             threads,
         } => {
             let options = DefenseOptions {
                 strategy,
                 planner,
+                division: if division_b {
+                    Division::B
+                } else {
+                    Division::Paper
+                },
                 ..DefenseOptions::default()
             };
             for defense in [Defense::Delta, Defense::Basic] {
