@@ -25,9 +25,8 @@ fn a_seed_plays_the_same_match_twice() {
 }
 
 /// Twenty full-length matches (2 x 300 s at 60 Hz) against the basic team, one thread
-/// per core.
+/// per core (about a minute and a half on two cores).
 #[test]
-#[ignore = "scores more than it concedes (24 - 17) but wins only 9 of 20 so far (38 of 80 over seeds 1-80): run with --ignored"]
 fn twenty_full_matches_against_the_basic_team() {
     let seeds: Vec<u64> = (1..=20).collect();
     let results = play_matches(&seeds, &MatchOptions::default(), cores());

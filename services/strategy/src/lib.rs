@@ -337,6 +337,10 @@ impl Strategy {
             .filter(|p| p.choice.receiver == robot.id && !s.has_ball(robot))
             .map(|p| p.choice.point);
         let direct = !matches!(game, Game::FreeKick { direct: false, .. });
+        // The passer leaves a pass in flight to its receiver.
+        let passed = self
+            .pass
+            .is_some_and(|p| p.passer == robot.id && p.kicked_s.is_some() && !s.has_ball(robot));
         if slot.role == Role::Attacker
             && matches!(
                 game,
@@ -358,9 +362,10 @@ impl Strategy {
             Role::Attacker | Role::MidFielder => {
                 if let Some(point) = receiving {
                     skills::receive_pass(s, robot, point)
-                } else if slot.role == Role::Attacker && ball_player == Some(robot.id)
-                    || s.has_ball(robot)
-                    || (slot.role == Role::MidFielder && self.closest_to_ball(s, robot.id))
+                } else if !passed
+                    && (slot.role == Role::Attacker && ball_player == Some(robot.id)
+                        || s.has_ball(robot)
+                        || (slot.role == Role::MidFielder && self.closest_to_ball(s, robot.id)))
                 {
                     self.on_ball(s, robot, slot.role, direct)
                 } else if slot.role == Role::Attacker {

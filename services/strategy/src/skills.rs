@@ -330,8 +330,9 @@ pub fn receive_pass(s: &Situation, robot: &RobotView, point: Point2<f64>) -> Act
         let along = ball.velocity / speed;
         let ahead = (robot.position - ball.position).dot(&along);
         if ahead > 0.0 {
-            let meet = ball.position + along * ahead;
-            let centre = meet + along * s.front();
+            // Onto the ball's path where the robot already is along it, facing the ball:
+            // the ball comes to the dribbler (a point further on would keep receding).
+            let centre = ball.position + along * ahead.max(s.front());
             return Action::move_to(centre, angle_of(-along), s.max_speed())
                 .dribbler(true)
                 .skill(Skill::ReceivePass);
