@@ -485,3 +485,33 @@ fn bad_input_never_panics() {
         assert!(tasks.robots.len() == MAX_ROBOTS);
     }
 }
+
+#[test]
+fn a_receiver_waits_on_the_balls_path_where_it_is() {
+    let field = field();
+    let model = RobotModel::default();
+    let config = StrategyConfig::default();
+    for (x, y) in [(1.0, 0.0), (1.0, 0.3), (0.4, -0.5)] {
+        let mut w = world(&[(1, x, y)], &[], (-1.0, 0.0));
+        w.ours[1].heading = std::f32::consts::PI;
+        w.ball.velocity = [2.0, 0.0, 0.0];
+        let scene = strategy::scene::Scene::from_world(&field, &w);
+        let s = strategy::Situation {
+            field: &field,
+            model: &model,
+            config: &config,
+            scene: &scene,
+        };
+        let robot = scene.our(1).expect("our robot");
+        let task = strategy::skills::receive_pass(&s, robot, Point2::new(x, y)).task;
+        let [tx, ty] = task.target_position;
+        // Straight across onto the path, not further along it: a target ahead of the
+        // robot recedes every frame and the ball never arrives.
+        assert!(
+            (f64::from(tx) - x).abs() < 1e-3 && ty.abs() < 1e-3,
+            "from ({x}, {y}) to ({tx}, {ty})"
+        );
+        assert!((f64::from(task.target_heading).abs() - std::f64::consts::PI).abs() < 1e-3);
+        assert_ne!(task.dribbler, 0.0, "the dribbler catches it");
+    }
+}
