@@ -51,6 +51,9 @@ pub struct MatchOptions {
     pub strategy: StrategyConfig,
     /// Our planner's settings.
     pub planner: PlannerConfig,
+    /// Whether we place the ball ourselves when the referee asks (BALL_PLACEMENT);
+    /// otherwise the simulator places it for us.
+    pub we_place_ball: bool,
 }
 
 impl Default for MatchOptions {
@@ -61,6 +64,7 @@ impl Default for MatchOptions {
             noise: WorldNoise::default(),
             strategy: StrategyConfig::default(),
             planner: lockstep_planner(),
+            we_place_ball: false,
         }
     }
 }
@@ -136,6 +140,11 @@ pub fn match_setup(seed: u64, options: &MatchOptions) -> Setup {
         },
         yellow_goalkeeper: (seed % u64::from(robots)) as u32,
         blue_goalkeeper: 0,
+        placing_teams: if options.we_place_ball {
+            vec![TeamColor::Yellow]
+        } else {
+            Vec::new()
+        },
         ..RefereeConfig::default()
     };
     Setup {

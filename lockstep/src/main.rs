@@ -38,6 +38,9 @@ enum Command {
         /// Division A (11 v 11) instead of B.
         #[arg(long)]
         division_a: bool,
+        /// We place the ball ourselves when the referee asks (else the simulator does).
+        #[arg(long)]
+        we_place_ball: bool,
         /// Threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
             first_seed,
             half_s,
             division_a,
+            we_place_ball,
             threads,
         } => {
             let options = MatchOptions {
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
                 division: if division_a { Division::A } else { Division::B },
                 strategy,
                 planner,
+                we_place_ball,
                 ..MatchOptions::default()
             };
             let list: Vec<u64> = (first_seed..first_seed + seeds).collect();
