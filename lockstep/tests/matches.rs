@@ -56,10 +56,10 @@ fn table2_trials_run() {
     assert!(counts.no_shot < 5, "{counts:?}");
 }
 
-/// Our ball placement in play: whenever the referee asks us to place the ball, we carry
-/// it to the designated point before the simulator's timeout would do it for us.
+/// Our ball placement in play (four matches of two 60 s halves): whenever the referee
+/// asks us to place the ball, we carry it to the designated point before the
+/// simulator's timeout would do it for us.
 #[test]
-#[ignore = "2 of 3 placed in seed 3: a ball lying beyond the touch line by the wall is not caught (the robot stands beside it); run with --ignored"]
 fn we_place_the_ball_when_the_referee_asks() {
     use ipc_types::{RefereeCommand, RefereeFrame};
     let options = MatchOptions {
@@ -68,33 +68,45 @@ fn we_place_the_ball_when_the_referee_asks() {
         ..MatchOptions::default()
     };
     let timeout_s = sim::referee::RefereeConfig::default().placement_timeout_s;
-    let mut started: Option<(f64, [f32; 2])> = None;
+    let mut started: Option<(f64, [f32; 2], ipc_types::RefereeStage)> = None;
     let (mut asked, mut placed, mut late) = (0, 0, Vec::new());
     let mut frame = bytemuck::Zeroable::zeroed();
-    lockstep::play_match_observed(3, &options, |step| {
-        let simulation = step.simulation;
-        let placing = simulation.referee().command() == RefereeCommand::BallPlacementYellow;
-        match (placing, started) {
-            (true, None) => {
-                simulation.write_referee(&mut frame);
-                let frame: &RefereeFrame = &frame;
-                started = Some((simulation.time_s(), frame.designated_position));
-                asked += 1;
-            }
-            (false, Some((since, target))) => {
-                let ball = simulation.physics().ball.position;
-                let off = (ball.x - f64::from(target[0])).hypot(ball.y - f64::from(target[1]));
-                let took = simulation.time_s() - since;
-                if took < timeout_s - 0.1 && off < 0.15 {
-                    placed += 1;
-                } else {
-                    late.push((took, off));
+    for seed in 1..=4 {
+        lockstep::play_match_observed(seed, &options, |step| {
+            let simulation = step.simulation;
+            let placing = simulation.referee().command() == RefereeCommand::BallPlacementYellow;
+            match (placing, started) {
+                (true, _) => {
+                    // The designated point as the referee has it now.
+                    simulation.write_referee(&mut frame);
+                    let frame: &RefereeFrame = &frame;
+                    let (since, stage) = started.map_or_else(
+                        || {
+                            asked += 1;
+                            (simulation.time_s(), simulation.referee().stage())
+                        },
+                        |(since, _, stage)| (since, stage),
+                    );
+                    started = Some((since, frame.designated_position, stage));
                 }
-                started = None;
+                (false, Some((since, target, stage))) => {
+                    let ball = simulation.physics().ball.position;
+                    let off = (ball.x - f64::from(target[0])).hypot(ball.y - f64::from(target[1]));
+                    let took = simulation.time_s() - since;
+                    if simulation.referee().stage() != stage {
+                        // The half ended first: nothing to judge.
+                        asked -= 1;
+                    } else if took < timeout_s - 0.1 && off < 0.15 {
+                        placed += 1;
+                    } else {
+                        late.push((took, off));
+                    }
+                    started = None;
+                }
+                _ => {}
             }
-            _ => {}
-        }
-    });
+        });
+    }
     println!("asked {asked}, placed {placed}, not placed {late:?}");
     assert!(asked > 0, "no placement in the match");
     assert!(late.is_empty(), "placed {placed} of {asked}, not: {late:?}");

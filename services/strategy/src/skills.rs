@@ -190,7 +190,8 @@ pub fn kick_ball_within(
     let (wx, wy) = s.field.wall_extent();
     let inner = s.hull() + 0.03;
     let mut behind = at - direction * (front + LINE_UP_GAP_M);
-    if behind.x.abs() > wx - inner || behind.y.abs() > wy - inner {
+    let against_wall = behind.x.abs() > wx - inner || behind.y.abs() > wy - inner;
+    if against_wall {
         behind = Point2::new(
             behind.x.clamp(-wx + inner, wx - inner),
             behind.y.clamp(-wy + inner, wy - inner),
@@ -207,9 +208,12 @@ pub fn kick_ball_within(
         .map_or(0.0, |d| d.dot(&direction));
     let heading = angle_of(direction);
     let kick_speed = speed;
-    if behind_line < CAPTURE_FROM_SIDE_DEG.to_radians().cos() && mode != KickMode::None {
+    if behind_line < CAPTURE_FROM_SIDE_DEG.to_radians().cos()
+        && (mode != KickMode::None || against_wall)
+    {
         // On the wrong side of the ball: catch it straight on with the dribbler, then
-        // turn with it (faster than going round it).
+        // turn with it (faster than going round it). A ball by the wall has no room
+        // behind it, whatever is to be done with it.
         let straight = to_ball.try_normalize(1e-9).unwrap_or(direction);
         let close = distance < front + 0.25;
         let speed = if close {
