@@ -1,5 +1,6 @@
 //! Matches in lockstep: the same seed plays the same match; against the basic team over
-//! 20 seeded full-length matches our team scores more than it concedes and wins most.
+//! 40 seeded full-length matches our team scores more than it concedes and wins most;
+//! we place the ball when the referee asks.
 
 use lockstep::{MatchOptions, cores, play_match, play_matches};
 
@@ -24,11 +25,12 @@ fn a_seed_plays_the_same_match_twice() {
     );
 }
 
-/// Twenty full-length matches (2 x 300 s at 60 Hz) against the basic team, one thread
-/// per core (about a minute and a half on two cores).
+/// Forty full-length matches (2 x 300 s at 60 Hz) against the basic team, one thread
+/// per core (about three minutes on two cores): twenty would do for the claim, but one
+/// block of twenty seeds can fall well below the team's rate.
 #[test]
-fn twenty_full_matches_against_the_basic_team() {
-    let seeds: Vec<u64> = (1..=20).collect();
+fn forty_full_matches_against_the_basic_team() {
+    let seeds: Vec<u64> = (1..=40).collect();
     let results = play_matches(&seeds, &MatchOptions::default(), cores());
     let goals_for: u32 = results.iter().map(|r| r.goals_for).sum();
     let goals_against: u32 = results.iter().map(|r| r.goals_against).sum();
