@@ -29,27 +29,25 @@ pub struct Input<T: Frame> {
 impl<T: Frame> Input<T> {
     /// Subscribes to `topic` through `node`.
     pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
-        let subscriber = pubsub_service(node, topic)?
-            .subscriber_builder()
-            .buffer_size(topic.buffer.max(topic.history))
-            .history_request(topic.history)
-            .create()
-            .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
-        Ok(Self {
-            topic: topic.name,
-            subscriber,
-            newest: None,
-            sequences: SequenceGaps::default(),
-        })
+        Self::subscribe(node, topic, topic.buffer.max(topic.history), topic.history)
     }
 
     /// Subscribes to `topic` asking for its logger catch-up ([`Topic::catch_up`]) rather
     /// than its history: a restarted logger gets the frames it missed.
     pub fn open_catching_up(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
+        Self::subscribe(node, topic, topic.max_buffer(), topic.kept())
+    }
+
+    fn subscribe(
+        node: &Node<ipc::Service>,
+        topic: &Topic<T>,
+        buffer: usize,
+        history: usize,
+    ) -> Result<Self> {
         let subscriber = pubsub_service(node, topic)?
             .subscriber_builder()
-            .buffer_size(topic.max_buffer())
-            .history_request(topic.kept())
+            .buffer_size(buffer)
+            .history_request(history)
             .create()
             .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
         Ok(Self {
