@@ -207,7 +207,6 @@ pub fn kick_ball_within(
         .try_normalize(1e-9)
         .map_or(0.0, |d| d.dot(&direction));
     let heading = angle_of(direction);
-    let kick_speed = speed;
     if behind_line < CAPTURE_FROM_SIDE_DEG.to_radians().cos()
         && (mode != KickMode::None || against_wall)
     {
@@ -216,16 +215,16 @@ pub fn kick_ball_within(
         // behind it, whatever is to be done with it.
         let straight = to_ball.try_normalize(1e-9).unwrap_or(direction);
         let close = distance < front + 0.25;
-        let speed = if close {
+        let approach = if close {
             CONTACT_SPEED_M_S
         } else {
             s.max_speed()
         };
-        let action = Action::move_to(at + straight * 0.05, angle_of(straight), speed)
+        let action = Action::move_to(at + straight * 0.05, angle_of(straight), approach)
             .dribbler(distance < 0.6);
         // A wide tolerance (a clearance) kicks at the first touch when facing near enough.
         return if tolerance > 0.3 && straight.dot(&direction) > tolerance.cos() {
-            action.kick(kick_speed, mode, KickTrigger::OnBreakBeam)
+            action.kick(speed, mode, KickTrigger::OnBreakBeam)
         } else {
             action
         };
