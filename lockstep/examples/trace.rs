@@ -46,24 +46,19 @@ fn main() {
         let speed = ball.velocity.xy().norm();
         if speed > last_speed + 1.5 {
             let (team, id) = ball.last_touch.unwrap_or((TeamColor::Blue, 99));
-            let skill = if team == TeamColor::Yellow {
+            let our_skill = (team == TeamColor::Yellow).then(|| {
                 let task = step.tasks.robots.get(id as usize);
-                format!(
-                    "{:?}",
-                    Skill::from_repr(task.map_or(0, |t| t.skill)).unwrap_or_default()
-                )
-            } else {
-                "basic".into()
-            };
+                Skill::from_repr(task.map_or(0, |t| t.skill)).unwrap_or_default()
+            });
+            let skill = our_skill.map_or_else(|| "basic".to_owned(), |k| format!("{k:?}"));
             *kicks.entry(format!("{team:?} {skill}")).or_default() += 1;
-            if team == TeamColor::Yellow && skill == "ShootToGoal" {
+            if our_skill == Some(Skill::ShootToGoal) {
                 shot = Some((ball.position.x, ball.position.y));
                 // What AimToGoal saw from where the ball was, in our frame.
-                let model = robot_model::RobotModel::default();
                 let scene = strategy::scene::Scene::from_world(step.strategy.field(), step.world);
                 let s = strategy::Situation {
                     field: step.strategy.field(),
-                    model: &model,
+                    model: step.strategy.model(),
                     config: step.strategy.config(),
                     scene: &scene,
                 };

@@ -146,6 +146,11 @@ impl Strategy {
         &self.config
     }
 
+    /// Our robots' model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
     /// The roles of the last frame.
     pub fn assignment(&self) -> &Assignment {
         &self.assignment
