@@ -133,7 +133,7 @@ fn write_speed(dir: &Path, frames: &[(TopicId, FrameHeader, Vec<u8>)], rounds: u
             };
             let t = Instant::now();
             recorder
-                .offer(*topic, 0, &header, frame, runtime::clock::monotonic_ns())
+                .offer(*topic, 0, &header, frame, stack::clock::monotonic_ns())
                 .expect("offer");
             latency.saturating_record(t.elapsed().as_nanos() as u64);
         }
@@ -182,7 +182,7 @@ fn camera_speed(dir: &Path, count: u64) -> Value {
                 0,
                 &header,
                 bytemuck::bytes_of(camera.as_ref()),
-                runtime::clock::monotonic_ns(),
+                stack::clock::monotonic_ns(),
             )
             .expect("offer");
         latency.saturating_record(t.elapsed().as_nanos() as u64);

@@ -27,7 +27,7 @@ use planner::{PlannerConfig, TeamPlanner};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::RobotModel;
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use sim::league::{Drive, NetworkCommand};
 use sim::physics::Kick;

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use common::{Observer, Stack, all_stages, output_topic, send_signal};
 use nix::sys::signal::Signal;
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use support::{latency_header, latency_row, write_json};
 

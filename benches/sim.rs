@@ -13,7 +13,7 @@ use field::camera::CameraModel;
 use field::{Division, FieldConfig};
 use ipc_types::TeamColor;
 use robot_model::RobotModel;
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;

@@ -24,7 +24,7 @@ use lockstep::{
     Defense, DefenseOptions, MatchOptions, MatchResult, TrialCounts, cores, defense_run,
     play_match, play_matches, run_parallel,
 };
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use support::{latency_header, latency_row, write_json};
 

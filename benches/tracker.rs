@@ -28,7 +28,7 @@ use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 

@@ -18,7 +18,7 @@ use std::time::Instant;
 use field::camera::CameraModel;
 use hdrhistogram::Histogram;
 use ipc_types::{CameraFrame, DetectionFrame, RGB8_BYTES_PER_PIXEL};
-use runtime::stats::{LatencySummary, new_histogram, record};
+use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::{Value, json};
 use support::{latency_header, latency_row, write_json};
 use vision::simulated::{Match, PAPER_LEVELS_LUX, Venue};

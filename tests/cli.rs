@@ -120,7 +120,7 @@ fn readme_configuration_example_is_accepted() {
         .expect("README.md");
     let start = readme.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let end = start + readme[start..].find("```").expect("end of the block");
-    let config = runtime::MatchConfig::parse(&readme[start..end], "README.md").expect("valid");
+    let config = stack::MatchConfig::parse(&readme[start..end], "README.md").expect("valid");
     let sim: sim::SimConfig = config.section("sim").expect("valid [sim]");
     assert_eq!(sim.referee.half_duration_s, 300.0);
     assert_eq!(config.supervisor.stop_timeout_ms, 900);

@@ -124,7 +124,7 @@ fn track(records: &[(RecordHeader, Vec<u8>)]) -> Vec<WorldFrame> {
 /// The commands the planner library makes of a log's tasks, each against the newest
 /// world recorded before it.
 fn plan(records: &[(RecordHeader, Vec<u8>)]) -> Vec<CommandFrame> {
-    let config = runtime::MatchConfig::default();
+    let config = stack::MatchConfig::default();
     let mut planner = planner::TeamPlanner::new(
         planner::PlannerConfig::default(),
         config.field.field(),

@@ -68,7 +68,7 @@ impl Bench {
     fn command(&mut self, id: u64, robots: &[(usize, RobotCommand)]) -> RadioFrame {
         let header = FrameHeader {
             camera_frame_id: id,
-            capture_time_ns: runtime::clock::monotonic_ns(),
+            capture_time_ns: stack::clock::monotonic_ns(),
             ..FrameHeader::default()
         };
         self.commands

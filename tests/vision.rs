@@ -248,7 +248,7 @@ impl Drop for Scratch {
 fn run_vision(args: &[&std::ffi::OsStr], timeout: Duration) -> (bool, String) {
     let mut child = Command::new(bin_dir().join("vision"))
         .args(args)
-        .env_remove(runtime::ipc::PREFIX_ENV)
+        .env_remove(stack::config::PREFIX_ENV)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -389,7 +389,7 @@ fn vision_calibrate_writes_a_table_the_stage_loads() {
     game.play(120);
     let renderer = game.renderer(800.0, 77);
     let frame: Box<CameraFrame> = game.render(&renderer, 1);
-    let capture_time_ns = runtime::clock::monotonic_ns();
+    let capture_time_ns = stack::clock::monotonic_ns();
     let mut expected: DetectionFrame = bytemuck::Zeroable::zeroed();
     let mut library = Vision::new(
         &VisionConfig::default(),

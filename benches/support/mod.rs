@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use field::{Division, FieldConfig};
 use ipc_types::{RefereeCommand, TeamColor};
 use robot_model::RobotModel;
-use runtime::stats::LatencySummary;
+use stack::stats::LatencySummary;
 use sim::{Setup, SimConfig, Simulation, WorldNoise};
 
 pub mod chart;

@@ -86,7 +86,7 @@ pub fn settings(path: Option<&std::path::Path>) -> anyhow::Result<(StrategyConfi
     let Some(path) = path else {
         return Ok((StrategyConfig::default(), lockstep_planner()));
     };
-    let config = runtime::MatchConfig::load(path)?;
+    let config = stack::MatchConfig::load(path)?;
     let planner = if config.planner.is_empty() {
         lockstep_planner()
     } else {

@@ -75,7 +75,7 @@ impl Handler for Relay {
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
         match self {
             Self::Source { next_id, outputs } => {
-                ctx.begin_source(*next_id, runtime::clock::monotonic_ns());
+                ctx.begin_source(*next_id, stack::clock::monotonic_ns());
                 *next_id += 1;
                 outputs.iter_mut().try_for_each(|output| output.emit(ctx))
             }
@@ -209,5 +209,5 @@ fn main() -> ExitCode {
         }
     };
     let args = Args::parse();
-    runtime::run_stage(id, &args.stage, |stage| relay(id, stage))
+    runtime::run_stage_without_section(id, &args.stage, |stage| relay(id, stage))
 }

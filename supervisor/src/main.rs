@@ -16,7 +16,8 @@ use std::process::ExitCode;
 use anyhow::{Context as _, Result, anyhow};
 use clap::{Args, Parser, Subcommand};
 use ipc_types::{ControlCommand, ControlRequest, StageId};
-use runtime::{MatchConfig, Prefix};
+use runtime::Prefix;
+use stack::MatchConfig;
 use strum::IntoEnumIterator;
 
 #[derive(Parser)]

@@ -14,7 +14,8 @@ use ipc_types::{
     RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame, TruthFrame,
     stats_flags,
 };
-use runtime::{Input, MatchConfig, Output, Prefix, topics};
+use runtime::{Input, Output, Prefix, topics};
+use stack::MatchConfig;
 use strum::IntoEnumIterator;
 use tracing::{info, warn};
 

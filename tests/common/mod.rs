@@ -45,7 +45,7 @@ pub fn unique_prefix(name: &str) -> Prefix {
 pub fn supervisor(args: &[&str]) -> Output {
     Command::new(bin_dir().join("supervisor"))
         .args(args)
-        .env_remove(runtime::ipc::PREFIX_ENV)
+        .env_remove(stack::config::PREFIX_ENV)
         .output()
         .expect("run the supervisor")
 }

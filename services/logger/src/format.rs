@@ -137,7 +137,7 @@ impl FileHeader {
         Self {
             layout_version: ipc_types::LAYOUT_VERSION,
             created_unix_ns: unix,
-            created_monotonic_ns: runtime::clock::monotonic_ns(),
+            created_monotonic_ns: stack::clock::monotonic_ns(),
             camera_every,
         }
     }

@@ -257,7 +257,7 @@ pub fn import<R: Read, W: Write>(input: R, out: W, field: &Field) -> Result<(Imp
     let mut vision = VisionDecoder::new(field);
     let mut referee = RefereeDecoder::new(field);
     let mut sequences = Sequences::default();
-    let base_ns = runtime::clock::monotonic_ns();
+    let base_ns = stack::clock::monotonic_ns();
     let mut writer: Option<(LogWriter<W>, FileHeader)> = None;
     let mut out = Some(out);
     loop {

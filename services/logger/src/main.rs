@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 use ipc_types::{Frame, StageId};
 use logger::recorder::{LoggerConfig, Recorder, choose_file};
@@ -91,8 +91,8 @@ fn import(
     config: Option<&std::path::Path>,
 ) -> Result<()> {
     let config = match config {
-        Some(path) => runtime::MatchConfig::load(path)?,
-        None => runtime::MatchConfig::default(),
+        Some(path) => stack::MatchConfig::load(path)?,
+        None => stack::MatchConfig::default(),
     };
     let report = league::import_file(file, out, &config.field.field())?;
     println!("{report}");
@@ -115,7 +115,7 @@ impl<T: Frame> Tap for Tapped<T> {
     fn record(&mut self, ctx: &mut Context, recorder: &mut Recorder) -> Result<()> {
         let (topic, key) = (self.topic, self.key);
         self.input.take_each(ctx, |_, frame| {
-            let now = runtime::clock::monotonic_ns();
+            let now = stack::clock::monotonic_ns();
             recorder.offer(
                 topic,
                 key(frame),
@@ -161,7 +161,7 @@ impl Handler for LoggerStage {
                     tap.record(ctx, &mut self.recorder)?;
                 }
             }
-            Wake::Tick => self.recorder.flush_if_due(runtime::clock::monotonic_ns())?,
+            Wake::Tick => self.recorder.flush_if_due(stack::clock::monotonic_ns())?,
         }
         Ok(())
     }
@@ -182,9 +182,7 @@ fn match_token(prefix: &runtime::Prefix) -> Option<String> {
 }
 
 fn run_stage(args: &StageArgs) -> ExitCode {
-    runtime::run_stage(StageId::Logger, args, |stage| {
-        let config: LoggerConfig = stage.config().section("logger")?;
-        config.validate().context("in section [logger]")?;
+    runtime::run_stage(StageId::Logger, args, |stage, config: LoggerConfig| {
         let prefix = stage.prefix().clone();
         let run_dir = std::env::temp_dir().join("ssl-stack").join(prefix.as_str());
         let directory = config.directory(prefix.as_str());

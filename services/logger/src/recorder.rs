@@ -46,6 +46,14 @@ pub struct LoggerConfig {
     pub flush_interval_ms: u64,
 }
 
+impl stack::StageConfig for LoggerConfig {
+    const SECTION: &'static str = "logger";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(Self::validate(self)?)
+    }
+}
+
 impl Default for LoggerConfig {
     fn default() -> Self {
         Self {
@@ -159,7 +167,7 @@ impl Recorder {
                     camera_every: config.camera_every,
                     newest: scan.newest,
                     lost: BTreeMap::new(),
-                    last_flush_ns: runtime::clock::monotonic_ns(),
+                    last_flush_ns: stack::clock::monotonic_ns(),
                     flush_interval_ns,
                     pid,
                     records: 0,
@@ -191,7 +199,7 @@ impl Recorder {
             camera_every: config.camera_every,
             newest: BTreeMap::new(),
             lost: BTreeMap::new(),
-            last_flush_ns: runtime::clock::monotonic_ns(),
+            last_flush_ns: stack::clock::monotonic_ns(),
             flush_interval_ns,
             pid,
             records: 0,
@@ -280,7 +288,7 @@ impl Recorder {
     }
 
     fn event(&mut self, event: LoggerEvent) -> Result<()> {
-        let now = runtime::clock::monotonic_ns();
+        let now = stack::clock::monotonic_ns();
         let header = FrameHeader {
             publish_time_ns: now,
             ..FrameHeader::default()
@@ -304,7 +312,7 @@ impl Recorder {
     /// Writes everything buffered to the file.
     pub fn flush(&mut self) -> Result<()> {
         self.writer.flush().context("flushing the log")?;
-        self.last_flush_ns = runtime::clock::monotonic_ns();
+        self.last_flush_ns = stack::clock::monotonic_ns();
         Ok(())
     }
 

@@ -232,7 +232,7 @@ pub fn replay(
         outputs.insert(id, output);
     }
     let started = std::time::Instant::now();
-    let mut schedule = Schedule::new(speed, runtime::clock::monotonic_ns());
+    let mut schedule = Schedule::new(speed, stack::clock::monotonic_ns());
     let mut report = ReplayReport::default();
     while let Some(entry) = reader
         .next_entry()
@@ -262,7 +262,7 @@ pub fn replay(
             publish_time_ns: header.publish_time_ns,
         };
         if let Some(due) = schedule.due_ns(header.publish_time_ns) {
-            let now = runtime::clock::monotonic_ns();
+            let now = stack::clock::monotonic_ns();
             if due > now {
                 std::thread::sleep(Duration::from_nanos(due - now));
             }

@@ -48,10 +48,10 @@ impl Handler for PlannerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Planner, &args.stage, |stage| {
+    runtime::run_stage(StageId::Planner, &args.stage, |stage, settings: PlannerConfig| {
         let config = stage.config();
         let planner = TeamPlanner::new(
-            config.section::<PlannerConfig>("planner")?,
+            settings,
             config.field.field(),
             config.robot.clone(),
         );

@@ -44,6 +44,10 @@ pub struct PlannerConfig {
     pub retry_iterations: usize,
 }
 
+impl stack::StageConfig for PlannerConfig {
+    const SECTION: &'static str = "planner";
+}
+
 impl Default for PlannerConfig {
     fn default() -> Self {
         Self {

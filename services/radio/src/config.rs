@@ -62,6 +62,14 @@ pub struct RadioConfig {
     pub base_station: BaseStationConfig,
 }
 
+impl stack::StageConfig for RadioConfig {
+    const SECTION: &'static str = "radio";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(Self::validate(self)?)
+    }
+}
+
 fn local(port: u16) -> SocketAddr {
     SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::LOCALHOST, port))
 }

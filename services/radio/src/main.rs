@@ -12,7 +12,7 @@ use ipc_types::{
     RobotCommand, StageId, TeamColor,
 };
 use radio::{RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
-use runtime::clock::{monotonic_ns, unix_us};
+use stack::clock::{monotonic_ns, unix_us};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 
 /// How often the stage checks the watchdog between command frames.
@@ -118,9 +118,7 @@ impl Handler for RadioStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Radio, &args.stage, |stage| {
-        let config: RadioConfig = stage.config().section("radio")?;
-        config.validate()?;
+    runtime::run_stage(StageId::Radio, &args.stage, |stage, config: RadioConfig| {
         let team_color = stage.config().game.team_color;
         let link = RadioLink::open(&config, team_color)
             .with_context(|| format!("opening the {:?} output", config.output))?;

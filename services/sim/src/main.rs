@@ -16,8 +16,9 @@ use ipc_types::{
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
-use runtime::config::{RefereeInput, VisionSource};
-use runtime::{Context, Handler, Input, MatchConfig, Output, StageArgs, Wake, topics};
+use stack::config::{RefereeInput, VisionSource};
+use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
+use stack::MatchConfig;
 use sim::league::{self, LeagueConfig, LeagueError, NetworkCommand};
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
@@ -106,7 +107,7 @@ impl League {
         cameras: &[CameraModel],
         frame_id: u64,
     ) -> Result<()> {
-        let now = runtime::clock::unix_us() as f64 / 1e6;
+        let now = stack::clock::unix_us() as f64 / 1e6;
         let mut referee = bytemuck::Zeroable::zeroed();
         simulation.write_referee(&mut referee);
         let (socket, to) = &self.referee;
@@ -168,7 +169,7 @@ impl Handler for SimStage {
         let frame_id = self.simulation.step(radio);
         // The image shows the world as this step left it: that is its capture; rendering
         // it is the camera's readout, part of the latency.
-        ctx.begin_source(frame_id, runtime::clock::monotonic_ns());
+        ctx.begin_source(frame_id, stack::clock::monotonic_ns());
         if let Some(league) = &mut self.league {
             league.send(&self.simulation, &self.cameras, frame_id)?;
         }
@@ -196,21 +197,21 @@ fn load_snapshot(path: &Path) -> Result<SimSnapshot> {
 }
 
 /// The simulation the match configuration describes.
-fn setup(config: &MatchConfig) -> Result<Setup> {
-    Ok(Setup {
+fn setup(config: &MatchConfig, settings: SimConfig) -> Setup {
+    Setup {
         field: config.field.field(),
         robot: config.robot.clone(),
         our_color: config.game.team_color,
         tick_s: config.camera.deadline_ns() as f64 / 1e9,
-        config: config.section::<SimConfig>("sim")?,
-    })
+        config: settings,
+    }
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Sim, &args.stage, |stage| {
+    runtime::run_stage(StageId::Sim, &args.stage, |stage, settings: SimConfig| {
         let config = stage.config().clone();
-        let setup = setup(&config)?;
+        let setup = setup(&config, settings);
         let simulation = match &args.resume {
             Some(path) => {
                 let snapshot = load_snapshot(path)?;
@@ -221,7 +222,7 @@ fn main() -> ExitCode {
                 );
                 simulation
             }
-            None => Simulation::new(setup, runtime::clock::unix_us()),
+            None => Simulation::new(setup, stack::clock::unix_us()),
         };
         let camera = &config.camera;
         let cameras = CameraModel::layout(

@@ -41,6 +41,16 @@ pub struct SimConfig {
     pub camera: sim_camera::RenderSettings,
 }
 
+impl stack::StageConfig for SimConfig {
+    const SECTION: &'static str = "sim";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        self.camera
+            .validate()
+            .map_err(|e| anyhow::anyhow!("camera: {e}"))
+    }
+}
+
 /// Everything a simulation is built from.
 #[derive(Clone, Debug)]
 pub struct Setup {

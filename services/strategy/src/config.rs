@@ -134,6 +134,10 @@ pub struct StrategyConfig {
     pub ball: BallMotionConfig,
 }
 
+impl stack::StageConfig for StrategyConfig {
+    const SECTION: &'static str = "strategy";
+}
+
 impl Default for StrategyConfig {
     fn default() -> Self {
         Self {

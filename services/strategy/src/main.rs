@@ -65,10 +65,10 @@ impl Handler for StrategyStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Strategy, &args.stage, |stage| {
+    runtime::run_stage(StageId::Strategy, &args.stage, |stage, settings: StrategyConfig| {
         let config = stage.config();
         let strategy = Strategy::new(
-            config.section::<StrategyConfig>("strategy")?,
+            settings,
             config.field.field(),
             config.robot.clone(),
         );

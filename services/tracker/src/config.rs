@@ -73,6 +73,14 @@ pub struct TrackerConfig {
     pub network: NetworkInputs,
 }
 
+impl stack::StageConfig for TrackerConfig {
+    const SECTION: &'static str = "tracker";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(Self::validate(self)?)
+    }
+}
+
 /// The league's multicast streams the tracker listens to (`[tracker.network]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -11,7 +11,7 @@ use clap::Parser;
 use ipc_types::{
     DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame, StageId, TeamColor, WorldFrame,
 };
-use runtime::config::{RefereeInput, VisionSource, WorldSource};
+use stack::config::{RefereeInput, VisionSource, WorldSource};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use ssl_proto::udp;
 use tracker::league::{RefereeDecoder, VisionDecoder};
@@ -115,7 +115,7 @@ impl TrackerStage {
                 })?;
             }
             VisionInput::Network { socket, decoder } => {
-                let received_ns = runtime::clock::monotonic_ns();
+                let received_ns = stack::clock::monotonic_ns();
                 let mut packets = Vec::new();
                 udp::drain(socket, buffer, |datagram| {
                     packets.push(decoder.decode(datagram, received_ns));
@@ -188,9 +188,8 @@ impl Handler for TrackerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Tracker, &args.stage, |stage| {
+    runtime::run_stage(StageId::Tracker, &args.stage, |stage, settings: TrackerConfig| {
         let config = stage.config().clone();
-        let settings: TrackerConfig = config.section("tracker")?;
         let field = config.field.field();
         let tracker = Tracker::new(&settings, &field, &tracker::DEFAULT_BALL_MODEL)?;
         let network = &settings.network;

@@ -24,6 +24,14 @@ pub struct ViewerConfig {
     pub tree: bool,
 }
 
+impl stack::StageConfig for ViewerConfig {
+    const SECTION: &'static str = "viewer";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(Self::validate(self)?)
+    }
+}
+
 impl Default for ViewerConfig {
     fn default() -> Self {
         Self {

@@ -10,8 +10,8 @@ use ipc_types::{
     DebugFrame, GeometryFrame, RefereeFrame, Role, Skill, StageId, StatsFrame, TaskFrame,
     WorldFrame, stats_flags,
 };
-use runtime::accounting::Accounting;
-use runtime::stats::LatencySummary;
+use stack::accounting::Accounting;
+use stack::stats::LatencySummary;
 use serde_json::json;
 use strum::IntoEnumIterator;
 
@@ -296,7 +296,7 @@ impl LatencyBoard {
             return Err(error);
         }
         if stage == StageId::Radio && frame.end_to_end_on_time + frame.end_to_end_late > 0 {
-            let interval = runtime::stats::read_histogram(&frame.end_to_end_ns)?;
+            let interval = stack::stats::read_histogram(&frame.end_to_end_ns)?;
             let summary = LatencySummary::of(&interval);
             if self.series.len() == SERIES_POINTS {
                 self.series.pop_front();

@@ -10,7 +10,7 @@ use clap::Parser;
 use ipc_types::{
     DebugFrame, GeometryFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, WorldFrame,
 };
-use runtime::clock::monotonic_ns;
+use stack::clock::monotonic_ns;
 use runtime::{Context, Handler, Input, StageArgs, Wake, topics};
 use tracing::warn;
 use viewer::encode::{LatencyBoard, Scene};
@@ -128,10 +128,8 @@ impl Handler for ViewerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Viewer, &args.stage, |stage| {
+    runtime::run_stage(StageId::Viewer, &args.stage, |stage, viewer: ViewerConfig| {
         let config = stage.config();
-        let viewer: ViewerConfig = config.section("viewer")?;
-        viewer.validate()?;
         let board = LatencyBoard::new(
             config.camera.deadline_ns(),
             config.game.source_stage(),

@@ -14,7 +14,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
-use runtime::config::MatchConfig;
+use stack::config::MatchConfig;
 use vision::samples::{read_samples, write_samples};
 use vision::{ColorClass, ColorTable, Mlp, Sample, TableKind, TrainConfig, VisionConfig};
 

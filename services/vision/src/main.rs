@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
 use field::camera::CameraModel;
 use ipc_types::{CameraFrame, DetectionFrame, GeometryFrame, StageId};
-use runtime::config::MatchConfig;
+use stack::config::MatchConfig;
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use ssl_proto::udp::{self, MulticastAddress};
 use vision::ssl_output::{Encoder, SslOutputConfig};
@@ -80,7 +80,7 @@ impl SslOutput {
                 .send_to(self.encoder.bytes(), self.to)
                 .context("sending a detection packet (vision.ssl_output)")?;
         }
-        let now = runtime::clock::monotonic_ns();
+        let now = stack::clock::monotonic_ns();
         if self
             .last_geometry_ns
             .is_none_or(|last| now.saturating_sub(last) >= self.interval_ns)
@@ -125,8 +125,8 @@ impl Handler for VisionStage {
                 .process(image, source.capture_time_ns, out)
                 .map(|_| ());
             if let (Ok(()), Some(ssl)) = (&result, ssl.as_mut()) {
-                let now_ns = runtime::clock::monotonic_ns();
-                let t_sent = runtime::clock::unix_us() as f64 / 1e6;
+                let now_ns = stack::clock::monotonic_ns();
+                let t_sent = stack::clock::unix_us() as f64 / 1e6;
                 let age_s = now_ns.saturating_sub(source.capture_time_ns) as f64 / 1e9;
                 ssl.encoder
                     .detection(out, source.camera_frame_id as u32, t_sent - age_s, t_sent);
@@ -201,10 +201,8 @@ fn configured_geometry(config: &MatchConfig, cameras: &[CameraModel]) -> Box<Geo
 }
 
 fn run(args: &Args) -> ExitCode {
-    runtime::run_stage(StageId::Vision, &args.stage, |stage| {
+    runtime::run_stage(StageId::Vision, &args.stage, |stage, settings: VisionConfig| {
         let config = stage.config().clone();
-        let settings: VisionConfig = config.section("vision")?;
-        settings.validate()?;
         let table = load_table(&settings)?;
         let cameras = cameras(&config);
         let geometry = configured_geometry(&config, &cameras);

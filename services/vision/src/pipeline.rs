@@ -77,6 +77,14 @@ pub struct VisionConfig {
     pub ssl_output: SslOutputConfig,
 }
 
+impl stack::StageConfig for VisionConfig {
+    const SECTION: &'static str = "vision";
+
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(Self::validate(self)?)
+    }
+}
+
 impl Default for VisionConfig {
     fn default() -> Self {
         Self {

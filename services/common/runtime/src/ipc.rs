@@ -8,15 +8,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context as _, Result, anyhow, bail};
+use anyhow::{Context as _, Result, anyhow};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
-/// Environment variable that carries the prefix to stage processes.
-pub const PREFIX_ENV: &str = "SSL_PREFIX";
-
-/// Prefix used when none is given.
-pub const DEFAULT_PREFIX: &str = "ssl";
+use stack::config::{DEFAULT_PREFIX, PREFIX_ENV};
 
 /// Where iceoryx2 keeps the shared-memory files of every stack.
 const SHM_DIR: &str = "/dev/shm";
@@ -24,29 +20,16 @@ const SHM_DIR: &str = "/dev/shm";
 /// Where each stack's node and service records live, one directory per prefix.
 const ROOT_DIR: &str = "/tmp/ssl-iox";
 
-/// Longest prefix. iceoryx2 names each event socket `<root>/<prefix>/<prefix>_<u128>.event`
-/// and a Unix socket path has at most 107 bytes.
-const MAX_PREFIX_LEN: usize = 20;
-
 /// The name that isolates one stack's shared memory from every other's.
 ///
-/// Letters, digits and `-`, at most 20: iceoryx2 appends `_` and its own names, so one
-/// prefix can never be the start of another's file names.
+/// Its name follows [`stack::config::check_prefix`].
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Prefix(String);
 
 impl Prefix {
     /// Checks and wraps a prefix name.
     pub fn new(name: &str) -> Result<Self> {
-        let valid = !name.is_empty()
-            && name.len() <= MAX_PREFIX_LEN
-            && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
-        if !valid {
-            bail!(
-                "prefix {name:?} must be 1 to {MAX_PREFIX_LEN} letters, digits or '-' \
-                 (it becomes part of socket paths, which are short)"
-            );
-        }
+        stack::config::check_prefix(name)?;
         Ok(Self(name.to_owned()))
     }
 
@@ -223,8 +206,8 @@ mod tests {
     #[test]
     fn prefixes_are_checked() {
         assert!(Prefix::new("match-1").is_ok());
-        assert!(Prefix::new(&"x".repeat(MAX_PREFIX_LEN)).is_ok());
-        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(MAX_PREFIX_LEN + 1)] {
+        assert!(Prefix::new(&"x".repeat(stack::config::MAX_PREFIX_LEN)).is_ok());
+        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(stack::config::MAX_PREFIX_LEN + 1)] {
             let error = Prefix::new(bad).expect_err(bad).to_string();
             assert!(error.contains("prefix"), "{error}");
         }
@@ -232,7 +215,7 @@ mod tests {
 
     #[test]
     fn event_socket_paths_fit_the_unix_limit() {
-        let longest = Prefix::new(&"x".repeat(MAX_PREFIX_LEN)).expect("valid");
+        let longest = Prefix::new(&"x".repeat(stack::config::MAX_PREFIX_LEN)).expect("valid");
         let socket =
             longest
                 .root_dir()

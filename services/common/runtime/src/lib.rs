@@ -8,19 +8,15 @@
 //! frames, recording processing time and age in hdrhistograms, a stats heartbeat about
 //! once a second whether or not input arrives, and a clean exit on SIGTERM or SIGINT.
 
-pub mod accounting;
-pub mod clock;
-pub mod config;
 pub mod ipc;
 mod ports;
 mod stage;
-pub mod stats;
 pub mod topics;
 
-pub use config::MatchConfig;
 pub use ipc::Prefix;
 pub use ports::{Input, Output, open_listener};
 pub use stage::{
     Context, Handler, Stage, StageArgs, Wake, init_logging, init_logging_with, run_stage,
+    run_stage_without_section,
 };
 pub use topics::Topic;

@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use ipc_types::{Frame, FrameHeader};
 
-use crate::clock::monotonic_ns;
+use stack::clock::monotonic_ns;
 use crate::ipc::service_name;
 use crate::stage::Context;
 use crate::topics::Topic;

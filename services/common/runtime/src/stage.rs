@@ -11,11 +11,12 @@ use iceoryx2::waitset::WaitSetRunResult;
 use ipc_types::{Frame, FrameHeader, StageId, StatsFrame, stats_flags};
 use tracing::{info, warn};
 
-use crate::clock::monotonic_ns;
-use crate::config::MatchConfig;
+use stack::clock::monotonic_ns;
+use stack::config::{MatchConfig, PREFIX_ENV, DEFAULT_PREFIX, StageConfig};
+use stack::stats::{IntervalStats, record};
+
 use crate::ipc::Prefix;
 use crate::ports::{Input, Output, open_listener};
-use crate::stats::{IntervalStats, record};
 use crate::topics::{self, Topic};
 
 /// How often a stage publishes its stats heartbeat.
@@ -25,11 +26,15 @@ pub const STATS_INTERVAL: Duration = Duration::from_secs(1);
 #[derive(Clone, Debug, clap::Args)]
 pub struct StageArgs {
     /// Name that isolates this stack's shared memory.
-    #[arg(long, env = crate::ipc::PREFIX_ENV, default_value = crate::ipc::DEFAULT_PREFIX)]
+    #[arg(long, env = PREFIX_ENV, default_value = DEFAULT_PREFIX)]
     pub prefix: String,
     /// Match configuration file (TOML); built-in defaults without one.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Only check this match configuration file, as this stage would read it, and exit:
+    /// status 0 if it is good, else 1 with the error naming the key.
+    #[arg(long, value_name = "FILE", conflicts_with = "config")]
+    pub check_config: Option<PathBuf>,
 }
 
 impl StageArgs {
@@ -38,6 +43,7 @@ impl StageArgs {
         Self {
             prefix: prefix.as_str().to_owned(),
             config: None,
+            check_config: None,
         }
     }
 }
@@ -439,13 +445,51 @@ where
     tracing::info_span!("stage", name).entered()
 }
 
-/// The `main` of a stage binary: logging, setup by `setup`, the loop, and an exit code
-/// with the error chain printed when setup or the loop fails.
-pub fn run_stage<H: Handler>(
+/// The `main` of a stage binary: logging, setup by `setup` with the stage's own
+/// section `C` (read and checked), the loop, and an exit code with the error chain
+/// printed when setup or the loop fails. With `--check-config FILE` it only reads and
+/// checks the file as this stage would, prints what is wrong and exits.
+pub fn run_stage<C: StageConfig, H: Handler>(
+    id: StageId,
+    args: &StageArgs,
+    setup: impl FnOnce(&mut Stage, C) -> Result<H>,
+) -> std::process::ExitCode {
+    run(
+        id,
+        args,
+        |config| config.stage::<C>().map(drop),
+        |stage| {
+            let section = stage.config().stage::<C>()?;
+            setup(stage, section)
+        },
+    )
+}
+
+/// [`run_stage`] for a binary with no section of its own (the benchmarks' relay, which
+/// stands in for any stage): `--check-config` checks the match configuration only.
+pub fn run_stage_without_section<H: Handler>(
     id: StageId,
     args: &StageArgs,
     setup: impl FnOnce(&mut Stage) -> Result<H>,
 ) -> std::process::ExitCode {
+    run(id, args, |_| Ok(()), setup)
+}
+
+fn run<H: Handler>(
+    id: StageId,
+    args: &StageArgs,
+    check: impl FnOnce(&MatchConfig) -> Result<()>,
+    setup: impl FnOnce(&mut Stage) -> Result<H>,
+) -> std::process::ExitCode {
+    if let Some(path) = &args.check_config {
+        return match MatchConfig::load(path).and_then(|config| check(&config)) {
+            Ok(()) => std::process::ExitCode::SUCCESS,
+            Err(error) => {
+                eprintln!("error: {error:#}");
+                std::process::ExitCode::FAILURE
+            }
+        };
+    }
     let _span = init_logging(id.name());
     let result = Stage::new(id, args).and_then(|mut stage| {
         let mut handler = setup(&mut stage)?;

@@ -4,6 +4,11 @@
 //! Every key is optional; a key this version does not know, or a value of the wrong
 //! type, is an error that names the key and its line. The supervisor resolves the file
 //! and its flags into one configuration and hands every stage the same resolved file.
+//!
+//! The file's top-level sections (`[match]`, `[field]`, `[camera]`, `[robot]`,
+//! `[supervisor]`) are checked here. Each stage's own section is a [`StageConfig`] of
+//! the stage's library, which the stage binary reads at start and checks on its own
+//! with `--check-config FILE`, as the supervisor asks before it starts any stage.
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +18,44 @@ use ipc_types::TeamColor;
 pub use patterns::PatternSet;
 pub use robot_model::RobotModel;
 use serde::{Deserialize, Serialize};
+
+/// Environment variable that carries the prefix to stage processes.
+pub const PREFIX_ENV: &str = "SSL_PREFIX";
+
+/// Prefix used when none is given.
+pub const DEFAULT_PREFIX: &str = "ssl";
+
+/// Longest prefix. iceoryx2 names each event socket `<root>/<prefix>/<prefix>_<u128>.event`
+/// and a Unix socket path has at most 107 bytes.
+pub const MAX_PREFIX_LEN: usize = 20;
+
+/// Checks a prefix name: letters, digits and `-`, at most [`MAX_PREFIX_LEN`]. iceoryx2
+/// appends `_` and its own names, so one prefix can never be the start of another's
+/// file names.
+pub fn check_prefix(name: &str) -> Result<()> {
+    let valid = !name.is_empty()
+        && name.len() <= MAX_PREFIX_LEN
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
+    if !valid {
+        bail!(
+            "prefix {name:?} must be 1 to {MAX_PREFIX_LEN} letters, digits or '-' \
+             (it becomes part of socket paths, which are short)"
+        );
+    }
+    Ok(())
+}
+
+/// A stage's own section of the match configuration (`[planner]`, `[radio]`...), as
+/// the stage's library defines it: every key optional, unknown keys an error.
+pub trait StageConfig: serde::de::DeserializeOwned {
+    /// The section's name, without brackets.
+    const SECTION: &'static str;
+
+    /// Checks values that parse but make no sense; errors name the key.
+    fn validate(&self) -> Result<()> {
+        Ok(())
+    }
+}
 
 /// The whole match configuration.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -192,7 +235,7 @@ pub struct SupervisorConfig {
 impl Default for SupervisorConfig {
     fn default() -> Self {
         Self {
-            prefix: crate::ipc::DEFAULT_PREFIX.to_owned(),
+            prefix: DEFAULT_PREFIX.to_owned(),
             duration_s: 0.0,
             headless: false,
             report: None,
@@ -259,7 +302,7 @@ impl MatchConfig {
             );
         }
         let supervisor = &self.supervisor;
-        crate::Prefix::new(&supervisor.prefix).context("supervisor.prefix")?;
+        check_prefix(&supervisor.prefix).context("supervisor.prefix")?;
         if !(supervisor.duration_s.is_finite() && supervisor.duration_s >= 0.0) {
             bail!(
                 "supervisor.duration_s = {} must be 0 or more",
@@ -292,8 +335,17 @@ impl MatchConfig {
         Ok(())
     }
 
-    /// A stage's own section, parsed by the type the stage's library defines; errors
-    /// name the section and the key.
+    /// A stage's own section, parsed and checked; errors name the section and the key.
+    pub fn stage<C: StageConfig>(&self) -> Result<C> {
+        let section: C = self.section(C::SECTION)?;
+        section
+            .validate()
+            .with_context(|| format!("in section [{}]", C::SECTION))?;
+        Ok(section)
+    }
+
+    /// A section parsed by `T`, unchecked ([`MatchConfig::stage`] checks); errors name
+    /// the section and the key.
     pub fn section<T: serde::de::DeserializeOwned>(&self, name: &str) -> Result<T> {
         let table = match name {
             "sim" => &self.sim,
