@@ -27,10 +27,9 @@ use planner::{PlannerConfig, TeamPlanner};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::RobotModel;
-use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
-use sim::league::{Drive, NetworkCommand};
-use sim::physics::Kick;
+use ssl_proto::robot_commands::{Drive, NetworkCommand};
+use stack::stats::{LatencySummary, new_histogram, record};
 use support::chart::{Series, line_chart};
 use support::{EXACT, TICK_S, simulation};
 
@@ -146,11 +145,9 @@ fn cross(variant: &Variant, seed: u64) -> Trial {
                         directions[lane],
                         0.0,
                     ]),
-                    kick: Kick {
-                        flat_speed: 0.0,
-                        chip_speed: 0.0,
-                        trigger: ipc_types::KickTrigger::StandDown,
-                    },
+                    flat_kick_speed: 0.0,
+                    chip_kick_speed: 0.0,
+                    kick_trigger: ipc_types::KickTrigger::StandDown,
                     dribbler: 0.0,
                 }
             })

@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 
 use common::{Observer, Stack, all_stages, output_topic, send_signal};
 use nix::sys::signal::Signal;
-use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
+use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
 
 const KILLS: usize = 20;

@@ -13,10 +13,10 @@ use field::camera::CameraModel;
 use field::{Division, FieldConfig};
 use ipc_types::TeamColor;
 use robot_model::RobotModel;
-use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
+use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
 
 /// Simulated time for the headless figures, s.

@@ -24,8 +24,8 @@ use lockstep::{
     Defense, DefenseOptions, MatchOptions, MatchResult, TrialCounts, cores, defense_run,
     play_match, play_matches, run_parallel,
 };
-use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
+use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
 
 fn count_from_env(var: &str, default: u64) -> u64 {

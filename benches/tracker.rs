@@ -28,8 +28,8 @@ use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
-use stack::stats::{LatencySummary, new_histogram, record};
 use serde_json::json;
+use stack::stats::{LatencySummary, new_histogram, record};
 use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 
 /// Camera noise on positions, m (ssl-vision on a calibrated field: a few millimetres).
@@ -151,7 +151,7 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
             ..TrackerConfig::default()
         },
         &field,
-        &tracker::DEFAULT_BALL_MODEL,
+        &ipc_types::BallModel::default(),
     )
     .expect("valid tracker settings");
     let mut rng = Pcg64Mcg::seed_from_u64(5);
@@ -349,7 +349,7 @@ fn with_vision(seconds: f64) -> serde_json::Value {
             ..TrackerConfig::default()
         },
         game.field(),
-        &tracker::DEFAULT_BALL_MODEL,
+        &ipc_types::BallModel::default(),
     )
     .expect("valid tracker settings");
     let mut camera = bytemuck::zeroed_box::<CameraFrame>();

@@ -19,10 +19,10 @@ use std::time::{Duration, Instant};
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
 use ipc_types::{CameraFrame, Frame, WorldFrame};
-use stack::clock::monotonic_ns;
-use stack::stats::{LatencySummary, new_histogram, record};
 use runtime::{Input, Output, Prefix, Topic, topics};
 use serde_json::json;
+use stack::clock::monotonic_ns;
+use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, ratio, write_json};
 
 /// Messages measured per case, after the warm-up.

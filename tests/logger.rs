@@ -90,7 +90,7 @@ fn track(records: &[(RecordHeader, Vec<u8>)]) -> Vec<WorldFrame> {
     let mut tracker = tracker::Tracker::new(
         &tracker::TrackerConfig::default(),
         &field,
-        &tracker::DEFAULT_BALL_MODEL,
+        &ipc_types::BallModel::default(),
     )
     .expect("tracker");
     let mut blue_on_positive_half = false;
@@ -363,7 +363,7 @@ fn rolling_ball_log(path: &Path, frames: u64) {
     };
     let mut geometry = GeometryFrame::zeroed();
     geometry.field = field::FieldConfig::default().field().size;
-    geometry.ball_model = tracker::DEFAULT_BALL_MODEL;
+    geometry.ball_model = ipc_types::BallModel::default();
     geometry.header.publish_time_ns = start;
     write(
         TopicId::Geometry,

@@ -392,7 +392,9 @@ fn chromium_binary() -> String {
             return candidate.to_owned();
         }
     }
-    panic!("no Chromium found: .ci/install-test-tools installs Debian's chromium package (or set CHROMIUM)");
+    panic!(
+        "no Chromium found: .ci/install-test-tools installs Debian's chromium package (or set CHROMIUM)"
+    );
 }
 
 impl Chromium {

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use field::{Division, FieldConfig};
 use ipc_types::{RefereeCommand, TeamColor};
 use robot_model::RobotModel;
-use stack::stats::LatencySummary;
 use sim::{Setup, SimConfig, Simulation, WorldNoise};
+use stack::stats::LatencySummary;
 
 pub mod chart;
 

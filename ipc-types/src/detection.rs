@@ -37,6 +37,9 @@ pub struct DetectedRobot {
     pub height: f32,
     /// Position in the image.
     pub pixel: [f32; 2],
+    /// Nonzero when vision saw the robot but measured no heading (`heading` is then
+    /// meaningless); the league's detections may leave the orientation out.
+    pub no_heading: u32,
 }
 
 /// What one camera saw in one image, field-fixed, teams by colour.
@@ -60,5 +63,5 @@ pub struct DetectionFrame {
     /// Blue robots.
     pub blue: [DetectedRobot; MAX_ROBOTS],
 }
-assert_size!(DetectionFrame, 1_328);
+assert_size!(DetectionFrame, 1_456);
 impl_frame!(DetectionFrame);

@@ -64,9 +64,18 @@ pub struct CameraCalibration {
     pub image_height: u32,
 }
 
-/// The league's two-phase straight and fixed-loss chip ball models.
+/// The league's two-phase straight and fixed-loss chip ball models
+/// (`SSL_BallModelStraightTwoPhase`, `SSL_BallModelChipFixedLoss`).
+///
+/// This is the one description of how a ball moves: the built-in world's physical ball
+/// starts from it (`[sim.ball.motion]`), the model our side assumes where the venue
+/// publishes none is one (`[field.ball]`), and a venue's geometry carries one.
+/// [`BallModel::default`] is the league's typical ball, [`BallModel::LEAGUE`].
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable, ZeroCopySend)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Pod, Zeroable, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
+#[serde(default, deny_unknown_fields)]
 pub struct BallModel {
     /// Deceleration while sliding (negative), m/s^2.
     pub acc_slide: f32,
@@ -82,6 +91,27 @@ pub struct BallModel {
     pub chip_damping_z: f32,
 }
 
+impl BallModel {
+    /// The league's typical ball on today's carpets: slides at -3.6 m/s² until it keeps
+    /// 69 % of its kick speed, then rolls at -0.35 m/s²; a chip keeps 75 % of its
+    /// horizontal speed at the first bounce, 95 % at later ones, 55 % of its vertical.
+    pub const LEAGUE: Self = Self {
+        acc_slide: -3.6,
+        acc_roll: -0.35,
+        k_switch: 0.69,
+        chip_damping_xy_first_hop: 0.75,
+        chip_damping_xy_other_hops: 0.95,
+        chip_damping_z: 0.55,
+    };
+}
+
+impl Default for BallModel {
+    /// [`BallModel::LEAGUE`], never zeros.
+    fn default() -> Self {
+        Self::LEAGUE
+    }
+}
+
 /// Field, cameras and ball model: what every stage needs to know about the venue.
 /// Field-fixed. Published with history, so a stage that starts late still gets it.
 #[repr(C)]
@@ -91,14 +121,28 @@ pub struct GeometryFrame {
     pub header: FrameHeader,
     /// Field dimensions.
     pub field: FieldSize,
-    /// Ball motion models.
+    /// Ball motion models, where `has_ball_model` says the venue gave them.
     pub ball_model: BallModel,
     /// Number of valid entries in `cameras`.
     pub camera_count: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// Nonzero when `ball_model` is the venue's (geometry may carry none: then every
+    /// stage uses the model our side assumes, `[field.ball]`).
+    pub has_ball_model: u32,
     /// Camera calibrations.
     pub cameras: [CameraCalibration; MAX_CAMERAS],
 }
 assert_size!(GeometryFrame, 664);
 impl_frame!(GeometryFrame);
+
+impl GeometryFrame {
+    /// The venue's ball model, if the geometry carries one.
+    pub fn ball_model(&self) -> Option<&BallModel> {
+        (self.has_ball_model != 0).then_some(&self.ball_model)
+    }
+
+    /// Sets the venue's ball model.
+    pub fn set_ball_model(&mut self, model: &BallModel) {
+        self.ball_model = *model;
+        self.has_ball_model = 1;
+    }
+}

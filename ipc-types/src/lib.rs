@@ -42,7 +42,7 @@ pub use truth::*;
 pub use world::*;
 
 /// Version of the frame layouts; part of every service name.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// Robots a team can field at most (SSL robot ids are 0..=15).
 pub const MAX_ROBOTS: usize = 16;

@@ -3,9 +3,9 @@
 
 use std::collections::BTreeMap;
 
-pub use runtime::accounting::{Accounting, StageTotals};
-use runtime::stats::LatencySummary;
 use serde::Serialize;
+pub use stack::accounting::{Accounting, StageTotals};
+use stack::stats::LatencySummary;
 
 /// The JSON report of a match (`--report FILE`).
 #[derive(Debug, Serialize)]

@@ -5,6 +5,7 @@
 
 mod accounting;
 mod control;
+mod policy;
 mod process;
 mod supervise;
 mod table;
@@ -79,7 +80,7 @@ enum Command {
 #[derive(Args)]
 struct PrefixArg {
     /// Name that isolates one stack's shared memory from another's.
-    #[arg(long, env = runtime::ipc::PREFIX_ENV, default_value = runtime::ipc::DEFAULT_PREFIX)]
+    #[arg(long, env = stack::config::PREFIX_ENV, default_value = stack::config::DEFAULT_PREFIX)]
     prefix: String,
 }
 
@@ -98,7 +99,7 @@ struct MatchArgs {
     #[arg(long)]
     report: Option<PathBuf>,
     /// Name that isolates this stack's shared memory [default: ssl, or SSL_PREFIX].
-    #[arg(long, env = runtime::ipc::PREFIX_ENV)]
+    #[arg(long, env = stack::config::PREFIX_ENV)]
     prefix: Option<String>,
     /// Directory of the stage binaries (default: the supervisor's own).
     #[arg(long)]
@@ -108,13 +109,13 @@ struct MatchArgs {
     realtime: bool,
     /// The world: the built-in simulator, or an external one.
     #[arg(long, value_enum)]
-    world: Option<runtime::config::WorldSource>,
+    world: Option<stack::config::WorldSource>,
     /// Detections from our camera and vision stage, or ssl-vision packets.
     #[arg(long, value_enum)]
-    vision: Option<runtime::config::VisionSource>,
+    vision: Option<stack::config::VisionSource>,
     /// The referee: the simulator's game controller, or one on the network.
     #[arg(long, value_enum)]
-    referee: Option<runtime::config::RefereeInput>,
+    referee: Option<stack::config::RefereeInput>,
     /// Do not start the field viewer (the web page on 127.0.0.1:8060 by default).
     #[arg(long)]
     no_viewer: bool,

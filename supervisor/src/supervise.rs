@@ -21,6 +21,9 @@ use tracing::{info, warn};
 
 use crate::accounting::{Accounting, Report, Score, StageReport};
 use crate::control;
+use crate::policy::{
+    ExitDecision, Kill, RestartPolicy, RestartRequest, STARTUP_TIMEOUT, StageHealth,
+};
 use crate::process::{Launcher, StageProcess, describe_exit};
 
 /// Stages started before the simulator, downstream first, so the first camera frame
@@ -38,51 +41,34 @@ const DOWNSTREAM_FIRST: [StageId; 7] = [
 /// How long the loop waits for stats before checking children, timers and requests.
 const LOOP_PERIOD: Duration = Duration::from_millis(20);
 
-/// How long the stages may take to report ready at the start.
-const STARTUP_TIMEOUT: Duration = Duration::from_secs(10);
-
 /// After the simulator stops, time for the frames in flight to reach the radio.
 const DRAIN: Duration = Duration::from_millis(100);
-
-/// A stage that ran this long since it was ready is healthy again: its backoff resets.
-const HEALTHY_AFTER: Duration = Duration::from_secs(10);
 
 /// Events kept for the live table.
 const EVENTS_KEPT: usize = 6;
 
-/// One supervised stage.
+/// One supervised stage: its process, and what the policy knows about its health.
 struct Slot {
     id: StageId,
-    state: StageState,
     process: Option<StageProcess>,
     /// Process id of the newest process, running or not.
     last_pid: u32,
     restarts: u32,
-    failures: u32,
-    recent_restarts: VecDeque<Instant>,
-    restart_at: Option<Instant>,
-    last_heartbeat: Instant,
-    ready_at: Option<Instant>,
-    /// Set while a requested restart waits for the old process to exit: kill it then.
-    stop_deadline: Option<Instant>,
-    respawn_when_gone: bool,
+    health: StageHealth,
 }
 
 impl Slot {
-    fn new(id: StageId) -> Self {
+    fn new(id: StageId, enabled: bool) -> Self {
         Self {
             id,
-            state: StageState::Stopped,
             process: None,
             last_pid: 0,
             restarts: 0,
-            failures: 0,
-            recent_restarts: VecDeque::new(),
-            restart_at: None,
-            last_heartbeat: Instant::now(),
-            ready_at: None,
-            stop_deadline: None,
-            respawn_when_gone: false,
+            health: if enabled {
+                StageHealth::new()
+            } else {
+                StageHealth::off()
+            },
         }
     }
 
@@ -94,6 +80,7 @@ impl Slot {
 /// The running match.
 pub struct Supervisor {
     config: MatchConfig,
+    policy: RestartPolicy,
     prefix: Prefix,
     launcher: Launcher,
     slots: Vec<Slot>,
@@ -160,15 +147,10 @@ impl Supervisor {
         let deadline_ns = config.camera.deadline_ns();
         let source = config.game.source_stage();
         let slots = StageId::iter()
-            .map(|id| {
-                let mut slot = Slot::new(id);
-                if !stages.contains(&id) {
-                    slot.state = StageState::Off;
-                }
-                slot
-            })
+            .map(|id| Slot::new(id, stages.contains(&id)))
             .collect();
         Ok(Self {
+            policy: RestartPolicy::from_config(&config.supervisor),
             config,
             prefix,
             launcher,
@@ -294,7 +276,7 @@ impl Supervisor {
             let waiting: Vec<&str> = self
                 .slots
                 .iter()
-                .filter(|s| stages.contains(&s.id) && s.state != StageState::Running)
+                .filter(|s| stages.contains(&s.id) && s.health.state() != StageState::Running)
                 .map(|s| s.id.name())
                 .collect();
             if waiting.is_empty() {
@@ -311,7 +293,7 @@ impl Supervisor {
     }
 
     fn is_enabled(&self, stage: StageId) -> bool {
-        self.slots[stage as usize].state != StageState::Off
+        self.slots[stage as usize].health.state() != StageState::Off
     }
 
     /// The stages of `stages` this match runs, in the same order.
@@ -335,12 +317,7 @@ impl Supervisor {
         let slot = &mut self.slots[stage as usize];
         slot.last_pid = process.pid;
         slot.process = Some(process);
-        slot.state = StageState::Starting;
-        slot.last_heartbeat = Instant::now();
-        slot.ready_at = None;
-        slot.restart_at = None;
-        slot.stop_deadline = None;
-        slot.respawn_when_gone = false;
+        slot.health.started(Instant::now());
         Ok(())
     }
 
@@ -349,6 +326,7 @@ impl Supervisor {
         if let Err(error) = self.stats.drain(|frame| frames.push(*frame)) {
             warn!("{error:#}");
         }
+        let now = Instant::now();
         for frame in frames {
             let Some(stage) = frame.stage() else {
                 warn!("stats from an unknown stage {}", frame.stage);
@@ -356,11 +334,8 @@ impl Supervisor {
             };
             let slot = &mut self.slots[stage as usize];
             if slot.pid() == frame.pid {
-                slot.last_heartbeat = Instant::now();
-                if frame.flags & stats_flags::READY != 0 && slot.state != StageState::Running {
-                    slot.state = StageState::Running;
-                    slot.ready_at = Some(Instant::now());
-                }
+                slot.health
+                    .heartbeat(now, frame.flags & stats_flags::READY != 0);
             }
             if let Err(error) = self.accounting.merge(stage, &frame) {
                 warn!("stats of {stage} refused: {error:#}");
@@ -420,64 +395,52 @@ impl Supervisor {
     }
 
     fn request_restart(&mut self, stage: StageId) {
-        let timeout = Duration::from_millis(self.config.supervisor.stop_timeout_ms);
         let slot = &mut self.slots[stage as usize];
-        if slot.state == StageState::Off {
-            return;
-        }
-        match &slot.process {
-            Some(process) => {
-                process.terminate();
-                slot.respawn_when_gone = true;
-                slot.stop_deadline = Some(Instant::now() + timeout);
+        let running = slot.process.is_some();
+        match slot
+            .health
+            .request_restart(&self.policy, Instant::now(), running)
+        {
+            RestartRequest::Ignored => return,
+            RestartRequest::Terminate => {
+                if let Some(process) = &slot.process {
+                    process.terminate();
+                }
             }
-            None => slot.restart_at = Some(Instant::now()),
+            RestartRequest::Queued => {}
         }
         self.event(format!("{stage} restart requested"));
     }
 
+    /// Reaps the stages that exited, kills the ones the policy gives up on, and starts
+    /// the ones whose restart is due.
     fn watch_children(&mut self) {
-        let heartbeat_timeout = Duration::from_millis(self.config.supervisor.heartbeat_timeout_ms);
         let now = Instant::now();
         for index in 0..self.slots.len() {
             let slot = &mut self.slots[index];
             let stage = slot.id;
             let Some(process) = &mut slot.process else {
-                if !self.stopping && slot.restart_at.is_some_and(|at| at <= now) {
+                if slot.health.restart_due(now) {
                     self.respawn(stage);
                 }
                 continue;
             };
             let ended = if let Some(status) = process.try_wait() {
                 Some(describe_exit(status))
-            } else if slot.stop_deadline.is_some_and(|deadline| deadline <= now) {
+            } else if let Some(kill) = slot.health.check(&self.policy, now) {
                 process.kill();
-                Some("killed after it did not stop in time".to_owned())
-            } else if !self.stopping && slot.last_heartbeat.elapsed() > heartbeat_timeout {
-                process.kill();
-                Some(format!(
-                    "killed: no heartbeat for {:.1} s",
-                    heartbeat_timeout.as_secs_f64()
-                ))
+                Some(describe_kill(kill))
             } else {
                 None
             };
-            if slot.state == StageState::Running
-                && slot.ready_at.is_some_and(|t| t.elapsed() >= HEALTHY_AFTER)
-            {
-                slot.failures = 0;
-            }
             if let Some(how) = ended {
                 self.on_exit(stage, &how);
             }
         }
     }
 
+    /// The stage's process is gone (`how` says why): restart it as the policy says.
     fn on_exit(&mut self, stage: StageId, how: &str) {
-        let backoff_initial = self.config.supervisor.restart_backoff_initial_ms;
-        let backoff_max = self.config.supervisor.restart_backoff_max_ms;
-        let loop_restarts = self.config.supervisor.crash_loop_restarts as usize;
-        let loop_window = Duration::from_secs(self.config.supervisor.crash_loop_window_s);
         if stage == StageId::Sim {
             if self.stopping {
                 self.sim_stopped = Some(Instant::now());
@@ -490,47 +453,26 @@ impl Supervisor {
         }
         let slot = &mut self.slots[stage as usize];
         slot.process = None;
-        slot.stop_deadline = None;
-        if self.stopping {
-            slot.state = StageState::Stopped;
-            return;
+        match slot.health.exited(&self.policy, Instant::now()) {
+            ExitDecision::Stay => {}
+            ExitDecision::RestartNow => {
+                self.event(format!("{stage} {how}; restarting"));
+                self.respawn(stage);
+            }
+            ExitDecision::RestartLater(backoff) => {
+                let delay = backoff.delay.as_millis();
+                let message = if backoff.crash_loop {
+                    format!(
+                        "{stage} {how}; CRASH LOOP: {} restarts in {} s, next in {delay} ms",
+                        backoff.restarts_in_window,
+                        self.policy.crash_loop_window.as_secs()
+                    )
+                } else {
+                    format!("{stage} {how}; restarting in {delay} ms")
+                };
+                self.event(message);
+            }
         }
-        if std::mem::take(&mut slot.respawn_when_gone) {
-            self.event(format!("{stage} {how}; restarting"));
-            self.respawn(stage);
-            return;
-        }
-        slot.failures += 1;
-        let exponent = (slot.failures - 1).min(20);
-        let delay = backoff_initial
-            .saturating_mul(1 << exponent)
-            .min(backoff_max);
-        slot.restart_at = Some(Instant::now() + Duration::from_millis(delay));
-        let now = Instant::now();
-        slot.recent_restarts.push_back(now);
-        while slot
-            .recent_restarts
-            .front()
-            .is_some_and(|t| now.duration_since(*t) > loop_window)
-        {
-            slot.recent_restarts.pop_front();
-        }
-        let crash_loop = slot.recent_restarts.len() >= loop_restarts;
-        slot.state = if crash_loop {
-            StageState::CrashLoop
-        } else {
-            StageState::Backoff
-        };
-        let message = if crash_loop {
-            format!(
-                "{stage} {how}; CRASH LOOP: {} restarts in {} s, next in {delay} ms",
-                slot.recent_restarts.len(),
-                loop_window.as_secs()
-            )
-        } else {
-            format!("{stage} {how}; restarting in {delay} ms")
-        };
-        self.event(message);
     }
 
     /// Saves the simulator's last published truth and referee state, read before its
@@ -555,15 +497,8 @@ impl Supervisor {
     }
 
     fn respawn(&mut self, stage: StageId) {
-        let state = self.slots[stage as usize].state;
         match self.spawn(stage) {
-            Ok(()) => {
-                let slot = &mut self.slots[stage as usize];
-                slot.restarts += 1;
-                if state == StageState::CrashLoop {
-                    slot.state = StageState::CrashLoop;
-                }
-            }
+            Ok(()) => self.slots[stage as usize].restarts += 1,
             Err(error) => {
                 self.event(format!("{stage} could not be started: {error:#}"));
                 self.on_exit(stage, "was not started");
@@ -588,7 +523,10 @@ impl Supervisor {
     /// Stops the simulator, lets the frames in flight arrive, then stops the rest.
     fn stop(&mut self, pump: &mut impl FnMut() -> Result<bool>) {
         self.stopping = true;
-        let timeout = Duration::from_millis(self.config.supervisor.stop_timeout_ms);
+        for slot in &mut self.slots {
+            slot.health.end_of_match();
+        }
+        let timeout = self.policy.stop_timeout;
         self.stop_stages(&[StageId::Sim], timeout, pump);
         let drain_until = Instant::now() + DRAIN;
         while Instant::now() < drain_until {
@@ -613,10 +551,9 @@ impl Supervisor {
         let deadline = Instant::now() + timeout;
         for &stage in stages {
             let slot = &mut self.slots[stage as usize];
-            slot.restart_at = None;
             if let Some(process) = &slot.process {
                 process.terminate();
-                slot.stop_deadline = Some(deadline);
+                slot.health.terminating(deadline);
             }
         }
         while stages
@@ -646,7 +583,7 @@ impl Supervisor {
         for (slot, status) in self.slots.iter().zip(response.stages.iter_mut()) {
             *status = StageStatus {
                 stage: slot.id as u32,
-                state: slot.state as u32,
+                state: slot.health.state() as u32,
                 pid: slot.pid(),
                 restarts: slot.restarts,
                 ..StageStatus::default()
@@ -699,6 +636,22 @@ impl Supervisor {
                 })
                 .collect(),
             score,
+        }
+    }
+}
+
+/// What the event says of a process the policy had killed.
+fn describe_kill(kill: Kill) -> String {
+    match kill {
+        Kill::StopTimedOut => "killed after it did not stop in time".to_owned(),
+        Kill::Silent { timeout } => {
+            format!("killed: no heartbeat for {:.1} s", timeout.as_secs_f64())
+        }
+        Kill::NotReady { grace } => {
+            format!(
+                "killed: not ready {:.1} s after its start",
+                grace.as_secs_f64()
+            )
         }
     }
 }

@@ -11,7 +11,7 @@
 //!   writes flushed every `flush_interval_ms`, and going on with the same file after a
 //!   restart, dropping the history frames it already has and counting lost ones.
 //! - [`inspect`]: topics, counts, time span, gaps, checksum errors, torn tail.
-//! - [`league`]: export to and import from the league's `SSL_LOG_FILE` (gzipped or not).
+//! - [`league_log`]: export to and import from the league's `SSL_LOG_FILE` (gzipped or not).
 //! - [`replay`]: publishes a log back into the topics of a stack (the one part with
 //!   IPC), and [`replay::Schedule`], the pure timing of it.
 //!
@@ -23,7 +23,7 @@
 
 pub mod format;
 pub mod inspect;
-pub mod league;
+pub mod league_log;
 pub mod payload;
 pub mod recorder;
 pub mod replay;

@@ -9,7 +9,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use ipc_types::{Frame, StageId};
 use logger::recorder::{LoggerConfig, Recorder, choose_file};
-use logger::{Summary, TopicId, league};
+use logger::{Summary, TopicId, league_log};
 use runtime::{Context, Handler, Input, Stage, StageArgs, Topic, Wake, topics};
 
 #[derive(Parser)]
@@ -61,7 +61,7 @@ fn main() -> ExitCode {
         None => return run_stage(&cli.stage),
         Some(Command::Run(stage)) => return run_stage(&stage),
         Some(Command::Inspect { file, json }) => inspect(&file, json),
-        Some(Command::Export { file, out }) => league::export_file(&file, &out).map(|report| {
+        Some(Command::Export { file, out }) => league_log::export_file(&file, &out).map(|report| {
             println!("{report}");
         }),
         Some(Command::Import { file, out, config }) => import(&file, &out, config.as_deref()),
@@ -94,7 +94,7 @@ fn import(
         Some(path) => stack::MatchConfig::load(path)?,
         None => stack::MatchConfig::default(),
     };
-    let report = league::import_file(file, out, &config.field.field())?;
+    let report = league_log::import_file(file, out, &config.field.field())?;
     println!("{report}");
     Ok(())
 }

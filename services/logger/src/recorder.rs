@@ -50,7 +50,7 @@ impl stack::StageConfig for LoggerConfig {
     const SECTION: &'static str = "logger";
 
     fn validate(&self) -> anyhow::Result<()> {
-        Ok(Self::validate(self)?)
+        Self::validate(self)
     }
 }
 

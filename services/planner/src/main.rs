@@ -48,23 +48,23 @@ impl Handler for PlannerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Planner, &args.stage, |stage, settings: PlannerConfig| {
-        let config = stage.config();
-        let planner = TeamPlanner::new(
-            settings,
-            config.field.field(),
-            config.robot.clone(),
-        );
-        let period_s = config.camera.deadline_ns() as f64 / 1e9;
-        stage.wake_on(&topics::TASKS)?;
-        Ok(PlannerStage {
-            planner,
-            period_s,
-            tasks: stage.subscribe(&topics::TASKS)?,
-            world: stage.subscribe(&topics::WORLD)?,
-            commands: stage.publish(&topics::COMMANDS)?,
-            debug: stage.publish(&topics::DEBUG)?,
-            paths: bytemuck::zeroed_box(),
-        })
-    })
+    runtime::run_stage(
+        StageId::Planner,
+        &args.stage,
+        |stage, settings: PlannerConfig| {
+            let config = stage.config();
+            let planner = TeamPlanner::new(settings, config.field.field(), config.robot.clone());
+            let period_s = config.camera.deadline_ns() as f64 / 1e9;
+            stage.wake_on(&topics::TASKS)?;
+            Ok(PlannerStage {
+                planner,
+                period_s,
+                tasks: stage.subscribe(&topics::TASKS)?,
+                world: stage.subscribe(&topics::WORLD)?,
+                commands: stage.publish(&topics::COMMANDS)?,
+                debug: stage.publish(&topics::DEBUG)?,
+                paths: bytemuck::zeroed_box(),
+            })
+        },
+    )
 }

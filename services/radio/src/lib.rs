@@ -5,13 +5,14 @@
 //! Every frame of commands passes [`safety`] first: each command is clamped to the
 //! robot's limits (a NaN becomes a stop), and every robot is sent a stop while the
 //! referee halts the game, an operator stop holds (`supervisor halt`), or the
-//! [`Watchdog`] sees no commands arriving. Then [`wire`] encodes the frame for the
-//! configured output and [`RadioLink`] sends it.
+//! [`Watchdog`] sees no commands arriving. Then [`RadioLink`] encodes the frame for the
+//! configured output (`ssl_proto::robot_commands` for grSim and the simulation
+//! protocol, [`base_station`] for real robots) and sends it.
 
+pub mod base_station;
 pub mod config;
 pub mod link;
 pub mod safety;
-pub mod wire;
 
 pub use config::{BaseStationConfig, ConfigError, OutputKind, RadioConfig};
 pub use link::{LinkError, RadioLink};

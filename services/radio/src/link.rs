@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use ipc_types::{MAX_ROBOTS, RadioOutput, RobotCommand, TeamColor};
 
+use crate::base_station;
 use crate::config::{OutputKind, RadioConfig};
-use crate::wire;
 
 /// How long a write to the serial port may block before the frame is given up.
 const SERIAL_WRITE_TIMEOUT: Duration = Duration::from_millis(5);
@@ -144,15 +144,21 @@ impl RadioLink {
     ) -> Result<(), LinkError> {
         match &mut self.wire {
             Wire::Simulator => Ok(()),
-            Wire::Grsim(link, team) => link.send(&wire::grsim_packet(*team, commands, timestamp_s)),
-            Wire::Simulation(link) => link.send(&wire::robot_control(commands)),
+            Wire::Grsim(link, team) => link.send(&ssl_proto::robot_commands::grsim_packet(
+                *team,
+                commands,
+                timestamp_s,
+            )),
+            Wire::Simulation(link) => {
+                link.send(&ssl_proto::robot_commands::robot_control(commands))
+            }
             Wire::BaseStationUdp(link) => {
-                wire::base_station::encode(self.sequence, commands, &mut self.buffer);
+                base_station::encode(self.sequence, commands, &mut self.buffer);
                 self.sequence = self.sequence.wrapping_add(1);
                 link.send(&self.buffer)
             }
             Wire::BaseStationSerial(port, path) => {
-                wire::base_station::encode(self.sequence, commands, &mut self.buffer);
+                base_station::encode(self.sequence, commands, &mut self.buffer);
                 self.sequence = self.sequence.wrapping_add(1);
                 port.write_all(&self.buffer)
                     .and_then(|()| port.flush())

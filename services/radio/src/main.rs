@@ -12,8 +12,8 @@ use ipc_types::{
     RobotCommand, StageId, TeamColor,
 };
 use radio::{RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
-use stack::clock::{monotonic_ns, unix_us};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
+use stack::clock::{monotonic_ns, unix_us};
 
 /// How often the stage checks the watchdog between command frames.
 const WATCH_PERIOD: Duration = Duration::from_millis(10);

@@ -6,8 +6,9 @@ use std::net::UdpSocket;
 use std::time::Duration;
 
 use ipc_types::{DriveMode, KickTrigger, MAX_ROBOTS, RobotCommand, TeamColor};
-use radio::wire::{self, base_station};
+use radio::base_station;
 use radio::{BaseStationConfig, OutputKind, RadioConfig, RadioLink};
+use ssl_proto::robot_commands;
 
 /// Protobuf wire types.
 const VARINT: u8 = 0;
@@ -163,14 +164,17 @@ fn base_station_golden(sequence: u32) -> Vec<u8> {
 #[test]
 fn grsim_packets_match_the_hand_assembled_bytes() {
     assert_eq!(
-        wire::grsim_packet(TeamColor::Blue, &commands(), 12.5),
+        robot_commands::grsim_packet(TeamColor::Blue, &commands(), 12.5),
         grsim_golden(12.5)
     );
 }
 
 #[test]
 fn robot_control_matches_the_hand_assembled_bytes() {
-    assert_eq!(wire::robot_control(&commands()), robot_control_golden());
+    assert_eq!(
+        robot_commands::robot_control(&commands()),
+        robot_control_golden()
+    );
 }
 
 #[test]

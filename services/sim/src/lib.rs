@@ -8,7 +8,7 @@
 #![forbid(unsafe_code)]
 
 pub mod basic_team;
-pub mod league;
+pub mod network;
 pub mod physics;
 pub mod referee;
 mod simulation;

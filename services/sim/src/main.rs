@@ -16,13 +16,14 @@ use ipc_types::{
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
-use stack::config::{RefereeInput, VisionSource};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
-use stack::MatchConfig;
-use sim::league::{self, LeagueConfig, LeagueError, NetworkCommand};
+use sim::network::{self, LeagueConfig};
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
+use ssl_proto::robot_commands::{self, CommandError, NetworkCommand};
 use ssl_proto::{Message, udp};
+use stack::MatchConfig;
+use stack::config::{RefereeInput, VisionSource};
 
 #[derive(Parser)]
 #[command(about = "The built-in world: physics, both teams, referee and camera")]
@@ -81,13 +82,13 @@ impl League {
 
     /// Applies every command datagram that arrived; a bad one is rejected and counted.
     fn receive(&mut self, ctx: &mut Context, simulation: &mut Simulation) -> Result<()> {
-        let mut received: Vec<Result<(TeamColor, Vec<NetworkCommand>), LeagueError>> = Vec::new();
+        let mut received: Vec<Result<(TeamColor, Vec<NetworkCommand>), CommandError>> = Vec::new();
         udp::drain(&self.grsim, &mut self.buffer, |datagram| {
-            received.push(league::grsim_commands(datagram));
+            received.push(robot_commands::grsim_commands(datagram));
         })?;
         for (team, socket) in &self.commands {
             udp::drain(socket, &mut self.buffer, |datagram| {
-                received.push(league::simulation_commands(datagram).map(|c| (*team, c)));
+                received.push(robot_commands::simulation_commands(datagram).map(|c| (*team, c)));
             })?;
         }
         for packet in received {
@@ -111,10 +112,10 @@ impl League {
         let mut referee = bytemuck::Zeroable::zeroed();
         simulation.write_referee(&mut referee);
         let (socket, to) = &self.referee;
-        socket.send_to(&league::referee_packet(&referee).encode_to_vec(), to)?;
+        socket.send_to(&network::referee_packet(&referee).encode_to_vec(), to)?;
         let (socket, to) = &self.vision;
         for camera in cameras {
-            let packet = league::detection_packet(
+            let packet = network::detection_packet(
                 simulation,
                 camera,
                 frame_id as u32,
@@ -122,14 +123,14 @@ impl League {
                 self.config.position_noise_m,
                 &mut self.rng,
             );
-            socket.send_to(&league::encode(&packet), to)?;
+            socket.send_to(&network::encode(&packet), to)?;
         }
         if self
             .packets
             .is_multiple_of(self.config.geometry_every.max(1))
         {
             socket.send_to(
-                &league::encode(&league::geometry_packet(simulation, cameras)),
+                &network::encode(&network::geometry_packet(simulation, cameras)),
                 to,
             )?;
         }

@@ -7,7 +7,7 @@
 //! commands give bit-identical results.
 
 use field::{Field, Side, Wall};
-use ipc_types::{KickTrigger, TeamColor};
+use ipc_types::{BallModel, KickTrigger, TeamColor};
 use nalgebra::{Point2, Point3, Rotation2, Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -20,23 +20,15 @@ const GRAVITY: f64 = 9.81;
 /// A chip stops bouncing once it lands slower than this, m/s.
 const LANDING_SPEED: f64 = 0.3;
 
-/// How the ball moves and bounces (the league's straight two-phase and fixed-loss chip
-/// models, plus restitution at contacts).
+/// How the physical ball moves and bounces: the league's straight two-phase and
+/// fixed-loss chip models (`[sim.ball.motion]`, the league's typical ball unless set),
+/// plus restitution at contacts and the kickers' spread. The simulator publishes
+/// `motion` in its geometry, as a venue publishes its measured model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct BallModel {
-    /// Deceleration while sliding (negative), m/s².
-    pub acc_slide: f64,
-    /// Deceleration while rolling (negative), m/s².
-    pub acc_roll: f64,
-    /// Sliding turns into rolling at this fraction of the speed given by a kick.
-    pub k_switch: f64,
-    /// Horizontal speed kept after a chip's first bounce.
-    pub chip_damping_xy_first_hop: f64,
-    /// Horizontal speed kept after later bounces.
-    pub chip_damping_xy_other_hops: f64,
-    /// Vertical speed kept after a bounce.
-    pub chip_damping_z: f64,
+pub struct BallPhysics {
+    /// How the ball rolls and bounces.
+    pub motion: BallModel,
     /// Restitution against a robot's round hull.
     pub restitution_hull: f64,
     /// Restitution against a robot's flat front (its dribbler damps it).
@@ -49,15 +41,10 @@ pub struct BallModel {
     pub kick_speed_spread: f64,
 }
 
-impl Default for BallModel {
+impl Default for BallPhysics {
     fn default() -> Self {
         Self {
-            acc_slide: -3.6,
-            acc_roll: -0.35,
-            k_switch: 0.69,
-            chip_damping_xy_first_hop: 0.75,
-            chip_damping_xy_other_hops: 0.95,
-            chip_damping_z: 0.55,
+            motion: BallModel::default(),
             restitution_hull: 0.5,
             restitution_front: 0.2,
             restitution_wall: 0.6,
@@ -67,27 +54,17 @@ impl Default for BallModel {
     }
 }
 
-impl BallModel {
-    /// The model as published in `GeometryFrame`.
-    pub fn frame(&self) -> ipc_types::BallModel {
-        ipc_types::BallModel {
-            acc_slide: self.acc_slide as f32,
-            acc_roll: self.acc_roll as f32,
-            k_switch: self.k_switch as f32,
-            chip_damping_xy_first_hop: self.chip_damping_xy_first_hop as f32,
-            chip_damping_xy_other_hops: self.chip_damping_xy_other_hops as f32,
-            chip_damping_z: self.chip_damping_z as f32,
-        }
-    }
-
+impl BallPhysics {
     /// Speed of a ball kicked flat at `v0`, `t` seconds later, by the two-phase model.
     pub fn flat_speed_after(&self, v0: f64, t: f64) -> f64 {
-        let switch = self.k_switch * v0;
-        let slide_time = (v0 - switch) / -self.acc_slide;
+        let motion = &self.motion;
+        let (acc_slide, acc_roll) = (f64::from(motion.acc_slide), f64::from(motion.acc_roll));
+        let switch = f64::from(motion.k_switch) * v0;
+        let slide_time = (v0 - switch) / -acc_slide;
         if t <= slide_time {
-            v0 + self.acc_slide * t
+            v0 + acc_slide * t
         } else {
-            (switch + self.acc_roll * (t - slide_time)).max(0.0)
+            (switch + acc_roll * (t - slide_time)).max(0.0)
         }
     }
 }
@@ -254,8 +231,8 @@ pub struct Physics {
     pub field: Field,
     /// Every robot's model (both teams use the same).
     pub model: RobotModel,
-    /// The ball's model.
-    pub ball_model: BallModel,
+    /// How the ball moves and bounces.
+    pub ball_physics: BallPhysics,
     /// Robots, ordered by team (yellow first) then id.
     pub robots: Vec<Robot>,
     /// The ball.
@@ -267,12 +244,12 @@ pub struct Physics {
 impl Physics {
     /// A world on `field` with the ball at the centre and no robots; `seed` drives the
     /// kickers' spread.
-    pub fn new(field: Field, model: RobotModel, ball_model: BallModel, seed: u64) -> Self {
+    pub fn new(field: Field, model: RobotModel, ball_physics: BallPhysics, seed: u64) -> Self {
         let radius = f64::from(field.size.ball_radius);
         Self {
             field,
             model,
-            ball_model,
+            ball_physics,
             robots: Vec::new(),
             ball: Ball {
                 position: Point3::new(0.0, 0.0, radius),
@@ -415,14 +392,15 @@ impl Physics {
                 self.ball.position += self.ball.velocity * dt;
                 if self.ball.position.z <= radius {
                     self.ball.position.z = radius;
-                    let damping = if hops == 0 {
-                        self.ball_model.chip_damping_xy_first_hop
+                    let damping = f64::from(if hops == 0 {
+                        self.ball_physics.motion.chip_damping_xy_first_hop
                     } else {
-                        self.ball_model.chip_damping_xy_other_hops
-                    };
+                        self.ball_physics.motion.chip_damping_xy_other_hops
+                    });
                     self.ball.velocity.x *= damping;
                     self.ball.velocity.y *= damping;
-                    self.ball.velocity.z = -self.ball.velocity.z * self.ball_model.chip_damping_z;
+                    self.ball.velocity.z =
+                        -self.ball.velocity.z * f64::from(self.ball_physics.motion.chip_damping_z);
                     self.ball.motion = if self.ball.velocity.z < LANDING_SPEED {
                         self.ball.velocity.z = 0.0;
                         BallMotion::Rolling
@@ -432,12 +410,13 @@ impl Physics {
                 }
             }
             BallMotion::Sliding { .. } | BallMotion::Rolling => {
+                let motion = &self.ball_physics.motion;
                 let speed = self.ball.velocity.xy().norm();
                 let (deceleration, next) = match self.ball.motion {
                     BallMotion::Sliding { switch_speed } if speed > switch_speed => {
-                        (-self.ball_model.acc_slide, self.ball.motion)
+                        (-f64::from(motion.acc_slide), self.ball.motion)
                     }
-                    _ => (-self.ball_model.acc_roll, BallMotion::Rolling),
+                    _ => (-f64::from(motion.acc_roll), BallMotion::Rolling),
                 };
                 self.ball.motion = next;
                 let slower = (speed - deceleration * dt).max(0.0);
@@ -474,7 +453,7 @@ impl Physics {
 
     fn collide_ball_with_walls(&mut self) {
         let radius = self.ball_radius();
-        let restitution = self.ball_model.restitution_wall;
+        let restitution = self.ball_physics.restitution_wall;
         let (wall_x, wall_y) = self.field.wall_extent();
         let ball = &mut self.ball;
         for axis in 0..2 {
@@ -490,7 +469,7 @@ impl Physics {
         if ball.position.z > f64::from(self.field.size.goal_height) + radius {
             return;
         }
-        let restitution = self.ball_model.restitution_goal;
+        let restitution = self.ball_physics.restitution_goal;
         for side in [Side::Negative, Side::Positive] {
             for wall in self.field.goal_walls(side) {
                 let mut at = ball.position.xy();
@@ -534,9 +513,9 @@ impl Physics {
             }
             if into < 0.0 {
                 let restitution = if contact.front {
-                    self.ball_model.restitution_front
+                    self.ball_physics.restitution_front
                 } else {
-                    self.ball_model.restitution_hull
+                    self.ball_physics.restitution_hull
                 };
                 let change = contact.normal * (-(1.0 + restitution) * into);
                 self.ball.velocity.x += change.x;
@@ -567,7 +546,7 @@ impl Physics {
                 }
                 continue;
             }
-            let spread = self.ball_model.kick_speed_spread;
+            let spread = self.ball_physics.kick_speed_spread;
             let factor = 1.0 + spread * (2.0 * self.rng.random::<f64>() - 1.0);
             let robot = &mut self.robots[index];
             let forward = robot.forward();
@@ -595,7 +574,8 @@ impl Physics {
             }
             let motion = match motion {
                 BallMotion::Sliding { .. } => BallMotion::Sliding {
-                    switch_speed: self.ball_model.k_switch * velocity.xy().norm(),
+                    switch_speed: f64::from(self.ball_physics.motion.k_switch)
+                        * velocity.xy().norm(),
                 },
                 other => other,
             };
@@ -746,9 +726,9 @@ mod tests {
         Physics::new(
             FieldConfig::default().field(),
             RobotModel::default(),
-            BallModel {
+            BallPhysics {
                 kick_speed_spread: 0.0,
-                ..BallModel::default()
+                ..BallPhysics::default()
             },
             1,
         )
@@ -765,7 +745,7 @@ mod tests {
     #[test]
     fn kicked_ball_follows_the_two_phase_model() {
         let mut physics = world();
-        let model = physics.ball_model.clone();
+        let model = physics.ball_physics.clone();
         // Far from every wall, so nothing but friction slows the ball for 2 s.
         physics.robots.push(Robot::new(
             TeamColor::Yellow,
@@ -800,10 +780,11 @@ mod tests {
                 "t={t}: {speed} vs {expected}"
             );
         }
-        // By hand: slides from 5 down to 3.45 m/s at 3.6 m/s², then rolls at 0.35 m/s².
-        assert!((model.flat_speed_after(5.0, 0.2) - 4.28).abs() < 1e-9);
+        // By hand: slides from 5 down to 3.45 m/s at 3.6 m/s², then rolls at 0.35 m/s²
+        // (the model's values are f32, so equal to about 1e-7).
+        assert!((model.flat_speed_after(5.0, 0.2) - 4.28).abs() < 1e-6);
         let slide = (5.0 - 0.69 * 5.0) / 3.6;
-        assert!((model.flat_speed_after(5.0, slide + 1.0) - (3.45 - 0.35)).abs() < 1e-9);
+        assert!((model.flat_speed_after(5.0, slide + 1.0) - (3.45 - 0.35)).abs() < 1e-6);
     }
 
     fn model_front(physics: &Physics) -> f64 {

@@ -16,9 +16,9 @@ use robot_model::{BodyVelocity, RobotModel, Setpoint};
 use serde::{Deserialize, Serialize};
 
 use crate::basic_team::{BasicTeam, SeenRobot, Situation};
-use crate::league::{Drive, NetworkCommand};
-use crate::physics::{BallModel, Event, Kick, Physics, Robot};
+use crate::physics::{BallPhysics, Event, Kick, Physics, Robot};
 use crate::referee::{GameController, RefereeConfig};
+use ssl_proto::robot_commands::{Drive, NetworkCommand};
 
 /// Physics steps of at most this long, s.
 const MAX_SUBSTEP_S: f64 = 0.001;
@@ -29,14 +29,14 @@ const MAX_SUBSTEP_S: f64 = 0.001;
 pub struct SimConfig {
     /// Seed of every random number of the world (start positions, kicks).
     pub seed: u64,
-    /// The ball's motion.
-    pub ball: BallModel,
+    /// The physical ball.
+    pub ball: BallPhysics,
     /// The built-in referee.
     pub referee: RefereeConfig,
     /// No opponent on the field (an empty field for experiments).
     pub no_opponent: bool,
     /// The league's protocols, as grSim speaks them.
-    pub league: crate::league::LeagueConfig,
+    pub league: crate::network::LeagueConfig,
     /// How the camera renders: lighting, noise, blur.
     pub camera: sim_camera::RenderSettings,
 }
@@ -47,7 +47,8 @@ impl stack::StageConfig for SimConfig {
     fn validate(&self) -> anyhow::Result<()> {
         self.camera
             .validate()
-            .map_err(|e| anyhow::anyhow!("camera: {e}"))
+            .map_err(|e| anyhow::anyhow!("camera: {e}"))?;
+        field::validate_ball_model(&self.ball.motion, "sim.ball.motion").map_err(anyhow::Error::msg)
     }
 }
 
@@ -287,7 +288,12 @@ impl Simulation {
                     })
                 }
             };
-            self.command_robot(team, command.id, setpoint, command.kick, command.dribbler);
+            let kick = Kick {
+                flat_speed: command.flat_kick_speed,
+                chip_speed: command.chip_kick_speed,
+                trigger: command.kick_trigger,
+            };
+            self.command_robot(team, command.id, setpoint, kick, command.dribbler);
         }
     }
 
@@ -470,7 +476,7 @@ impl Simulation {
         cameras: &[field::camera::CameraModel],
     ) {
         geometry.field = self.setup.field.size;
-        geometry.ball_model = self.setup.config.ball.frame();
+        geometry.set_ball_model(&self.setup.config.ball.motion);
         geometry.camera_count = cameras.len().min(geometry.cameras.len()) as u32;
         for (slot, camera) in geometry.cameras.iter_mut().zip(cameras) {
             *slot = camera.calibration();

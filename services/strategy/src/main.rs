@@ -65,20 +65,20 @@ impl Handler for StrategyStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Strategy, &args.stage, |stage, settings: StrategyConfig| {
-        let config = stage.config();
-        let strategy = Strategy::new(
-            settings,
-            config.field.field(),
-            config.robot.clone(),
-        );
-        stage.wake_on(&topics::WORLD)?;
-        Ok(StrategyStage {
-            strategy,
-            world: stage.subscribe(&topics::WORLD)?,
-            referee: stage.subscribe(&topics::REFEREE)?,
-            geometry: stage.subscribe(&topics::GEOMETRY)?,
-            tasks: stage.publish(&topics::TASKS)?,
-        })
-    })
+    runtime::run_stage(
+        StageId::Strategy,
+        &args.stage,
+        |stage, settings: StrategyConfig| {
+            let config = stage.config();
+            let strategy = Strategy::new(settings, config.field.field(), config.robot.clone());
+            stage.wake_on(&topics::WORLD)?;
+            Ok(StrategyStage {
+                strategy,
+                world: stage.subscribe(&topics::WORLD)?,
+                referee: stage.subscribe(&topics::REFEREE)?,
+                geometry: stage.subscribe(&topics::GEOMETRY)?,
+                tasks: stage.publish(&topics::TASKS)?,
+            })
+        },
+    )
 }

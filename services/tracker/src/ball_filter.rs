@@ -436,7 +436,14 @@ mod tests {
         })
         .expect_err("positive deceleration");
         assert!(error.to_string().contains("acc_slide"), "{error}");
-        assert!(TwoPhase::new(&BallModel::default()).is_err(), "all zero");
+        assert!(
+            TwoPhase::new(&bytemuck::Zeroable::zeroed()).is_err(),
+            "all zero"
+        );
+        assert!(
+            TwoPhase::new(&BallModel::default()).is_ok(),
+            "the league's ball"
+        );
         assert!(
             TwoPhase::new(&BallModel {
                 acc_slide: -3.6,

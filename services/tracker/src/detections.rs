@@ -1,5 +1,6 @@
 //! What one camera saw in one frame, field-fixed, teams by colour: the tracker's one
-//! input type, so the vision stage's frames and the league's packets are filtered alike.
+//! input type, read from a [`DetectionFrame`] whether our vision stage published it or
+//! `ssl_proto::decode` made it from an ssl-vision packet, so both are filtered alike.
 
 use ipc_types::{DetectionFrame, MAX_BALLS, MAX_ROBOTS, TeamColor};
 use nalgebra::Point2;
@@ -65,7 +66,7 @@ impl From<&DetectionFrame> for Detections {
                 .map(|robot| RobotDetection {
                     id: robot.id,
                     position: point(robot.position),
-                    heading: Some(f64::from(robot.heading)),
+                    heading: (robot.no_heading == 0).then_some(f64::from(robot.heading)),
                     confidence: f64::from(robot.confidence),
                 })
                 .collect()
@@ -119,5 +120,14 @@ mod tests {
         assert_eq!(detections.yellow.len(), MAX_ROBOTS);
         assert_eq!(detections.robots(TeamColor::Blue)[0].id, 4);
         assert_eq!(detections.blue[0].heading, Some(1.5));
+    }
+
+    #[test]
+    fn a_robot_seen_without_a_heading_has_none() {
+        let mut frame = DetectionFrame::zeroed();
+        frame.yellow_count = 1;
+        frame.yellow[0].heading = 2.0;
+        frame.yellow[0].no_heading = 1;
+        assert_eq!(Detections::from(&frame).yellow[0].heading, None);
     }
 }

@@ -12,19 +12,19 @@
 //! - [`Tracker`] gates outliers, merges cameras, confirms and drops tracks, picks the
 //!   ball among candidates, and writes the [`ipc_types::WorldFrame`] in our frame,
 //!   predicted by the configured latency;
-//! - [`league`] turns the league's vision and referee datagrams into the same inputs,
-//!   rejecting anything malformed or nonsensical.
+//! - the league's vision and referee datagrams become the same inputs through
+//!   `ssl_proto::decode`, which rejects anything malformed or nonsensical.
 //!
 //! Everything here is pure: the stage binary owns sockets and shared memory.
 //!
 //! ```
 //! # use bytemuck::Zeroable;
-//! use ipc_types::{DetectionFrame, TeamColor, WorldFrame};
-//! use tracker::{DEFAULT_BALL_MODEL, Detections, Tracker, TrackerConfig};
+//! use ipc_types::{BallModel, DetectionFrame, TeamColor, WorldFrame};
+//! use tracker::{Detections, Tracker, TrackerConfig};
 //!
 //! let field = field::FieldConfig::default().field();
-//! // In the stage: `stage.config().section::<TrackerConfig>("tracker")?`.
-//! let mut tracker = Tracker::new(&TrackerConfig::default(), &field, &DEFAULT_BALL_MODEL)?;
+//! // In the stage: the `[tracker]` section, and the `[field.ball]` model.
+//! let mut tracker = Tracker::new(&TrackerConfig::default(), &field, &BallModel::default())?;
 //! let frame = DetectionFrame::zeroed(); // from the vision stage
 //! tracker.update(&Detections::from(&frame));
 //! let mut world = WorldFrame::zeroed(); // a sample to publish
@@ -38,7 +38,6 @@ mod ball_filter;
 mod config;
 mod detections;
 mod kalman;
-pub mod league;
 mod robot_filter;
 mod tracker;
 
@@ -47,4 +46,4 @@ pub use config::{ConfigError, NetworkInputs, TrackerConfig};
 pub use detections::{BallDetection, Detections, RobotDetection};
 pub use kalman::Outcome;
 pub use robot_filter::{RobotEstimate, RobotFilter, RobotSettings};
-pub use tracker::{DEFAULT_BALL_MODEL, Tracker, TrackerStats};
+pub use tracker::{Tracker, TrackerStats};

@@ -11,10 +11,10 @@ use clap::Parser;
 use ipc_types::{
     DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame, StageId, TeamColor, WorldFrame,
 };
-use stack::config::{RefereeInput, VisionSource, WorldSource};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
+use ssl_proto::decode::{RefereeDecoder, VisionDecoder};
 use ssl_proto::udp;
-use tracker::league::{RefereeDecoder, VisionDecoder};
+use stack::config::{RefereeInput, VisionSource, WorldSource};
 use tracker::{Detections, Tracker, TrackerConfig};
 
 #[derive(Parser)]
@@ -43,7 +43,7 @@ enum RefereeIn {
     Network {
         socket: UdpSocket,
         decoder: RefereeDecoder,
-        output: Output<RefereeFrame>,
+        output: Box<Output<RefereeFrame>>,
         blue_on_positive_half: bool,
     },
 }
@@ -138,9 +138,10 @@ impl TrackerStage {
                             })?;
                         }
                     }
-                    if let Some(detections) = packet.detections {
-                        ctx.begin_source(detections.camera_frame_id, detections.capture_time_ns);
-                        track(ctx, tracker, &detections)?;
+                    if let Some(frame) = packet.detections {
+                        let source = frame.header;
+                        ctx.begin_source(source.camera_frame_id, source.capture_time_ns);
+                        track(ctx, tracker, &Detections::from(&frame))?;
                     }
                 }
             }
@@ -188,73 +189,77 @@ impl Handler for TrackerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Tracker, &args.stage, |stage, settings: TrackerConfig| {
-        let config = stage.config().clone();
-        let field = config.field.field();
-        let tracker = Tracker::new(&settings, &field, &tracker::DEFAULT_BALL_MODEL)?;
-        let network = &settings.network;
-        let interface = network.interface;
-        let game = &config.game;
-        let (vision, vision_trigger) = match game.vision {
-            VisionSource::Camera => (
-                VisionInput::Topic(stage.subscribe(&topics::DETECTIONS)?),
-                stage.wake_on(&topics::DETECTIONS)?,
-            ),
-            VisionSource::Network => {
-                let port = network.vision_port.unwrap_or(match game.world {
-                    WorldSource::Sim => 10020,
-                    WorldSource::External => 10006,
-                });
-                let group = network.vision_group;
-                let socket = udp::multicast_receiver(udp::MulticastAddress {
-                    group,
-                    port,
-                    interface,
-                })
-                .with_context(|| format!("joining {group}:{port} on {interface}"))?;
-                let trigger = stage.wake_on_socket(&socket)?;
-                let decoder = VisionDecoder::new(&field);
-                (VisionInput::Network { socket, decoder }, trigger)
-            }
-        };
-        let (referee, referee_trigger) = match game.referee {
-            RefereeInput::Sim => (RefereeIn::Topic(stage.subscribe(&topics::REFEREE)?), None),
-            RefereeInput::Network => {
-                let (group, port) = (network.referee_group, network.referee_port);
-                let socket = udp::multicast_receiver(udp::MulticastAddress {
-                    group,
-                    port,
-                    interface,
-                })
-                .with_context(|| format!("joining {group}:{port} on {interface}"))?;
-                let trigger = stage.wake_on_socket(&socket)?;
-                let input = RefereeIn::Network {
-                    socket,
-                    decoder: RefereeDecoder::new(&field),
-                    output: stage.publish(&topics::REFEREE)?,
-                    blue_on_positive_half: false,
-                };
-                (input, Some(trigger))
-            }
-        };
-        let external = game.world == WorldSource::External;
-        let geometry_in = match external {
-            false => Some((stage.subscribe(&topics::GEOMETRY)?, 0)),
-            true => None,
-        };
-        Ok(TrackerStage {
-            tracker,
-            our_color: game.team_color,
-            vision,
-            vision_trigger,
-            referee,
-            referee_trigger,
-            geometry_in,
-            geometry_out: external
-                .then(|| stage.publish(&topics::GEOMETRY))
-                .transpose()?,
-            world: stage.publish(&topics::WORLD)?,
-            buffer: vec![0; udp::MAX_DATAGRAM],
-        })
-    })
+    runtime::run_stage(
+        StageId::Tracker,
+        &args.stage,
+        |stage, settings: TrackerConfig| {
+            let config = stage.config().clone();
+            let field = config.field.field();
+            let tracker = Tracker::new(&settings, &field, &config.field.ball)?;
+            let network = &settings.network;
+            let interface = network.interface;
+            let game = &config.game;
+            let (vision, vision_trigger) = match game.vision {
+                VisionSource::Camera => (
+                    VisionInput::Topic(stage.subscribe(&topics::DETECTIONS)?),
+                    stage.wake_on(&topics::DETECTIONS)?,
+                ),
+                VisionSource::Network => {
+                    let port = network.vision_port.unwrap_or(match game.world {
+                        WorldSource::Sim => 10020,
+                        WorldSource::External => 10006,
+                    });
+                    let group = network.vision_group;
+                    let socket = udp::multicast_receiver(udp::MulticastAddress {
+                        group,
+                        port,
+                        interface,
+                    })
+                    .with_context(|| format!("joining {group}:{port} on {interface}"))?;
+                    let trigger = stage.wake_on_socket(&socket)?;
+                    let decoder = VisionDecoder::new(&field);
+                    (VisionInput::Network { socket, decoder }, trigger)
+                }
+            };
+            let (referee, referee_trigger) = match game.referee {
+                RefereeInput::Sim => (RefereeIn::Topic(stage.subscribe(&topics::REFEREE)?), None),
+                RefereeInput::Network => {
+                    let (group, port) = (network.referee_group, network.referee_port);
+                    let socket = udp::multicast_receiver(udp::MulticastAddress {
+                        group,
+                        port,
+                        interface,
+                    })
+                    .with_context(|| format!("joining {group}:{port} on {interface}"))?;
+                    let trigger = stage.wake_on_socket(&socket)?;
+                    let input = RefereeIn::Network {
+                        socket,
+                        decoder: RefereeDecoder::new(&field),
+                        output: Box::new(stage.publish(&topics::REFEREE)?),
+                        blue_on_positive_half: false,
+                    };
+                    (input, Some(trigger))
+                }
+            };
+            let external = game.world == WorldSource::External;
+            let geometry_in = match external {
+                false => Some((stage.subscribe(&topics::GEOMETRY)?, 0)),
+                true => None,
+            };
+            Ok(TrackerStage {
+                tracker,
+                our_color: game.team_color,
+                vision,
+                vision_trigger,
+                referee,
+                referee_trigger,
+                geometry_in,
+                geometry_out: external
+                    .then(|| stage.publish(&topics::GEOMETRY))
+                    .transpose()?,
+                world: stage.publish(&topics::WORLD)?,
+                buffer: vec![0; udp::MAX_DATAGRAM],
+            })
+        },
+    )
 }

@@ -22,17 +22,6 @@ use crate::kalman::Outcome;
 use crate::robot_filter::{RobotFilter, RobotSettings};
 use crate::{BallDetection, ConfigError, Detections, RobotDetection, TrackerConfig};
 
-/// The league's typical straight two-phase model (as the built-in simulator uses), for
-/// until geometry arrives.
-pub const DEFAULT_BALL_MODEL: BallModel = BallModel {
-    acc_slide: -3.6,
-    acc_roll: -0.35,
-    k_switch: 0.69,
-    chip_damping_xy_first_hop: 0.75,
-    chip_damping_xy_other_hops: 0.95,
-    chip_damping_z: 0.55,
-};
-
 /// A ball track's credibility halves for every this long it goes unseen, s.
 const BALL_CREDIBILITY_HALF_LIFE_S: f64 = 0.1;
 /// Another ball candidate must be this many times as credible to be reported instead.
@@ -119,6 +108,8 @@ pub struct Tracker {
     config: TrackerConfig,
     robot_settings: RobotSettings,
     ball_settings: BallSettings,
+    /// The ball model to use while the geometry carries none (`[field.ball]`).
+    assumed_ball: BallModel,
     field: Field,
     /// Indexed by [`TeamColor`], then robot id.
     robots: [[RobotSlot; MAX_ROBOTS]; 2],
@@ -130,7 +121,8 @@ pub struct Tracker {
 }
 
 impl Tracker {
-    /// A tracker with nothing tracked yet.
+    /// A tracker with nothing tracked yet, assuming `ball_model` (`[field.ball]`) until
+    /// and unless the geometry carries the venue's.
     pub fn new(
         config: &TrackerConfig,
         field: &Field,
@@ -141,6 +133,7 @@ impl Tracker {
             config: config.clone(),
             robot_settings: RobotSettings::from(config),
             ball_settings: BallSettings::new(config, TwoPhase::new(ball_model)?),
+            assumed_ball: *ball_model,
             field: field.clone(),
             robots: Default::default(),
             balls: Vec::new(),
@@ -151,11 +144,13 @@ impl Tracker {
         })
     }
 
-    /// Takes the field and ball model of new geometry. Each part is taken if it makes
-    /// sense; the error names the first part that did not (the old one stays).
+    /// Takes the field and ball model of new geometry (the assumed model where it
+    /// carries none). Each part is taken if it makes sense; the error names the first
+    /// part that did not (the old one stays).
     pub fn set_geometry(&mut self, geometry: &GeometryFrame) -> Result<(), ConfigError> {
         let field = self.set_field(&geometry.field);
-        let model = self.set_ball_model(&geometry.ball_model);
+        let ball = *geometry.ball_model().unwrap_or(&self.assumed_ball);
+        let model = self.set_ball_model(&ball);
         field.and(model)
     }
 

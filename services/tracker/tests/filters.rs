@@ -8,8 +8,8 @@ use nalgebra::{Point2, Vector2};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use tracker::{
-    BallFilter, BallPhase, BallSettings, DEFAULT_BALL_MODEL, Outcome, RobotFilter, RobotSettings,
-    TrackerConfig, TwoPhase,
+    BallFilter, BallPhase, BallSettings, Outcome, RobotFilter, RobotSettings, TrackerConfig,
+    TwoPhase,
 };
 
 mod common;
@@ -248,7 +248,7 @@ fn track_ball_with(
     kicks: &[(f64, f64, f64)],
     seed: u64,
 ) -> BallRun {
-    let model = TwoPhase::new(&DEFAULT_BALL_MODEL).expect("default model");
+    let model = TwoPhase::new(&ipc_types::BallModel::default()).expect("default model");
     let settings = BallSettings::new(config, model);
     let truth = kicked_ball(start, kicks);
     let mut rng = Pcg64Mcg::seed_from_u64(seed);

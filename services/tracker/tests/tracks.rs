@@ -5,9 +5,7 @@ use bytemuck::Zeroable;
 use field::{Division, Field};
 use ipc_types::{GeometryFrame, TeamColor, WorldFrame};
 use nalgebra::{Point2, Vector2};
-use tracker::{
-    BallDetection, DEFAULT_BALL_MODEL, Detections, RobotDetection, Tracker, TrackerConfig,
-};
+use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 
 const FRAME_S: f64 = 1.0 / 60.0;
 
@@ -15,7 +13,7 @@ fn tracker(config: &TrackerConfig) -> Tracker {
     Tracker::new(
         config,
         &Field::new(Division::B.field()),
-        &DEFAULT_BALL_MODEL,
+        &ipc_types::BallModel::default(),
     )
     .expect("valid")
 }
@@ -407,9 +405,12 @@ fn geometry_updates_the_ball_model_and_names_what_it_declines() {
     let mut tracker = tracker(&TrackerConfig::default());
     let mut geometry = GeometryFrame::zeroed();
     geometry.field = Division::A.field();
-    let error = tracker.set_geometry(&geometry).expect_err("no ball model");
+    geometry.set_ball_model(&ipc_types::BallModel::zeroed());
+    let error = tracker
+        .set_geometry(&geometry)
+        .expect_err("a zero ball model");
     assert!(error.to_string().contains("acc_slide"), "{error}");
-    geometry.ball_model = DEFAULT_BALL_MODEL;
+    geometry.set_ball_model(&ipc_types::BallModel::default());
     tracker.set_geometry(&geometry).expect("complete geometry");
     // Division A is longer: a robot at x = 6.3 m is within its walls, not B's.
     for n in 0..3 {
@@ -419,6 +420,17 @@ fn geometry_updates_the_ball_model_and_names_what_it_declines() {
     }
     assert!(tracker.robot(TeamColor::Yellow, 1).is_some());
     assert_eq!(tracker.stats().ignored, 0);
+}
+
+#[test]
+fn geometry_without_a_ball_model_keeps_the_assumed_one() {
+    let mut tracker = tracker(&TrackerConfig::default());
+    let mut geometry = GeometryFrame::zeroed();
+    geometry.field = Division::B.field();
+    assert!(geometry.ball_model().is_none());
+    tracker
+        .set_geometry(&geometry)
+        .expect("a venue that publishes no ball model");
 }
 
 #[test]

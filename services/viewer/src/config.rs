@@ -28,7 +28,7 @@ impl stack::StageConfig for ViewerConfig {
     const SECTION: &'static str = "viewer";
 
     fn validate(&self) -> anyhow::Result<()> {
-        Ok(Self::validate(self)?)
+        Self::validate(self)
     }
 }
 

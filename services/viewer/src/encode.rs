@@ -10,9 +10,9 @@ use ipc_types::{
     DebugFrame, GeometryFrame, RefereeFrame, Role, Skill, StageId, StatsFrame, TaskFrame,
     WorldFrame, stats_flags,
 };
+use serde_json::json;
 use stack::accounting::Accounting;
 use stack::stats::LatencySummary;
-use serde_json::json;
 use strum::IntoEnumIterator;
 
 fn mm(metres: f32) -> i64 {

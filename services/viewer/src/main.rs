@@ -10,8 +10,8 @@ use clap::Parser;
 use ipc_types::{
     DebugFrame, GeometryFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, WorldFrame,
 };
-use stack::clock::monotonic_ns;
 use runtime::{Context, Handler, Input, StageArgs, Wake, topics};
+use stack::clock::monotonic_ns;
 use tracing::warn;
 use viewer::encode::{LatencyBoard, Scene};
 use viewer::server::ServerConfig;
@@ -128,41 +128,45 @@ impl Handler for ViewerStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Viewer, &args.stage, |stage, viewer: ViewerConfig| {
-        let config = stage.config();
-        let board = LatencyBoard::new(
-            config.camera.deadline_ns(),
-            config.game.source_stage(),
-            monotonic_ns(),
-        );
-        let hub = Hub::new(viewer.max_clients);
-        viewer::server::spawn(
-            ServerConfig {
-                address: viewer.socket_address()?,
-                max_rate_hz: viewer.max_rate_hz,
-            },
-            std::sync::Arc::clone(&hub),
-        )?;
-        stage.wake_on(&topics::WORLD)?;
-        stage.wake_every(TICK);
-        Ok(ViewerStage {
-            hub,
-            world: stage.subscribe(&topics::WORLD)?,
-            tasks: stage.subscribe(&topics::TASKS)?,
-            debug: stage.subscribe(&topics::DEBUG)?,
-            referee: stage.subscribe(&topics::REFEREE)?,
-            geometry: stage.subscribe(&topics::GEOMETRY)?,
-            stats: stage.subscribe(&topics::STATS)?,
-            board,
-            tree: viewer.tree,
-            min_period_ns: (1e9 / viewer.max_rate_hz) as u64 - 2_000_000,
-            last_world_ns: 0,
-            worlds_sent: 0,
-            last_stats_ns: 0,
-            last_geometry_ns: 0,
-            geometry_sequence: None,
-            buffer: String::with_capacity(64 * 1024),
-            stats_frames: Vec::with_capacity(64),
-        })
-    })
+    runtime::run_stage(
+        StageId::Viewer,
+        &args.stage,
+        |stage, viewer: ViewerConfig| {
+            let config = stage.config();
+            let board = LatencyBoard::new(
+                config.camera.deadline_ns(),
+                config.game.source_stage(),
+                monotonic_ns(),
+            );
+            let hub = Hub::new(viewer.max_clients);
+            viewer::server::spawn(
+                ServerConfig {
+                    address: viewer.socket_address()?,
+                    max_rate_hz: viewer.max_rate_hz,
+                },
+                std::sync::Arc::clone(&hub),
+            )?;
+            stage.wake_on(&topics::WORLD)?;
+            stage.wake_every(TICK);
+            Ok(ViewerStage {
+                hub,
+                world: stage.subscribe(&topics::WORLD)?,
+                tasks: stage.subscribe(&topics::TASKS)?,
+                debug: stage.subscribe(&topics::DEBUG)?,
+                referee: stage.subscribe(&topics::REFEREE)?,
+                geometry: stage.subscribe(&topics::GEOMETRY)?,
+                stats: stage.subscribe(&topics::STATS)?,
+                board,
+                tree: viewer.tree,
+                min_period_ns: (1e9 / viewer.max_rate_hz) as u64 - 2_000_000,
+                last_world_ns: 0,
+                worlds_sent: 0,
+                last_stats_ns: 0,
+                last_geometry_ns: 0,
+                geometry_sequence: None,
+                buffer: String::with_capacity(64 * 1024),
+                stats_frames: Vec::with_capacity(64),
+            })
+        },
+    )
 }

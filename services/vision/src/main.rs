@@ -11,9 +11,9 @@ use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
 use field::camera::CameraModel;
 use ipc_types::{CameraFrame, DetectionFrame, GeometryFrame, StageId};
-use stack::config::MatchConfig;
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use ssl_proto::udp::{self, MulticastAddress};
+use stack::config::MatchConfig;
 use vision::ssl_output::{Encoder, SslOutputConfig};
 use vision::{ColorTable, Vision, VisionConfig};
 
@@ -201,36 +201,40 @@ fn configured_geometry(config: &MatchConfig, cameras: &[CameraModel]) -> Box<Geo
 }
 
 fn run(args: &Args) -> ExitCode {
-    runtime::run_stage(StageId::Vision, &args.stage, |stage, settings: VisionConfig| {
-        let config = stage.config().clone();
-        let table = load_table(&settings)?;
-        let cameras = cameras(&config);
-        let geometry = configured_geometry(&config, &cameras);
-        let vision = Vision::new(
-            &settings,
-            table,
-            cameras,
-            config.game.patterns.table(),
-            &config.robot,
-            &config.field.field(),
-        )?;
-        let ssl = settings
-            .ssl_output
-            .enabled
-            .then(|| SslOutput::open(&settings.ssl_output, geometry))
-            .transpose()?;
-        if let Some(ssl) = &ssl {
-            tracing::info!("ssl output to {}", ssl.to);
-        }
-        stage.wake_on(&topics::CAMERA)?;
-        Ok(VisionStage {
-            vision,
-            camera: stage.subscribe(&topics::CAMERA)?,
-            geometry: stage.subscribe(&topics::GEOMETRY)?,
-            detections: stage.publish(&topics::DETECTIONS)?,
-            ssl,
-        })
-    })
+    runtime::run_stage(
+        StageId::Vision,
+        &args.stage,
+        |stage, settings: VisionConfig| {
+            let config = stage.config().clone();
+            let table = load_table(&settings)?;
+            let cameras = cameras(&config);
+            let geometry = configured_geometry(&config, &cameras);
+            let vision = Vision::new(
+                &settings,
+                table,
+                cameras,
+                config.game.patterns.table(),
+                &config.robot,
+                &config.field.field(),
+            )?;
+            let ssl = settings
+                .ssl_output
+                .enabled
+                .then(|| SslOutput::open(&settings.ssl_output, geometry))
+                .transpose()?;
+            if let Some(ssl) = &ssl {
+                tracing::info!("ssl output to {}", ssl.to);
+            }
+            stage.wake_on(&topics::CAMERA)?;
+            Ok(VisionStage {
+                vision,
+                camera: stage.subscribe(&topics::CAMERA)?,
+                geometry: stage.subscribe(&topics::GEOMETRY)?,
+                detections: stage.publish(&topics::DETECTIONS)?,
+                ssl,
+            })
+        },
+    )
 }
 
 fn main() -> ExitCode {

@@ -621,6 +621,7 @@ impl Vision {
                 heading: c.heading as f32,
                 height: h as f32,
                 pixel: [pixel.x as f32, pixel.y as f32],
+                no_heading: 0,
             };
             found[scored.team][id] = true;
         }

@@ -96,14 +96,14 @@ impl Encoder {
     ) -> &[u8] {
         self.packet.geometry = None;
         let detection = self.packet.detection.get_or_insert_with(Default::default);
-        ssl_proto::frames::fill_detection(detection, frame, frame_number, t_capture, t_sent);
+        ssl_proto::encode::fill_detection(detection, frame, frame_number, t_capture, t_sent);
         self.encode()
     }
 
     /// The packet of `geometry`. The bytes are valid until the next call.
     pub fn geometry(&mut self, geometry: &GeometryFrame) -> &[u8] {
         self.packet.detection = None;
-        self.packet.geometry = Some(ssl_proto::frames::geometry_data(geometry));
+        self.packet.geometry = Some(ssl_proto::encode::geometry_data(geometry));
         self.encode()
     }
 
@@ -145,6 +145,7 @@ mod tests {
             heading: -0.5,
             height: 0.15,
             pixel: [100.0, 200.0],
+            no_heading: 0,
         };
         frame.blue_count = 2;
         for (i, robot) in frame.blue[..2].iter_mut().enumerate() {

@@ -11,7 +11,7 @@
 
 pub mod camera;
 
-use ipc_types::{FieldSize, TeamColor};
+use ipc_types::{BallModel, FieldSize, TeamColor};
 use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -75,6 +75,9 @@ pub struct FieldConfig {
     pub boundary_width: Option<f32>,
     /// Overrides the preset's robots a team.
     pub robots_per_team: Option<u32>,
+    /// The ball model our side assumes where the venue's geometry carries none
+    /// (default: the league's typical ball, [`BallModel::LEAGUE`]).
+    pub ball: BallModel,
 }
 
 impl FieldConfig {
@@ -129,8 +132,36 @@ impl FieldConfig {
                 ipc_types::MAX_ROBOTS
             ));
         }
-        Ok(())
+        validate_ball_model(&self.ball, "field.ball")
     }
+}
+
+/// Checks that `model` describes a ball: decelerations negative and at most 100 m/s²,
+/// the switch and damping fractions in (0, 1]. Errors name the key under `section`.
+pub fn validate_ball_model(model: &BallModel, section: &str) -> Result<(), String> {
+    let decelerations = [("acc_slide", model.acc_slide), ("acc_roll", model.acc_roll)];
+    for (key, value) in decelerations {
+        if !(value.is_finite() && (-100.0..0.0).contains(&value)) {
+            return Err(format!(
+                "{section}.{key} = {value} must be a negative deceleration in m/s² (at most 100)"
+            ));
+        }
+    }
+    let fractions = [
+        ("k_switch", model.k_switch),
+        ("chip_damping_xy_first_hop", model.chip_damping_xy_first_hop),
+        (
+            "chip_damping_xy_other_hops",
+            model.chip_damping_xy_other_hops,
+        ),
+        ("chip_damping_z", model.chip_damping_z),
+    ];
+    for (key, value) in fractions {
+        if !(value > 0.0 && value <= 1.0) {
+            return Err(format!("{section}.{key} = {value} must be in (0, 1]"));
+        }
+    }
+    Ok(())
 }
 
 /// One half of the field, named by the sign of its x.

@@ -207,7 +207,13 @@ mod tests {
     fn prefixes_are_checked() {
         assert!(Prefix::new("match-1").is_ok());
         assert!(Prefix::new(&"x".repeat(stack::config::MAX_PREFIX_LEN)).is_ok());
-        for bad in ["", "a_b", "a/b", "ünï", &"x".repeat(stack::config::MAX_PREFIX_LEN + 1)] {
+        for bad in [
+            "",
+            "a_b",
+            "a/b",
+            "ünï",
+            &"x".repeat(stack::config::MAX_PREFIX_LEN + 1),
+        ] {
             let error = Prefix::new(bad).expect_err(bad).to_string();
             assert!(error.contains("prefix"), "{error}");
         }

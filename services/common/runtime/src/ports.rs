@@ -13,10 +13,10 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use ipc_types::{Frame, FrameHeader};
 
-use stack::clock::monotonic_ns;
 use crate::ipc::service_name;
 use crate::stage::Context;
 use crate::topics::Topic;
+use stack::clock::monotonic_ns;
 
 /// The receiving end of a topic.
 pub struct Input<T: Frame> {

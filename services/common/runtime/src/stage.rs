@@ -12,7 +12,7 @@ use ipc_types::{Frame, FrameHeader, StageId, StatsFrame, stats_flags};
 use tracing::{info, warn};
 
 use stack::clock::monotonic_ns;
-use stack::config::{MatchConfig, PREFIX_ENV, DEFAULT_PREFIX, StageConfig};
+use stack::config::{DEFAULT_PREFIX, MatchConfig, PREFIX_ENV, StageConfig};
 use stack::stats::{IntervalStats, record};
 
 use crate::ipc::Prefix;

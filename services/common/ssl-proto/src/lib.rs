@@ -1,4 +1,5 @@
-//! The RoboCup Small Size League's standard wire formats, in one place.
+//! The RoboCup Small Size League's standard wire formats, in one place and in both
+//! directions.
 //!
 //! Everything this stack exchanges with the outside world speaks the
 //! league's protobuf (proto2) messages over UDP: ssl-vision and the
@@ -6,10 +7,16 @@
 //! [`referee::Referee`] messages, and robots in grSim or the ER-Force
 //! simulator are driven by [`grsim::GrSimPacket`] or
 //! [`simulation::RobotControl`]. The league's game logs ([`log_file`]) store
-//! the same messages. Keeping the `.proto` files and the generated Rust here
-//! means every service decodes the same bytes the same way, and wire
-//! compatibility (field numbers and types) is checked once, by this crate's
-//! tests against hand-assembled bytes.
+//! the same messages. Keeping the `.proto` files, the generated Rust and the
+//! conventions of each peer here means every stage reads and writes the same
+//! bytes the same way, and wire compatibility (field numbers and types) is
+//! checked once, by this crate's tests against hand-assembled bytes:
+//!
+//! - [`decode`]: checked datagrams to the pipeline's frames (detections, geometry,
+//!   referee), every bad value rejected with an error that names it;
+//! - [`encode`]: the pipeline's frames to the league's messages;
+//! - [`robot_commands`]: robot commands to and from grSim and the simulation protocol;
+//! - [`log_file`]: the league's `SSL_LOG_FILE`; [`udp`]: loopback-safe sockets.
 //!
 //! The `.proto` files in `proto/` are written from the league's
 //! documentation; the Rust is generated at build time by prost-build, fed by
@@ -30,8 +37,10 @@
 
 pub use prost::{DecodeError, Message};
 
-pub mod frames;
+pub mod decode;
+pub mod encode;
 pub mod log_file;
+pub mod robot_commands;
 pub mod udp;
 
 /// Vision: detection frames, geometry and the wrapper packet that

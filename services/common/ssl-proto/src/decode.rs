@@ -1,6 +1,8 @@
-//! The league's packets as pure conversions: ssl-vision's `SSL_WrapperPacket` to
-//! detections (and geometry) in metres on our clock, the game controller's `Referee`
-//! to a [`RefereeFrame`]. The stage owns the sockets; this only judges bytes.
+//! Checked decoding of the league's datagrams into the pipeline's frames: ssl-vision's
+//! `SSL_WrapperPacket` to a [`DetectionFrame`] (and a [`GeometryFrame`]) in metres on
+//! our clock, the game controller's `Referee` to a [`RefereeFrame`]. The tracker
+//! decodes network input with it and the logger league logs; both own their sockets or
+//! files, this only judges bytes.
 //!
 //! Datagrams come from the network, so every value used is checked and a packet with
 //! anything nonsensical is rejected whole, with an error naming the value: a tracker
@@ -11,22 +13,21 @@
 
 use std::ops::RangeInclusive;
 
+use bytemuck::Zeroable;
 use field::Field;
 use ipc_types::{
-    BallModel, CameraCalibration, FieldSize, GeometryFrame, MAX_BALLS, MAX_CAMERAS, MAX_ROBOTS,
-    NO_COMMAND, RefereeCommand, RefereeFrame, RefereeSource, RefereeStage, TeamInfo, flag,
+    BallModel, CameraCalibration, DetectedBall, DetectedRobot, DetectionFrame, FieldSize,
+    FrameHeader, GeometryFrame, MAX_BALLS, MAX_CAMERAS, MAX_ROBOTS, NO_COMMAND, RefereeCommand,
+    RefereeFrame, RefereeSource, RefereeStage, TeamInfo, flag,
 };
-use nalgebra::Point2;
-use ssl_proto::Message;
-use ssl_proto::referee::{Referee, TeamInfo as WireTeamInfo};
-use ssl_proto::vision::{
+use prost::Message;
+
+use crate::referee::{Referee, TeamInfo as WireTeamInfo};
+use crate::udp::MAX_DATAGRAM;
+use crate::vision::{
     SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslGeometryData, SslWrapperPacket,
 };
 
-use crate::{BallDetection, Detections, RobotDetection};
-
-/// The largest payload a UDP datagram over IPv4 can carry, bytes.
-pub const MAX_DATAGRAM_BYTES: usize = 65_507;
 /// `t_sent` may precede `t_capture` by this much (clocks read in a different order), s.
 pub const MAX_SEND_BEFORE_CAPTURE_S: f64 = 1e-3;
 /// Vision taking longer than this from capture to sending is not believed, s.
@@ -42,7 +43,7 @@ const MAX_LENGTH_M: f64 = 100.0;
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PacketError {
     /// Larger than any UDP datagram.
-    #[error("datagram of {bytes} bytes exceeds the {MAX_DATAGRAM_BYTES} a UDP datagram can carry")]
+    #[error("datagram of {bytes} bytes exceeds the {MAX_DATAGRAM} a UDP datagram can carry")]
     Oversized {
         /// Its length.
         bytes: usize,
@@ -53,7 +54,7 @@ pub enum PacketError {
         /// The message expected.
         message: &'static str,
         /// What prost said.
-        source: ssl_proto::DecodeError,
+        source: prost::DecodeError,
     },
     /// A value that must be there is not.
     #[error("{field} is missing")]
@@ -97,13 +98,15 @@ pub enum PacketError {
     },
 }
 
-/// A vision datagram's content.
+/// A vision datagram's content, as frames ready to publish.
 #[derive(Clone, Debug)]
 pub struct VisionPacket {
-    /// One camera's detections, in metres, capture time on our clock.
-    pub detections: Option<Detections>,
-    /// Geometry, in metres, ready to publish (header zero). A ball model the packet did
-    /// not carry is all zero, which `Tracker::set_geometry` declines.
+    /// One camera's detections in metres; the header carries the frame number as the
+    /// camera frame id and the capture time on our clock (sequence and publish time
+    /// zero).
+    pub detections: Option<DetectionFrame>,
+    /// Geometry in metres (header zero), with the venue's ball model where the packet
+    /// carries one.
     pub geometry: Option<GeometryFrame>,
 }
 
@@ -261,7 +264,7 @@ pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, Packe
         .designated_position
         .map(|point| position(point.x, point.y, field, || "designated_position".to_owned()))
         .transpose()?;
-    let mut frame: RefereeFrame = bytemuck::Zeroable::zeroed();
+    let mut frame = RefereeFrame::zeroed();
     frame.packet_timestamp_us = referee.packet_timestamp;
     frame.command_timestamp_us = referee.command_timestamp;
     frame.stage_time_left_us = referee.stage_time_left.unwrap_or(0);
@@ -271,7 +274,7 @@ pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, Packe
     frame.command_counter = referee.command_counter;
     frame.next_command = next_command;
     if let Some(point) = designated {
-        frame.designated_position = [point.x as f32, point.y as f32];
+        frame.designated_position = point;
         frame.has_designated_position = 1;
     }
     frame.blue_team_on_positive_half = flag(referee.blue_team_on_positive_half.unwrap_or(false));
@@ -282,7 +285,7 @@ pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, Packe
 }
 
 fn check_size(bytes: &[u8]) -> Result<(), PacketError> {
-    if bytes.len() > MAX_DATAGRAM_BYTES {
+    if bytes.len() > MAX_DATAGRAM {
         return Err(PacketError::Oversized { bytes: bytes.len() });
     }
     Ok(())
@@ -356,7 +359,7 @@ fn position(
     y_mm: f32,
     field: &Field,
     name: impl Fn() -> String,
-) -> Result<Point2<f64>, PacketError> {
+) -> Result<[f32; 2], PacketError> {
     let (half_x, half_y) = field.wall_extent();
     let reach =
         |half: f64| -(half + COORDINATE_MARGIN_M) * 1e3..=(half + COORDINATE_MARGIN_M) * 1e3;
@@ -367,7 +370,7 @@ fn position(
     let y = checked(f64::from(y_mm), reach(half_y), beyond, || {
         format!("{}.y", name())
     })?;
-    Ok(Point2::new(x / 1e3, y / 1e3))
+    Ok([(x / 1e3) as f32, (y / 1e3) as f32])
 }
 
 fn finite(value: f32, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
@@ -401,7 +404,7 @@ fn detections(
     frame: &SslDetectionFrame,
     receive_time_ns: u64,
     field: &Field,
-) -> Result<Detections, PacketError> {
+) -> Result<DetectionFrame, PacketError> {
     let times = 0.0..=f64::MAX;
     let t_capture = checked(
         frame.t_capture,
@@ -443,47 +446,54 @@ fn detections(
     count("balls", frame.balls.len(), MAX_BALLS)?;
     count("yellow robots", frame.robots_yellow.len(), MAX_ROBOTS)?;
     count("blue robots", frame.robots_blue.len(), MAX_ROBOTS)?;
-    let balls = frame
-        .balls
-        .iter()
-        .enumerate()
-        .map(|(i, ball)| self::ball(ball, field, &|| format!("detection.balls[{i}]")))
-        .collect::<Result<_, _>>()?;
-    let robots = |list: &[SslDetectionRobot], colour: &str| -> Result<Vec<_>, PacketError> {
-        let mut robots = Vec::with_capacity(list.len());
+    let mut out = DetectionFrame::zeroed();
+    out.header = FrameHeader {
+        camera_frame_id: u64::from(frame.frame_number),
+        capture_time_ns,
+        ..FrameHeader::default()
+    };
+    out.camera_id = frame.camera_id;
+    for (i, (ball, slot)) in frame.balls.iter().zip(&mut out.balls).enumerate() {
+        *slot = self::ball(ball, field, &|| format!("detection.balls[{i}]"))?;
+    }
+    out.ball_count = frame.balls.len() as u32;
+    let robots = |list: &[SslDetectionRobot],
+                  colour: &str,
+                  slots: &mut [DetectedRobot; MAX_ROBOTS]|
+     -> Result<u32, PacketError> {
+        let mut count = 0;
         for (i, robot) in list.iter().enumerate() {
             if let Some(robot) =
                 self::robot(robot, field, &|| format!("detection.robots_{colour}[{i}]"))?
             {
-                robots.push(robot);
+                slots[count] = robot;
+                count += 1;
             }
         }
-        Ok(robots)
+        Ok(count as u32)
     };
-    Ok(Detections {
-        camera_id: frame.camera_id,
-        camera_frame_id: u64::from(frame.frame_number),
-        capture_time_ns,
-        balls,
-        yellow: robots(&frame.robots_yellow, "yellow")?,
-        blue: robots(&frame.robots_blue, "blue")?,
-    })
+    out.yellow_count = robots(&frame.robots_yellow, "yellow", &mut out.yellow)?;
+    out.blue_count = robots(&frame.robots_blue, "blue", &mut out.blue)?;
+    Ok(out)
 }
 
 fn ball(
     ball: &SslDetectionBall,
     field: &Field,
     name: &dyn Fn() -> String,
-) -> Result<BallDetection, PacketError> {
+) -> Result<DetectedBall, PacketError> {
     let confidence = confidence(ball.confidence, || format!("{}.confidence", name()))?;
     let position = position(ball.x, ball.y, field, name)?;
     let height = height_mm(ball.z, || format!("{}.z", name()))?;
-    finite(ball.pixel_x, || format!("{}.pixel_x", name()))?;
-    finite(ball.pixel_y, || format!("{}.pixel_y", name()))?;
-    Ok(BallDetection {
+    let pixel_x = finite(ball.pixel_x, || format!("{}.pixel_x", name()))?;
+    let pixel_y = finite(ball.pixel_y, || format!("{}.pixel_y", name()))?;
+    Ok(DetectedBall {
         position,
-        height,
-        confidence,
+        height: height as f32,
+        confidence: confidence as f32,
+        pixel: [pixel_x as f32, pixel_y as f32],
+        area_px: ball.area.unwrap_or(0),
+        reserved: 0,
     })
 }
 
@@ -493,7 +503,7 @@ fn robot(
     robot: &SslDetectionRobot,
     field: &Field,
     name: &dyn Fn() -> String,
-) -> Result<Option<RobotDetection>, PacketError> {
+) -> Result<Option<DetectedRobot>, PacketError> {
     let confidence = confidence(robot.confidence, || format!("{}.confidence", name()))?;
     let position = position(robot.x, robot.y, field, name)?;
     let turn = std::f64::consts::TAU;
@@ -508,9 +518,9 @@ fn robot(
             )
         })
         .transpose()?;
-    height_mm(robot.height, || format!("{}.height", name()))?;
-    finite(robot.pixel_x, || format!("{}.pixel_x", name()))?;
-    finite(robot.pixel_y, || format!("{}.pixel_y", name()))?;
+    let height = height_mm(robot.height, || format!("{}.height", name()))?;
+    let pixel_x = finite(robot.pixel_x, || format!("{}.pixel_x", name()))?;
+    let pixel_y = finite(robot.pixel_y, || format!("{}.pixel_y", name()))?;
     let Some(id) = robot.robot_id else {
         return Ok(None);
     };
@@ -521,11 +531,14 @@ fn robot(
             expected: "is not a robot id (0..=15)",
         });
     }
-    Ok(Some(RobotDetection {
+    Ok(Some(DetectedRobot {
         id,
+        confidence: confidence as f32,
         position,
-        heading: heading.map(field::wrap_angle),
-        confidence,
+        heading: heading.map_or(0.0, field::wrap_angle) as f32,
+        height: height as f32,
+        pixel: [pixel_x as f32, pixel_y as f32],
+        no_heading: flag(heading.is_none()),
     }))
 }
 
@@ -599,9 +612,11 @@ fn geometry_frame(
         robots_per_team: fallback.robots_per_team,
     };
     count("camera calibrations", geometry.calib.len(), MAX_CAMERAS)?;
-    let mut frame: GeometryFrame = bytemuck::Zeroable::zeroed();
+    let mut frame = GeometryFrame::zeroed();
     frame.field = size;
-    frame.ball_model = ball_model(geometry)?;
+    if let Some(model) = ball_model(geometry)? {
+        frame.set_ball_model(&model);
+    }
     frame.camera_count = geometry.calib.len() as u32;
     for (i, (calibration, slot)) in geometry.calib.iter().zip(&mut frame.cameras).enumerate() {
         *slot = camera(calibration, i)?;
@@ -609,10 +624,12 @@ fn geometry_frame(
     Ok(frame)
 }
 
-fn ball_model(geometry: &SslGeometryData) -> Result<BallModel, PacketError> {
+/// The venue's ball model, where the packet carries one; parts it leaves out are the
+/// league's typical ball's.
+fn ball_model(geometry: &SslGeometryData) -> Result<Option<BallModel>, PacketError> {
     let mut model = BallModel::default();
     let Some(models) = &geometry.models else {
-        return Ok(model);
+        return Ok(None);
     };
     let deceleration = |value: f64, name: &'static str| {
         checked(
@@ -645,11 +662,11 @@ fn ball_model(geometry: &SslGeometryData) -> Result<BallModel, PacketError> {
         )?;
         model.chip_damping_z = fraction(chip.damping_z, "chip_fixed_loss.damping_z")?;
     }
-    Ok(model)
+    Ok(Some(model))
 }
 
 fn camera(
-    calibration: &ssl_proto::vision::SslGeometryCameraCalibration,
+    calibration: &crate::vision::SslGeometryCameraCalibration,
     index: usize,
 ) -> Result<CameraCalibration, PacketError> {
     let name = |key: &str| format!("geometry.calib[{index}].{key}");

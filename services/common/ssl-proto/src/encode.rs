@@ -46,7 +46,7 @@ pub fn fill_detection(
         robot_id: Some(robot.id),
         x: mm(robot.position[0]),
         y: mm(robot.position[1]),
-        orientation: Some(robot.heading),
+        orientation: (robot.no_heading == 0).then_some(robot.heading),
         pixel_x: robot.pixel[0],
         pixel_y: robot.pixel[1],
         height: Some(mm(robot.height)),
@@ -151,9 +151,7 @@ pub fn geometry_data(geometry: &GeometryFrame) -> SslGeometryData {
             pixel_image_height: Some(c.image_height),
         })
         .collect();
-    let ball = &geometry.ball_model;
-    // A zero model is no model (a venue that publishes none).
-    let models = (*ball != ipc_types::BallModel::default()).then(|| SslGeometryModels {
+    let models = geometry.ball_model().map(|ball| SslGeometryModels {
         straight_two_phase: Some(SslBallModelStraightTwoPhase {
             acc_slide: f64::from(mm(ball.acc_slide)),
             acc_roll: f64::from(mm(ball.acc_roll)),

@@ -1,29 +1,27 @@
-//! League packets: hand-assembled golden bytes decode to the expected values in metres,
-//! and bad packets (malformed, truncated, oversized, nonsensical) are rejected, named
-//! and counted, never a panic.
+//! Checked decoding: hand-assembled golden bytes decode to the expected frames in
+//! metres on our clock, and bad packets (malformed, truncated, oversized, nonsensical)
+//! are rejected, named and counted, never a panic.
 
 use field::{Division, Field};
-use ipc_types::{NO_COMMAND, RefereeCommand, RefereeSource, RefereeStage};
-use nalgebra::Point2;
+use ipc_types::{DetectionFrame, NO_COMMAND, RefereeCommand, RefereeSource, RefereeStage};
 use proptest::prelude::*;
-use tracker::league::{
-    MAX_DATAGRAM_BYTES, PacketCounts, PacketError, RefereeDecoder, VisionDecoder, referee_packet,
-    vision_packet,
+use ssl_proto::decode::{
+    PacketCounts, PacketError, RefereeDecoder, VisionDecoder, referee_packet, vision_packet,
 };
-use tracker::{DEFAULT_BALL_MODEL, Tracker, TrackerConfig};
+use ssl_proto::udp::MAX_DATAGRAM;
 
 mod common;
 use common::{
-    GEOMETRY, RECEIVE_NS, REFEREE, VISION, VISION_BALL_X, VISION_BLUE_ORIENTATION,
-    VISION_YELLOW_ID, boundaries, join,
+    GEOMETRY, RECEIVE_NS, REFEREE_PLACEMENT as REFEREE, VISION, VISION_BALL_X,
+    VISION_BLUE_ORIENTATION, VISION_YELLOW_ID, boundaries, join,
 };
 
 fn field() -> Field {
     Field::new(Division::B.field())
 }
 
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() < 1e-9
+fn close(a: f32, b: f32) -> bool {
+    (a - b).abs() < 1e-6
 }
 
 fn with(bytes: &[u8], at: usize, value: &[u8]) -> Vec<u8> {
@@ -40,27 +38,35 @@ fn golden_vision_packet_decodes_to_metres_on_our_clock() {
     assert!(packet.geometry.is_none());
     let detections = packet.detections.expect("detections");
     assert_eq!(detections.camera_id, 1);
+    assert_eq!(detections.header.camera_frame_id, 7);
     // receive - (t_sent - t_capture) = 10 s - 15.625 ms.
-    assert_eq!(detections.capture_time_ns, RECEIVE_NS - 15_625_000);
+    assert_eq!(detections.header.capture_time_ns, RECEIVE_NS - 15_625_000);
+    assert_eq!(
+        (
+            detections.header.sequence,
+            detections.header.publish_time_ns
+        ),
+        (0, 0)
+    );
 
-    assert_eq!(detections.balls.len(), 1);
+    assert_eq!(detections.ball_count, 1);
     let ball = detections.balls[0];
-    assert!(close(ball.position.x, 1.2345) && close(ball.position.y, -0.6));
+    assert!(close(ball.position[0], 1.2345) && close(ball.position[1], -0.6));
     assert!(close(ball.height, 0.0215));
     assert_eq!(ball.confidence, 0.875);
 
-    assert_eq!(detections.yellow.len(), 1);
+    assert_eq!(detections.yellow_count, 1);
     let yellow = detections.yellow[0];
     assert_eq!(yellow.id, 5);
-    assert!(close(yellow.position.x, -2.0) && close(yellow.position.y, 0.7505));
-    assert_eq!(yellow.heading, Some(-1.25));
+    assert!(close(yellow.position[0], -2.0) && close(yellow.position[1], 0.7505));
+    assert_eq!((yellow.heading, yellow.no_heading), (-1.25, 0));
     assert_eq!(yellow.confidence, 1.0);
 
-    assert_eq!(detections.blue.len(), 1);
+    assert_eq!(detections.blue_count, 1);
     let blue = detections.blue[0];
     assert_eq!(blue.id, 11);
-    assert_eq!(blue.position, Point2::new(3.0, -1.5));
-    assert!(close(blue.heading.expect("orientation"), 3.0));
+    assert_eq!(blue.position, [3.0, -1.5]);
+    assert!(close(blue.heading, 3.0) && blue.no_heading == 0);
     assert_eq!(blue.confidence, 0.5);
 }
 
@@ -87,7 +93,7 @@ fn golden_geometry_packet_decodes_to_metres_and_feeds_the_tracker() {
     assert_eq!(size.center_circle_radius, 0.5);
     assert_eq!(size.robots_per_team, 6);
 
-    let model = geometry.ball_model;
+    let model = geometry.ball_model().expect("the packet's models");
     assert_eq!(
         (model.acc_slide, model.acc_roll, model.k_switch),
         (-3.0, -0.26, 0.625)
@@ -109,9 +115,6 @@ fn golden_geometry_packet_decodes_to_metres_and_feeds_the_tracker() {
         (x - 4.8).abs() < 1e-6 && (y - 3.3).abs() < 1e-6,
         "({x}, {y})"
     );
-    let mut tracker =
-        Tracker::new(&TrackerConfig::default(), &field(), &DEFAULT_BALL_MODEL).expect("tracker");
-    tracker.set_geometry(&geometry).expect("usable geometry");
 }
 
 #[test]
@@ -229,8 +232,8 @@ fn bad_vision_packets() -> Vec<Broken> {
         }),
         (
             "oversized",
-            vec![0; MAX_DATAGRAM_BYTES + 1],
-            |e| matches!(e, PacketError::Oversized { bytes } if *bytes == MAX_DATAGRAM_BYTES + 1),
+            vec![0; MAX_DATAGRAM + 1],
+            |e| matches!(e, PacketError::Oversized { bytes } if *bytes == MAX_DATAGRAM + 1),
         ),
         ("cut inside t_sent", good[..20].to_vec(), |e| {
             matches!(e, PacketError::Malformed { .. })
@@ -345,7 +348,7 @@ fn broken_referee_packets_are_rejected_naming_the_problem() {
         }
     );
     assert!(matches!(
-        decoder.decode(&vec![0; MAX_DATAGRAM_BYTES + 1]),
+        decoder.decode(&vec![0; MAX_DATAGRAM + 1]),
         Err(PacketError::Oversized { .. })
     ));
     // Every cut inside a field is malformed.
@@ -438,16 +441,20 @@ fn known_bad() -> impl Strategy<Value = Vec<u8>> {
 }
 
 /// Whatever the decoder accepts is sane: finite, ids in range, on the field.
-fn assert_sane(detections: &tracker::Detections, field: &Field) {
+fn assert_sane(detections: &DetectionFrame, field: &Field) {
     let (x, y) = field.wall_extent();
-    let on_field = |p: Point2<f64>| p.x.abs() <= x + 1.0 && p.y.abs() <= y + 1.0;
-    for ball in &detections.balls {
+    let on_field =
+        |[px, py]: [f32; 2]| f64::from(px).abs() <= x + 1.0 && f64::from(py).abs() <= y + 1.0;
+    let balls = &detections.balls[..detections.ball_count as usize];
+    for ball in balls {
         assert!(on_field(ball.position) && ball.height.is_finite());
         assert!((0.0..=1.0).contains(&ball.confidence));
     }
-    for robot in detections.yellow.iter().chain(&detections.blue) {
+    let yellow = &detections.yellow[..detections.yellow_count as usize];
+    let blue = &detections.blue[..detections.blue_count as usize];
+    for robot in yellow.iter().chain(blue) {
         assert!(robot.id < 16 && on_field(robot.position));
-        assert!(robot.heading.is_none_or(f64::is_finite));
+        assert!(robot.heading.is_finite());
     }
 }
 

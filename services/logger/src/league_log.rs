@@ -8,8 +8,8 @@
 //! seconds. Other topics have no league message and are left out (counted).
 //!
 //! **Import** reads such a file, gzipped or not (told by its first bytes), decodes every
-//! vision and referee message with the tracker's checked decoders (the same that judge
-//! network packets) and writes detections, geometry and referee frames, on a monotonic
+//! vision and referee message with `ssl_proto::decode`'s checked decoders (the same
+//! that judge the tracker's network packets) and writes detections, geometry and referee frames, on a monotonic
 //! timeline that keeps the file's receive times apart as recorded. The result replays
 //! into the tracker and strategy with `supervisor replay`. Type 2 (`SSL_VISION_2010`)
 //! payloads are tried as wrapper packets too (the detection part is the same message);
@@ -23,15 +23,11 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result, bail};
 use field::Field;
-use ipc_types::{
-    DetectedBall, DetectedRobot, DetectionFrame, FrameHeader, GeometryFrame, MAX_BALLS, MAX_ROBOTS,
-    RefereeFrame,
-};
+use ipc_types::{DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame};
+use ssl_proto::decode::{RefereeDecoder, VisionDecoder};
 use ssl_proto::log_file::{self, LogError as LeagueError, MessageType};
 use ssl_proto::vision::{SslDetectionFrame, SslWrapperPacket};
-use ssl_proto::{Message, frames};
-use tracker::Detections;
-use tracker::league::{RefereeDecoder, VisionDecoder};
+use ssl_proto::{Message, encode};
 
 use crate::format::{Entry, FileHeader, LogReader, LogWriter, RecordHeader};
 use crate::payload::{TopicId, decode, encode};
@@ -46,7 +42,7 @@ fn unix_s(header: &FileHeader, monotonic_ns: u64) -> f64 {
 /// A detection frame as ssl-vision's wrapper packet.
 pub fn detection_packet(frame: &DetectionFrame, header: &FileHeader) -> SslWrapperPacket {
     let mut detection = SslDetectionFrame::default();
-    frames::fill_detection(
+    encode::fill_detection(
         &mut detection,
         frame,
         frame.header.camera_frame_id as u32,
@@ -63,7 +59,7 @@ pub fn detection_packet(frame: &DetectionFrame, header: &FileHeader) -> SslWrapp
 pub fn geometry_packet(frame: &GeometryFrame) -> SslWrapperPacket {
     SslWrapperPacket {
         detection: None,
-        geometry: Some(frames::geometry_data(frame)),
+        geometry: Some(encode::geometry_data(frame)),
     }
 }
 
@@ -152,7 +148,7 @@ pub fn export<R: Read + std::io::Seek, W: Write>(
                 decode::<RefereeFrame>(TopicId::Referee, payload).map(|frame| {
                     (
                         MessageType::Refbox2013,
-                        frames::referee_message(&frame).encode_to_vec(),
+                        encode::referee_message(&frame).encode_to_vec(),
                     )
                 })
             }
@@ -313,14 +309,9 @@ pub fn import<R: Read, W: Write>(input: R, out: W, field: &Field) -> Result<(Imp
                             write_frame(writer, TopicId::Geometry, &frame, received_ns)?;
                             report.geometry += 1;
                         }
-                        if let Some(detections) = packet.detections {
-                            let mut frame = detection_frame(&detections);
-                            frame.header = FrameHeader {
-                                sequence: sequences.detections,
-                                camera_frame_id: detections.camera_frame_id,
-                                capture_time_ns: detections.capture_time_ns,
-                                publish_time_ns: received_ns,
-                            };
+                        if let Some(mut frame) = packet.detections {
+                            frame.header.sequence = sequences.detections;
+                            frame.header.publish_time_ns = received_ns;
                             sequences.detections += 1;
                             write_frame(writer, TopicId::Detections, &frame, received_ns)?;
                             report.detections += 1;
@@ -365,36 +356,6 @@ fn write_frame<W: Write, T: ipc_types::Frame>(
     let record = RecordHeader::of(topic as u16, ipc_types::Frame::header(frame), now_ns);
     writer.write(&record, encode(topic, bytemuck::bytes_of(frame)))?;
     Ok(())
-}
-
-/// Checked detections as a frame (header left zero; pixels are not kept by the decoder).
-pub fn detection_frame(detections: &Detections) -> DetectionFrame {
-    let mut frame: DetectionFrame = bytemuck::Zeroable::zeroed();
-    frame.camera_id = detections.camera_id;
-    for (slot, ball) in frame.balls.iter_mut().zip(&detections.balls) {
-        *slot = DetectedBall {
-            position: [ball.position.x as f32, ball.position.y as f32],
-            height: ball.height as f32,
-            confidence: ball.confidence as f32,
-            ..DetectedBall::default()
-        };
-    }
-    frame.ball_count = detections.balls.len().min(MAX_BALLS) as u32;
-    let robots = |slots: &mut [DetectedRobot], list: &[tracker::RobotDetection]| {
-        for (slot, robot) in slots.iter_mut().zip(list) {
-            *slot = DetectedRobot {
-                id: robot.id,
-                confidence: robot.confidence as f32,
-                position: [robot.position.x as f32, robot.position.y as f32],
-                heading: robot.heading.unwrap_or(0.0) as f32,
-                ..DetectedRobot::default()
-            };
-        }
-        list.len().min(MAX_ROBOTS) as u32
-    };
-    frame.yellow_count = robots(&mut frame.yellow, &detections.yellow);
-    frame.blue_count = robots(&mut frame.blue, &detections.blue);
-    frame
 }
 
 #[cfg(test)]
@@ -625,7 +586,7 @@ mod tests {
         let mut writer = LogWriter::create(Cursor::new(Vec::new()), &header).expect("log");
         let mut geometry: GeometryFrame = bytemuck::Zeroable::zeroed();
         geometry.field = field().size;
-        geometry.ball_model = tracker::DEFAULT_BALL_MODEL;
+        geometry.set_ball_model(&ipc_types::BallModel::default());
         geometry.header.publish_time_ns = 1_000_000_000;
         write_frame(&mut writer, TopicId::Geometry, &geometry, 0).expect("write");
         let mut detections = Vec::new();
@@ -641,13 +602,14 @@ mod tests {
             frame.balls[0].position = [0.5 + n as f32 * 0.01, -0.25];
             frame.balls[0].confidence = 0.8;
             frame.yellow_count = 1;
-            frame.yellow[0] = DetectedRobot {
+            frame.yellow[0] = ipc_types::DetectedRobot {
                 id: 5,
                 confidence: 0.9,
                 position: [-1.0, 1.0],
                 heading: 0.5,
                 height: 0.15,
                 pixel: [1.0, 2.0],
+                no_heading: 0,
             };
             write_frame(&mut writer, TopicId::Detections, &frame, 0).expect("write");
             detections.push(frame);
