@@ -15,8 +15,8 @@ fn main() {
     let half_s: f64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(300.0);
     let every: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0);
     let config = args.next().map(std::path::PathBuf::from);
-    let (strategy, planner) = match lockstep::settings(config.as_deref()) {
-        Ok(settings) => settings,
+    let configured = match lockstep::options(config.as_deref()) {
+        Ok(options) => options,
         Err(error) => {
             eprintln!("trace: {error:#}");
             std::process::exit(1);
@@ -24,9 +24,7 @@ fn main() {
     };
     let options = MatchOptions {
         half_duration_s: half_s,
-        strategy,
-        planner,
-        ..MatchOptions::default()
+        ..configured
     };
     let mut score = (0, 0);
     let mut last_speed = 0.0f64;
@@ -60,6 +58,7 @@ fn main() {
                     field: step.strategy.field(),
                     model: step.strategy.model(),
                     config: step.strategy.config(),
+                    ball: step.strategy.ball(),
                     scene: &scene,
                 };
                 if let Some(b) = scene.ball {

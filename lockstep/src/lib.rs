@@ -20,8 +20,8 @@ use std::time::Instant;
 use bytemuck::Zeroable;
 use field::{Division, Field, FieldConfig, Side};
 use ipc_types::{
-    CommandFrame, DebugFrame, KickTrigger, RadioFrame, RefereeFrame, RefereeStage, RobotCommand,
-    TaskFrame, TeamColor, WorldFrame,
+    BallModel, CommandFrame, DebugFrame, GeometryFrame, KickTrigger, RadioFrame, RefereeFrame,
+    RefereeStage, RobotCommand, TaskFrame, TeamColor, WorldFrame,
 };
 use nalgebra::{Point2, Vector2};
 use planner::{PlannerConfig, TeamPlanner};
@@ -33,7 +33,7 @@ use sim::referee::RefereeConfig;
 use sim::{Setup, SimConfig, Simulation, WorldNoise};
 use strategy::scene::Scene;
 use strategy::skills::{self, Situation};
-use strategy::{Strategy, StrategyConfig};
+use strategy::{BallMotion, Strategy, StrategyConfig};
 
 /// One camera period, s.
 pub const TICK_S: f64 = 1.0 / 60.0;
@@ -51,6 +51,9 @@ pub struct MatchOptions {
     pub strategy: StrategyConfig,
     /// Our planner's settings.
     pub planner: PlannerConfig,
+    /// The ball model our side assumes where the geometry carries none (`[field.ball]`;
+    /// the built-in world's geometry carries its own).
+    pub ball: BallModel,
     /// Whether we place the ball ourselves when the referee asks (BALL_PLACEMENT);
     /// otherwise the simulator places it for us.
     pub we_place_ball: bool,
@@ -64,6 +67,7 @@ impl Default for MatchOptions {
             noise: WorldNoise::default(),
             strategy: StrategyConfig::default(),
             planner: lockstep_planner(),
+            ball: BallModel::default(),
             we_place_ball: false,
         }
     }
@@ -79,20 +83,25 @@ pub fn lockstep_planner() -> PlannerConfig {
     config
 }
 
-/// The strategy and planner settings of the match configuration at `path`: its
-/// `[strategy]`, and its `[planner]` if it has one, else [`lockstep_planner`]; the
+/// The match options of the match configuration at `path`: its `[strategy]`, its
+/// `[planner]` if it has one, else [`lockstep_planner`], and its `[field.ball]`; the
 /// defaults without a file.
-pub fn settings(path: Option<&std::path::Path>) -> anyhow::Result<(StrategyConfig, PlannerConfig)> {
+pub fn options(path: Option<&std::path::Path>) -> anyhow::Result<MatchOptions> {
     let Some(path) = path else {
-        return Ok((StrategyConfig::default(), lockstep_planner()));
+        return Ok(MatchOptions::default());
     };
     let config = stack::MatchConfig::load(path)?;
     let planner = if config.planner.is_empty() {
         lockstep_planner()
     } else {
-        config.section("planner")?
+        config.stage::<PlannerConfig>()?
     };
-    Ok((config.section("strategy")?, planner))
+    Ok(MatchOptions {
+        strategy: config.stage::<StrategyConfig>()?,
+        planner,
+        ball: config.field.ball,
+        ..MatchOptions::default()
+    })
 }
 
 /// What a match came to.
@@ -196,7 +205,11 @@ pub fn play_match_observed(
         },
         field.clone(),
         model.clone(),
+        &options.ball,
     );
+    let mut geometry = GeometryFrame::zeroed();
+    simulation.write_geometry(&mut geometry, &[]);
+    strategy.set_geometry(&geometry);
     let mut planner = TeamPlanner::new(options.planner.clone(), field, model);
     let mut noise_rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_0f1d);
     let mut world;
@@ -533,6 +546,7 @@ fn trial(
         field,
         model,
         config: &options.strategy,
+        ball: &BallMotion::new(&physics.ball_physics.motion),
         scene: &scene,
     };
     let keeper = skills::goalkeeper_position(&s);
@@ -588,6 +602,7 @@ fn trial(
                 field,
                 model,
                 config: &options.strategy,
+                ball: &BallMotion::new(&physics.ball_physics.motion),
                 scene: &scene,
             };
             if let (Some(robot), Some(b)) = (scene.our(ATTACKER as usize), scene.ball) {
@@ -617,6 +632,7 @@ fn trial(
                 field,
                 model,
                 config: &options.strategy,
+                ball: &BallMotion::new(&physics.ball_physics.motion),
                 scene: &scene,
             };
             if let Some(robot) = scene.our(KEEPER as usize) {

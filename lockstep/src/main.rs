@@ -64,8 +64,8 @@ enum Command {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let (strategy, planner) = match lockstep::settings(args.config.as_deref()) {
-        Ok(settings) => settings,
+    let configured = match lockstep::options(args.config.as_deref()) {
+        Ok(options) => options,
         Err(error) => {
             eprintln!("lockstep: {error:#}");
             return ExitCode::FAILURE;
@@ -83,10 +83,8 @@ fn main() -> ExitCode {
             let options = MatchOptions {
                 half_duration_s: half_s,
                 division: if division_a { Division::A } else { Division::B },
-                strategy,
-                planner,
                 we_place_ball,
-                ..MatchOptions::default()
+                ..configured
             };
             let list: Vec<u64> = (first_seed..first_seed + seeds).collect();
             let started = Instant::now();
@@ -125,8 +123,8 @@ fn main() -> ExitCode {
             threads,
         } => {
             let options = DefenseOptions {
-                strategy,
-                planner,
+                strategy: configured.strategy,
+                planner: configured.planner,
                 division: if division_b {
                     Division::B
                 } else {

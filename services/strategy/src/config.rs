@@ -3,38 +3,6 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The straight part of the league's ball model (`SSL_BallModelStraightTwoPhase`): the
-/// strategy times passes and predicts rolling balls with it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct BallMotionConfig {
-    /// Deceleration while sliding after a kick (negative), m/s².
-    pub acc_slide: f64,
-    /// Deceleration while rolling (negative), m/s².
-    pub acc_roll: f64,
-    /// Sliding turns into rolling at this fraction of the kick speed.
-    pub k_switch: f64,
-    /// Horizontal speed a chipped ball keeps at its first bounce.
-    pub chip_damping_xy_first_hop: f64,
-    /// Horizontal speed it keeps at later bounces.
-    pub chip_damping_xy_other_hops: f64,
-    /// Vertical speed it keeps at a bounce.
-    pub chip_damping_z: f64,
-}
-
-impl Default for BallMotionConfig {
-    fn default() -> Self {
-        Self {
-            acc_slide: -3.6,
-            acc_roll: -0.35,
-            k_switch: 0.69,
-            chip_damping_xy_first_hop: 0.75,
-            chip_damping_xy_other_hops: 0.95,
-            chip_damping_z: 0.55,
-        }
-    }
-}
-
 /// Weights of a pass probability map (paper section 6: the attacker's map favours
 /// chances to score, the defender's safe passes toward the opponent's goal).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -130,8 +98,6 @@ pub struct StrategyConfig {
     pub goalkeeper_depth_m: f64,
     /// A defender tackles a loose ball this close to its place, m.
     pub tackle_radius_m: f64,
-    /// The ball's motion.
-    pub ball: BallMotionConfig,
 }
 
 impl stack::StageConfig for StrategyConfig {
@@ -164,7 +130,6 @@ impl Default for StrategyConfig {
             max_dribble_distance_m: 0.8,
             goalkeeper_depth_m: 0.12,
             tackle_radius_m: 0.6,
-            ball: BallMotionConfig::default(),
         }
     }
 }

@@ -32,12 +32,16 @@ pub mod scene;
 pub mod skills;
 
 use field::{Field, Side};
-use ipc_types::{MAX_ROBOTS, RefereeFrame, RobotTask, Role, TaskFrame, TeamColor, WorldFrame};
+use ipc_types::{
+    BallModel, GeometryFrame, MAX_ROBOTS, RefereeFrame, RobotTask, Role, TaskFrame, TeamColor,
+    WorldFrame,
+};
 use nalgebra::Point2;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::RobotModel;
 
+pub use ball::BallMotion;
 pub use config::StrategyConfig;
 pub use game::{Game, GameTracker, RefereeView};
 pub use pass::{PassChoice, PassMap};
@@ -96,6 +100,10 @@ pub struct PassPlan {
 pub struct Strategy {
     config: StrategyConfig,
     field: Field,
+    /// How the ball rolls: the venue's model, or the one our side assumes ...
+    ball: BallMotion,
+    /// ... which is this (`[field.ball]`).
+    assumed_ball: BallModel,
     model: RobotModel,
     rng: Pcg64Mcg,
     game: GameTracker,
@@ -111,11 +119,13 @@ pub struct Strategy {
 
 impl Strategy {
     /// A strategy for our robots (`model`) on `field`.
-    pub fn new(config: StrategyConfig, field: Field, model: RobotModel) -> Self {
+    pub fn new(config: StrategyConfig, field: Field, model: RobotModel, ball: &BallModel) -> Self {
         Self {
             rng: Pcg64Mcg::seed_from_u64(config.seed),
             config,
             field,
+            ball: BallMotion::new(ball),
+            assumed_ball: *ball,
             model,
             game: GameTracker::new(),
             assignment: Assignment::default(),
@@ -134,6 +144,38 @@ impl Strategy {
             self.field = field;
             self.map = None;
         }
+    }
+
+    /// Plays on the venue's field and predicts the ball by its model, each where the
+    /// geometry gives one that makes sense: else the field stays, and the ball model is
+    /// the one our side assumes (`[field.ball]`).
+    pub fn set_geometry(&mut self, geometry: &GeometryFrame) {
+        let mut size = geometry.field;
+        let lengths = [
+            size.field_length,
+            size.field_width,
+            size.goal_width,
+            size.defense_area_depth,
+            size.defense_area_width,
+        ];
+        if lengths
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0 && *v < 100.0)
+        {
+            if size.robots_per_team == 0 {
+                size.robots_per_team = self.field.size.robots_per_team;
+            }
+            self.set_field(Field::new(size));
+        }
+        let venue = geometry
+            .ball_model()
+            .filter(|model| field::validate_ball_model(model, "geometry.ball_model").is_ok());
+        self.ball = BallMotion::new(venue.unwrap_or(&self.assumed_ball));
+    }
+
+    /// How the strategy predicts the ball.
+    pub fn ball(&self) -> &BallMotion {
+        &self.ball
     }
 
     /// The field played on.
@@ -193,10 +235,12 @@ impl Strategy {
         let config = self.config.clone();
         let field = self.field.clone();
         let model = self.model.clone();
+        let ball = self.ball;
         let s = Situation {
             field: &field,
             model: &model,
             config: &config,
+            ball: &ball,
             scene: &scene,
         };
         self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);

@@ -147,8 +147,7 @@ pub fn pass_map(
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .unwrap_or((passer, f64::INFINITY));
             let (speed, ball_t) =
-                config
-                    .ball
+                s.ball
                     .floor_pass(distance, config.pass_arrival_speed_m_s, max_kick);
             // The receiver must be there about when the ball is.
             let mut floor_margin = ball_t + 0.3 - receive_t;
@@ -156,7 +155,7 @@ pub fn pass_map(
             let mut nearest_opponent = f64::INFINITY;
             let landing = (distance * LIFT_LANDING).min(lift_range(s));
             let flight_t =
-                std::f64::consts::SQRT_2 * config.ball.chip_for(landing) / crate::ball::GRAVITY;
+                std::f64::consts::SQRT_2 * s.ball.chip_for(landing) / crate::ball::GRAVITY;
             for opponent in &s.scene.theirs {
                 nearest_opponent = nearest_opponent.min((opponent.position - point).norm());
                 let at_point = s.reach_time(opponent, point) - receive_t.max(ball_t);
@@ -168,7 +167,7 @@ pub fn pass_map(
                 let opp_t =
                     crate::skills::reach_time(to_line, s.max_speed(), config.acceleration_m_s2)
                         + config.reaction_time_s;
-                let ball_there = config.ball.flat_time_to(speed, along).min(ball_t);
+                let ball_there = s.ball.flat_time_to(speed, along).min(ball_t);
                 floor_margin = floor_margin.min(opp_t - ball_there);
                 if along > landing {
                     lift_margin = lift_margin.min(opp_t - flight_t);

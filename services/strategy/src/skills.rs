@@ -16,6 +16,7 @@ use nalgebra::{Point2, Vector2};
 use robot_model::RobotModel;
 
 use crate::aim::{Aim, aim_to_goal};
+use crate::ball::BallMotion;
 use crate::config::StrategyConfig;
 use crate::primitives::Action;
 use crate::scene::{BallView, RobotView, Scene, angle_of, segment_distance, unit};
@@ -43,6 +44,8 @@ pub struct Situation<'a> {
     pub model: &'a RobotModel,
     /// The settings.
     pub config: &'a StrategyConfig,
+    /// How the ball rolls.
+    pub ball: &'a BallMotion,
     /// The checked world, our frame.
     pub scene: &'a Scene,
 }
@@ -90,10 +93,7 @@ impl Situation<'_> {
         let mut at = ball.position;
         for _ in 0..4 {
             let t = self.reach_time(robot, at);
-            at = self
-                .config
-                .ball
-                .position_after(ball.position, ball.velocity, t);
+            at = self.ball.position_after(ball.position, ball.velocity, t);
         }
         let (x, y) = self.field.wall_extent();
         let margin = f64::from(self.field.size.ball_radius);
@@ -298,7 +298,7 @@ pub fn pass_to(s: &Situation, robot: &RobotView, point: Point2<f64>, kind: PassK
     let distance = (point - from).norm();
     match kind {
         PassKind::Floor => {
-            let (speed, _) = s.config.ball.floor_pass(
+            let (speed, _) = s.ball.floor_pass(
                 distance,
                 s.config.pass_arrival_speed_m_s,
                 s.model.limits.max_kick_speed,
@@ -307,7 +307,7 @@ pub fn pass_to(s: &Situation, robot: &RobotView, point: Point2<f64>, kind: PassK
         }
         PassKind::Lift => {
             let landing = (distance * LIFT_LANDING).min(lift_range(s));
-            let speed = s.config.ball.chip_for(landing);
+            let speed = s.ball.chip_for(landing);
             kick_ball(s, robot, point, speed, KickMode::Chip).skill(Skill::PassToLift)
         }
     }
@@ -518,8 +518,6 @@ pub fn lift_lane_clear(s: &Situation, from: Point2<f64>, to: Point2<f64>, landin
             return true;
         }
         let along = t * (to - from).norm();
-        along > 0.2
-            && along < landing
-            && crate::config::BallMotionConfig::chip_height(landing, along) > over
+        along > 0.2 && along < landing && BallMotion::chip_height(landing, along) > over
     })
 }

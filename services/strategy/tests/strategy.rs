@@ -70,7 +70,12 @@ fn six_of_theirs() -> Vec<(usize, f64, f64)> {
 }
 
 fn strategy() -> Strategy {
-    Strategy::new(StrategyConfig::default(), field(), RobotModel::default())
+    Strategy::new(
+        StrategyConfig::default(),
+        field(),
+        RobotModel::default(),
+        &ipc_types::BallModel::default(),
+    )
 }
 
 fn roles(tasks: &TaskFrame) -> Vec<Role> {
@@ -273,6 +278,7 @@ fn one_to_eleven_robots_all_get_roles() {
             StrategyConfig::default(),
             field.clone(),
             RobotModel::default(),
+            &ipc_types::BallModel::default(),
         );
         let ours: Vec<_> = (0..count)
             .map(|id| (id, rng.random_range(-5.0..5.0), rng.random_range(-4.0..4.0)))
@@ -496,10 +502,12 @@ fn a_receiver_waits_on_the_balls_path_where_it_is() {
         w.ours[1].heading = std::f32::consts::PI;
         w.ball.velocity = [2.0, 0.0, 0.0];
         let scene = strategy::scene::Scene::from_world(&field, &w);
+        let ball = strategy::BallMotion::default();
         let s = strategy::Situation {
             field: &field,
             model: &model,
             config: &config,
+            ball: &ball,
             scene: &scene,
         };
         let robot = scene.our(1).expect("our robot");
@@ -514,4 +522,40 @@ fn a_receiver_waits_on_the_balls_path_where_it_is() {
         assert!((f64::from(task.target_heading).abs() - std::f64::consts::PI).abs() < 1e-3);
         assert_ne!(task.dribbler, 0.0, "the dribbler catches it");
     }
+}
+
+#[test]
+fn the_ball_is_predicted_by_the_venues_model_else_the_assumed_one() {
+    use ipc_types::{BallModel, GeometryFrame};
+    use strategy::BallMotion;
+    let assumed = BallModel {
+        acc_roll: -0.5,
+        ..BallModel::default()
+    };
+    let mut s = Strategy::new(
+        StrategyConfig::default(),
+        field(),
+        RobotModel::default(),
+        &assumed,
+    );
+    assert_eq!(*s.ball(), BallMotion::new(&assumed));
+    let mut geometry = GeometryFrame::zeroed();
+    geometry.field = field().size;
+    let venue = BallModel {
+        acc_roll: -0.2,
+        ..BallModel::default()
+    };
+    geometry.set_ball_model(&venue);
+    s.set_geometry(&geometry);
+    assert_eq!(*s.ball(), BallMotion::new(&venue));
+    // A venue that publishes no model, or nonsense, leaves the assumed one.
+    geometry.has_ball_model = 0;
+    s.set_geometry(&geometry);
+    assert_eq!(*s.ball(), BallMotion::new(&assumed));
+    geometry.set_ball_model(&BallModel {
+        acc_slide: 3.0,
+        ..venue
+    });
+    s.set_geometry(&geometry);
+    assert_eq!(*s.ball(), BallMotion::new(&assumed));
 }
