@@ -222,22 +222,39 @@ fn read_speed(path: &Path) -> Value {
     })
 }
 
+/// `logger replay --speed fast` of every topic into a prefix of its own, as
+/// `supervisor replay` runs it.
 fn replay_speed(path: &Path) -> Value {
     let prefix = common::unique_prefix("bench-replay");
-    let topics = logger::replay::parse_topics("all").expect("topics");
-    let report = logger::replay::replay(path, &prefix, logger::replay::Speed::Fast, &topics)
-        .expect("replay");
+    let out = std::process::Command::new(common::bin_dir().join("logger"))
+        .arg("replay")
+        .arg(path)
+        .args([
+            "--speed",
+            "fast",
+            "--topics",
+            "all",
+            "--prefix",
+            prefix.as_str(),
+        ])
+        .output()
+        .expect("run logger replay");
     let _ = prefix.remove_dead_nodes();
     let _ = prefix.remove_leftovers();
     for file in prefix.shm_files() {
         let _ = std::fs::remove_file(file);
     }
-    let frames: u64 = report.published.values().sum();
-    println!("{report}");
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "logger replay failed: {report}");
+    println!("{}", report.trim());
+    // "replayed N frames in S s (...": the report's own figures.
+    let mut words = report.split_whitespace().skip(1);
+    let frames: u64 = words.next().and_then(|n| n.parse().ok()).expect("frames");
+    let seconds: f64 = words.nth(2).and_then(|s| s.parse().ok()).expect("seconds");
     json!({
         "frames": frames,
-        "seconds": report.duration.as_secs_f64(),
-        "frames_per_s": frames as f64 / report.duration.as_secs_f64(),
+        "seconds": seconds,
+        "frames_per_s": frames as f64 / seconds,
     })
 }
 

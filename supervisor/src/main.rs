@@ -63,17 +63,21 @@ enum Command {
     },
     /// Plays a log back into the topics of a stack: the stages downstream of the
     /// replayed topics run on recorded data (`logger inspect` shows what a log holds).
+    /// Runs `logger replay` with these arguments.
     Replay {
         /// The log (`*.sslog`; `logger import` makes one from a league log).
         file: PathBuf,
-        /// With the recorded timing, or as fast as possible.
-        #[arg(long, value_enum, default_value = "recorded")]
-        speed: logger::replay::Speed,
+        /// `recorded` (with the recorded timing) or `fast` (as fast as possible).
+        #[arg(long, default_value = "recorded")]
+        speed: String,
         /// Topics to replay, comma-separated, or `all` [default: geometry,detections,referee].
         #[arg(long)]
         topics: Option<String>,
         #[command(flatten)]
         prefix: PrefixArg,
+        /// Directory of the stage binaries (default: the supervisor's own).
+        #[arg(long)]
+        bin_dir: Option<PathBuf>,
     },
 }
 
@@ -172,16 +176,38 @@ fn run(cli: Cli) -> Result<()> {
             speed,
             topics,
             prefix,
+            bin_dir,
         } => {
             let prefix = Prefix::new(&prefix.prefix)?;
-            let topics = match topics {
-                Some(list) => logger::replay::parse_topics(&list)?,
-                None => logger::replay::DEFAULT_TOPICS.to_vec(),
-            };
-            let report = logger::replay::replay(&file, &prefix, speed, &topics)?;
-            println!("{report}");
+            let logger = bin_dir_or_own(bin_dir)?.join(StageId::Logger.name());
+            let mut replay = std::process::Command::new(&logger);
+            replay
+                .arg("replay")
+                .arg(&file)
+                .args(["--speed", &speed, "--prefix", prefix.as_str()]);
+            if let Some(topics) = topics {
+                replay.args(["--topics", &topics]);
+            }
+            let status = replay
+                .status()
+                .with_context(|| format!("running {} replay", logger.display()))?;
+            if !status.success() {
+                anyhow::bail!("logger replay failed ({status})");
+            }
             Ok(())
         }
+    }
+}
+
+/// `dir`, or the directory of the supervisor's own binary.
+fn bin_dir_or_own(dir: Option<PathBuf>) -> Result<PathBuf> {
+    match dir {
+        Some(dir) => Ok(dir),
+        None => std::env::current_exe()
+            .context("finding the supervisor's own directory")?
+            .parent()
+            .map(PathBuf::from)
+            .context("the supervisor binary has no directory"),
     }
 }
 
@@ -270,23 +296,7 @@ fn play(args: MatchArgs) -> Result<()> {
             .insert("enabled".to_owned(), toml::Value::Boolean(false));
     }
     config.validate().context("in the flags")?;
-    // Each stage library checks its own section, so a typo fails here, not in a child.
-    let sim: sim::SimConfig = config.section("sim")?;
-    let _: planner::PlannerConfig = config.section("planner")?;
-    let _: strategy::StrategyConfig = config.section("strategy")?;
-    let vision: vision::VisionConfig = config.section("vision")?;
-    vision.validate().context("in section [vision]")?;
-    let tracker: tracker::TrackerConfig = config.section("tracker")?;
-    tracker.validate().context("in section [tracker]")?;
-    let radio: radio::RadioConfig = config.section("radio")?;
-    radio.validate().context("in section [radio]")?;
-    let logger: logger::LoggerConfig = config.section("logger")?;
-    logger.validate().context("in section [logger]")?;
-    let viewer: viewer::ViewerConfig = config.section("viewer")?;
-    viewer.validate().context("in section [viewer]")?;
-    sim.camera
-        .validate()
-        .map_err(|e| anyhow!("in section [sim.camera]: {e}"))?;
+    // Each stage checks its own section (`--check-config`) before any stage starts.
 
     let prefix = Prefix::new(&config.supervisor.prefix)?;
     let live = !config.supervisor.headless && std::io::stdout().is_terminal();
@@ -300,14 +310,7 @@ fn play(args: MatchArgs) -> Result<()> {
         }
         None => runtime::init_logging("supervisor"),
     };
-    let bin_dir = match &config.supervisor.bin_dir {
-        Some(dir) => dir.clone(),
-        None => std::env::current_exe()
-            .context("finding the supervisor's own directory")?
-            .parent()
-            .map(PathBuf::from)
-            .context("the supervisor binary has no directory")?,
-    };
+    let bin_dir = bin_dir_or_own(config.supervisor.bin_dir.clone())?;
     build_stages_when_run_by_cargo(&bin_dir)?;
     if config.supervisor.realtime_priority > 0 {
         process::run_realtime(config.supervisor.realtime_priority)?;

@@ -66,6 +66,46 @@ impl Launcher {
         Ok(())
     }
 
+    /// Asks every binary of `stages` whether it accepts the configuration it is about
+    /// to be started with (`--check-config`, all at once); fails naming each stage that
+    /// does not and what it said.
+    pub fn check_config(&self, stages: &[StageId]) -> Result<()> {
+        let checks = stages
+            .iter()
+            .map(|&stage| {
+                let binary = self.binary(stage);
+                Command::new(&binary)
+                    .arg("--check-config")
+                    .arg(&self.config_path)
+                    .stdin(Stdio::null())
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .with_context(|| format!("starting {} --check-config", binary.display()))
+                    .map(|child| (stage, child))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut rejected = Vec::new();
+        for (stage, child) in checks {
+            let output = child
+                .wait_with_output()
+                .with_context(|| format!("checking the configuration with {stage}"))?;
+            if !output.status.success() {
+                let said = String::from_utf8_lossy(&output.stderr);
+                let said = said.trim().trim_start_matches("error: ");
+                rejected.push(format!("{stage} rejects it: {said}"));
+            }
+        }
+        if !rejected.is_empty() {
+            bail!(
+                "the match configuration {}: {}",
+                self.config_path.display(),
+                rejected.join("; ")
+            );
+        }
+        Ok(())
+    }
+
     /// Starts `stage`.
     pub fn spawn(&self, stage: StageId) -> Result<StageProcess> {
         let binary = self.binary(stage);

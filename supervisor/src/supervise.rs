@@ -118,8 +118,9 @@ impl Supervisor {
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
         let mut stages = config.game.stages();
-        let viewer: viewer::ViewerConfig = config.section("viewer")?;
-        if !viewer.enabled {
+        // The viewer checks its own section; a value that is no `false` starts it, and it
+        // names the bad value.
+        if config.viewer.get("enabled") == Some(&toml::Value::Boolean(false)) {
             stages.retain(|&stage| stage != StageId::Viewer);
         }
         launcher.check_binaries(&stages)?;
@@ -134,6 +135,7 @@ impl Supervisor {
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         std::fs::write(&config_path, config.to_toml()?)
             .with_context(|| format!("writing {}", config_path.display()))?;
+        launcher.check_config(&stages)?;
         let node = prefix.node(control::NODE_NAME)?;
         let server = control::service(&node)?
             .server_builder()

@@ -1,16 +1,23 @@
 //! `logger`: the stage that logs every topic (`logger run`, the default, as the
-//! supervisor starts it) and the offline tools: `logger inspect`, `logger export` (to
-//! the league's SSL_LOG_FILE) and `logger import` (from it).
+//! supervisor starts it), `logger replay` (a log back into the topics of a stack, as
+//! `supervisor replay` runs it) and the offline tools: `logger inspect`, `logger
+//! export` (to the league's SSL_LOG_FILE) and `logger import` (from it).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
-use ipc_types::{Frame, StageId};
+use ipc_types::{
+    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, FrameHeader, GeometryFrame,
+    OperatorFrame, RadioFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, TruthFrame,
+    WorldFrame,
+};
+use logger::payload::decode_into;
 use logger::recorder::{LoggerConfig, Recorder, choose_file};
+use logger::replay::{self, ReplaySink, Speed};
 use logger::{Summary, TopicId, league_log};
-use runtime::{Context, Handler, Input, Stage, StageArgs, Topic, Wake, topics};
+use runtime::{Context, Handler, Input, Output, Prefix, Stage, StageArgs, Topic, Wake, topics};
 
 #[derive(Parser)]
 #[command(
@@ -43,7 +50,22 @@ enum Command {
         /// The league log to write (gzipped if it ends in .gz).
         out: PathBuf,
     },
-    /// Turns a league SSL_LOG_FILE (gzipped or not) into a log for `supervisor replay`.
+    /// Plays a log back into the topics of a stack: the stages downstream of the
+    /// replayed topics run on recorded data.
+    Replay {
+        /// The log (`*.sslog`; `logger import` makes one from a league log).
+        file: PathBuf,
+        /// With the recorded timing, or as fast as possible.
+        #[arg(long, value_enum, default_value = "recorded")]
+        speed: Speed,
+        /// Topics to replay, comma-separated, or `all` [default: geometry,detections,referee].
+        #[arg(long)]
+        topics: Option<String>,
+        /// Name that isolates the stack's shared memory.
+        #[arg(long, env = stack::config::PREFIX_ENV, default_value = stack::config::DEFAULT_PREFIX)]
+        prefix: String,
+    },
+    /// Turns a league SSL_LOG_FILE (gzipped or not) into a log for `logger replay`.
     Import {
         /// The league log.
         file: PathBuf,
@@ -65,6 +87,12 @@ fn main() -> ExitCode {
             println!("{report}");
         }),
         Some(Command::Import { file, out, config }) => import(&file, &out, config.as_deref()),
+        Some(Command::Replay {
+            file,
+            speed,
+            topics,
+            prefix,
+        }) => replay_into(&file, speed, topics.as_deref(), &prefix),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -75,7 +103,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn inspect(file: &std::path::Path, json: bool) -> Result<()> {
+fn inspect(file: &Path, json: bool) -> Result<()> {
     let summary = Summary::of_file(file)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
@@ -95,6 +123,95 @@ fn import(
         None => stack::MatchConfig::default(),
     };
     let report = league_log::import_file(file, out, &config.field.field())?;
+    println!("{report}");
+    Ok(())
+}
+
+/// The replay's publishers, one a replayed topic.
+struct Publishers {
+    prefix: Prefix,
+    node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    outputs: Vec<(TopicId, Box<dyn Publish>)>,
+}
+
+/// A topic's publisher, whatever its frame type.
+trait Publish {
+    fn publish(&mut self, topic: TopicId, payload: &[u8], source: FrameHeader) -> Result<()>;
+}
+
+impl<T: Frame> Publish for Output<T> {
+    fn publish(&mut self, topic: TopicId, payload: &[u8], source: FrameHeader) -> Result<()> {
+        if payload.len() > size_of::<T>() {
+            bail!(
+                "{} payload of {} bytes is longer than its {}-byte frame",
+                topic.name(),
+                payload.len(),
+                size_of::<T>()
+            );
+        }
+        self.send(source, |frame| {
+            // Checked above: the payload fits.
+            let _fits = decode_into(topic, payload, bytemuck::bytes_of_mut(frame));
+        })
+    }
+}
+
+impl Publishers {
+    fn open(prefix: Prefix, topics: &[TopicId]) -> Result<Self> {
+        let node = prefix.node("replay")?;
+        let mut publishers = Self {
+            prefix,
+            node,
+            outputs: Vec::new(),
+        };
+        for &id in topics {
+            let output = match id {
+                TopicId::Camera => publishers.output::<CameraFrame>(&topics::CAMERA)?,
+                TopicId::Truth => publishers.output::<TruthFrame>(&topics::TRUTH)?,
+                TopicId::Geometry => publishers.output::<GeometryFrame>(&topics::GEOMETRY)?,
+                TopicId::Detections => publishers.output::<DetectionFrame>(&topics::DETECTIONS)?,
+                TopicId::World => publishers.output::<WorldFrame>(&topics::WORLD)?,
+                TopicId::Referee => publishers.output::<RefereeFrame>(&topics::REFEREE)?,
+                TopicId::Tasks => publishers.output::<TaskFrame>(&topics::TASKS)?,
+                TopicId::Commands => publishers.output::<CommandFrame>(&topics::COMMANDS)?,
+                TopicId::Radio => publishers.output::<RadioFrame>(&topics::RADIO)?,
+                TopicId::Operator => publishers.output::<OperatorFrame>(&topics::OPERATOR)?,
+                TopicId::Debug => publishers.output::<DebugFrame>(&topics::DEBUG)?,
+                TopicId::Stats => publishers.output::<StatsFrame>(&topics::STATS)?,
+                TopicId::Event => bail!("logger events are not a topic to replay"),
+            };
+            publishers.outputs.push((id, output));
+        }
+        Ok(publishers)
+    }
+
+    fn output<T: Frame>(&self, topic: &Topic<T>) -> Result<Box<dyn Publish>> {
+        let output = Output::open(&self.node, topic).with_context(|| {
+            format!(
+                "replaying {}: does another process publish it under prefix {}? A replayed topic takes the only publisher",
+                topic.name, self.prefix
+            )
+        })?;
+        Ok(Box::new(output))
+    }
+}
+
+impl ReplaySink for Publishers {
+    fn publish(&mut self, topic: TopicId, payload: &[u8], source: FrameHeader) -> Result<()> {
+        match self.outputs.iter_mut().find(|(id, _)| *id == topic) {
+            Some((_, output)) => output.publish(topic, payload, source),
+            None => bail!("{} is not a replayed topic", topic.name()),
+        }
+    }
+}
+
+fn replay_into(file: &Path, speed: Speed, topics: Option<&str>, prefix: &str) -> Result<()> {
+    let topics = match topics {
+        Some(list) => replay::parse_topics(list)?,
+        None => replay::DEFAULT_TOPICS.to_vec(),
+    };
+    let mut publishers = Publishers::open(Prefix::new(prefix)?, &topics)?;
+    let report = replay::replay(file, speed, &topics, &mut publishers)?;
     println!("{report}");
     Ok(())
 }

@@ -51,23 +51,23 @@ impl TopicId {
         Self::iter().find(|t| *t as u16 == value)
     }
 
-    /// The topic's name, as in `runtime::topics` (and `event` for the logger's notes).
+    /// The topic's name, the pipeline's topic of the same name (`event` for the
+    /// logger's notes; the logger's tests hold the names to the stack's topics).
     pub fn name(self) -> &'static str {
-        use runtime::topics;
         match self {
             Self::Event => "event",
-            Self::Camera => topics::CAMERA.name,
-            Self::Truth => topics::TRUTH.name,
-            Self::Geometry => topics::GEOMETRY.name,
-            Self::Detections => topics::DETECTIONS.name,
-            Self::World => topics::WORLD.name,
-            Self::Referee => topics::REFEREE.name,
-            Self::Tasks => topics::TASKS.name,
-            Self::Commands => topics::COMMANDS.name,
-            Self::Radio => topics::RADIO.name,
-            Self::Operator => topics::OPERATOR.name,
-            Self::Debug => topics::DEBUG.name,
-            Self::Stats => topics::STATS.name,
+            Self::Camera => "camera",
+            Self::Truth => "truth",
+            Self::Geometry => "geometry",
+            Self::Detections => "detections",
+            Self::World => "world",
+            Self::Referee => "referee",
+            Self::Tasks => "tasks",
+            Self::Commands => "commands",
+            Self::Radio => "radio",
+            Self::Operator => "operator",
+            Self::Debug => "debug",
+            Self::Stats => "stats",
         }
     }
 

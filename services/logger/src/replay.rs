@@ -10,20 +10,19 @@
 //! count them). A topic takes one publisher: replay into a stack where nothing else
 //! publishes the replayed topics (by default detections, geometry and referee: the
 //! inputs of the tracker and strategy, whose stages then run on them).
+//!
+//! This is the pure part: reading, choosing and timing the frames. `logger replay`
+//! (the binary) publishes them through a [`ReplaySink`] of the stack's topics.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{Context as _, Result, bail};
-use ipc_types::{
-    CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, FrameHeader, GeometryFrame,
-    OperatorFrame, RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
-};
-use runtime::{Output, Prefix, Topic, topics};
+use ipc_types::FrameHeader;
 
 use crate::format::{Entry, LogReader, Tail};
-use crate::payload::{TopicId, decode_into};
+use crate::payload::TopicId;
 
 /// How fast a log is replayed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -115,47 +114,11 @@ impl Schedule {
     }
 }
 
-/// A topic's publisher, whatever its frame type.
-trait Publish {
-    fn publish(&mut self, payload: &[u8], source: FrameHeader) -> Result<()>;
-}
-
-struct Publisher<T: Frame> {
-    topic: TopicId,
-    output: Output<T>,
-}
-
-impl<T: Frame> Publish for Publisher<T> {
-    fn publish(&mut self, payload: &[u8], source: FrameHeader) -> Result<()> {
-        if payload.len() > size_of::<T>() {
-            bail!(
-                "{} payload of {} bytes is longer than its {}-byte frame",
-                self.topic.name(),
-                payload.len(),
-                size_of::<T>()
-            );
-        }
-        let topic = self.topic;
-        self.output.send(source, |frame| {
-            // Checked above: the payload fits.
-            let _fits = decode_into(topic, payload, bytemuck::bytes_of_mut(frame));
-        })
-    }
-}
-
-fn publisher<T: Frame>(
-    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-    topic: &Topic<T>,
-    id: TopicId,
-    prefix: &Prefix,
-) -> Result<Box<dyn Publish>> {
-    let output = Output::open(node, topic).with_context(|| {
-        format!(
-            "replaying {}: does another process publish it under prefix {prefix}? A replayed topic takes the only publisher",
-            topic.name
-        )
-    })?;
-    Ok(Box::new(Publisher { topic: id, output }))
+/// Where a replay sends its frames: a publisher for each replayed topic.
+pub trait ReplaySink {
+    /// Publishes `payload`, a frame of `topic` as recorded, with the header `source`
+    /// (the publisher stamps sequence and publish time).
+    fn publish(&mut self, topic: TopicId, payload: &[u8], source: FrameHeader) -> Result<()>;
 }
 
 /// What a replay published.
@@ -201,36 +164,14 @@ impl std::fmt::Display for ReplayReport {
     }
 }
 
-/// Publishes the `topics` of the log at `path` into the stack under `prefix`.
+/// Sends the `topics` of the log at `path` to `sink`, timed by `speed`.
 pub fn replay(
     path: &Path,
-    prefix: &Prefix,
     speed: Speed,
     topics: &[TopicId],
+    sink: &mut impl ReplaySink,
 ) -> Result<ReplayReport> {
     let mut reader = LogReader::open(path)?;
-    let node = prefix.node("replay")?;
-    let mut outputs: BTreeMap<TopicId, Box<dyn Publish>> = BTreeMap::new();
-    for &id in topics {
-        let output = match id {
-            TopicId::Camera => publisher::<CameraFrame>(&node, &topics::CAMERA, id, prefix)?,
-            TopicId::Truth => publisher::<TruthFrame>(&node, &topics::TRUTH, id, prefix)?,
-            TopicId::Geometry => publisher::<GeometryFrame>(&node, &topics::GEOMETRY, id, prefix)?,
-            TopicId::Detections => {
-                publisher::<DetectionFrame>(&node, &topics::DETECTIONS, id, prefix)?
-            }
-            TopicId::World => publisher::<WorldFrame>(&node, &topics::WORLD, id, prefix)?,
-            TopicId::Referee => publisher::<RefereeFrame>(&node, &topics::REFEREE, id, prefix)?,
-            TopicId::Tasks => publisher::<TaskFrame>(&node, &topics::TASKS, id, prefix)?,
-            TopicId::Commands => publisher::<CommandFrame>(&node, &topics::COMMANDS, id, prefix)?,
-            TopicId::Radio => publisher::<RadioFrame>(&node, &topics::RADIO, id, prefix)?,
-            TopicId::Operator => publisher::<OperatorFrame>(&node, &topics::OPERATOR, id, prefix)?,
-            TopicId::Debug => publisher::<DebugFrame>(&node, &topics::DEBUG, id, prefix)?,
-            TopicId::Stats => publisher::<StatsFrame>(&node, &topics::STATS, id, prefix)?,
-            TopicId::Event => bail!("logger events are not a topic to replay"),
-        };
-        outputs.insert(id, output);
-    }
     let started = std::time::Instant::now();
     let mut schedule = Schedule::new(speed, stack::clock::monotonic_ns());
     let mut report = ReplayReport::default();
@@ -251,10 +192,10 @@ pub fn replay(
             report.left_out += 1;
             continue;
         };
-        let Some(output) = outputs.get_mut(&topic) else {
+        if !topics.contains(&topic) {
             report.left_out += 1;
             continue;
-        };
+        }
         let recorded = FrameHeader {
             sequence: header.sequence,
             camera_frame_id: header.camera_frame_id,
@@ -268,8 +209,7 @@ pub fn replay(
             }
         }
         let source = schedule.source(&recorded);
-        output
-            .publish(payload, source)
+        sink.publish(topic, payload, source)
             .with_context(|| format!("replaying the record at byte offset {}", reader.offset()))?;
         *report.published.entry(topic).or_default() += 1;
     }
