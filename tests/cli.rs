@@ -121,7 +121,74 @@ fn readme_configuration_example_is_accepted() {
     let start = readme.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let end = start + readme[start..].find("```").expect("end of the block");
     let config = stack::MatchConfig::parse(&readme[start..end], "README.md").expect("valid");
-    let sim: sim::SimConfig = config.section("sim").expect("valid [sim]");
+    let sim: sim::SimConfig = config.stage().expect("valid [sim]");
     assert_eq!(sim.referee.half_duration_s, 300.0);
     assert_eq!(config.supervisor.stop_timeout_ms, 900);
+}
+
+#[test]
+fn every_stage_binary_checks_its_own_section() {
+    let dir = tempfile::tempdir().expect("temporary dir");
+    let config = dir.path().join("match.toml");
+    let config_arg = config.to_str().expect("utf-8 path");
+    std::fs::write(&config, "[planner.errt]\nmax_iteratons = 10\n").expect("config");
+    let output = std::process::Command::new(common::bin_dir().join("planner"))
+        .args(["--check-config", config_arg])
+        .output()
+        .expect("run the planner");
+    assert!(!output.status.success());
+    let error = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        error.contains("max_iteratons") && error.contains("[planner]"),
+        "{error}"
+    );
+    // A section that is not the stage's own is another stage's business.
+    let output = std::process::Command::new(common::bin_dir().join("tracker"))
+        .args(["--check-config", config_arg])
+        .output()
+        .expect("run the tracker");
+    assert!(output.status.success(), "{output:?}");
+    std::fs::write(&config, "").expect("config");
+    for stage in common::all_stages() {
+        let output = std::process::Command::new(common::bin_dir().join(stage.name()))
+            .args(["--check-config", config_arg])
+            .output()
+            .expect("run the stage");
+        assert!(output.status.success(), "{stage}: {output:?}");
+    }
+}
+
+#[test]
+fn the_supervisor_asks_the_binaries_it_starts() {
+    // The planner in this bin dir rejects every configuration; the supervisor must ask
+    // it, not a copy of the planner's checks of its own.
+    let bins = tempfile::tempdir().expect("bin dir");
+    for stage in common::all_stages() {
+        let link = bins.path().join(stage.name());
+        if stage == ipc_types::StageId::Planner {
+            std::fs::write(
+                &link,
+                "#!/bin/sh\necho 'error: this planner takes no configuration' >&2\nexit 1\n",
+            )
+            .expect("planted planner");
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&link, std::fs::Permissions::from_mode(0o755))
+                .expect("executable");
+        } else {
+            std::os::unix::fs::symlink(common::bin_dir().join(stage.name()), &link).expect("link");
+        }
+    }
+    let prefix = unique_prefix("cli");
+    fails_with(
+        &[
+            "match",
+            "--headless",
+            "--prefix",
+            prefix.as_str(),
+            "--bin-dir",
+            bins.path().to_str().expect("utf-8 path"),
+        ],
+        "planner rejects it: this planner takes no configuration",
+    );
+    assert!(prefix.shm_files().is_empty());
 }

@@ -212,7 +212,8 @@ pub struct SupervisorConfig {
     pub report: Option<PathBuf>,
     /// Directory of the stage binaries; by default the supervisor's own.
     pub bin_dir: Option<PathBuf>,
-    /// A stage whose stats heartbeat is silent this long is killed and restarted.
+    /// A stage whose stats heartbeat is silent this long, once it reported ready, is
+    /// killed and restarted (before it is ready, a 10 s start-up grace applies).
     pub heartbeat_timeout_ms: u64,
     /// Wait before the first restart of a stage that died.
     pub restart_backoff_initial_ms: u64,
@@ -373,6 +374,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_assumed_ball_is_the_leagues_unless_set() {
+        let config = MatchConfig::parse("", "t").expect("valid");
+        assert_eq!(config.field.ball, ipc_types::BallModel::LEAGUE);
+        let config = MatchConfig::parse("[field.ball]\nacc_roll = -0.5\n", "t").expect("valid");
+        assert_eq!(config.field.ball.acc_roll, -0.5);
+        assert_eq!(
+            config.field.ball.acc_slide,
+            ipc_types::BallModel::LEAGUE.acc_slide
+        );
+    }
+
+    #[test]
     fn empty_file_is_the_defaults() {
         assert_eq!(
             MatchConfig::parse("", "test").expect("valid"),
@@ -438,6 +451,16 @@ mod tests {
             MatchConfig::parse("[supervisor]\nprefix = \"a b\"\n", "t").expect_err("prefix")
         );
         assert!(error.contains("supervisor.prefix"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[field.ball]\nacc_slide = 1.0\n", "t").expect_err("ball")
+        );
+        assert!(error.contains("field.ball.acc_slide"), "{error}");
+        let error = format!(
+            "{:#}",
+            MatchConfig::parse("[field.ball]\nacc_slid = -1.0\n", "t").expect_err("typo")
+        );
+        assert!(error.contains("acc_slid"), "{error}");
     }
 
     #[test]
