@@ -381,6 +381,15 @@ fn the_workspace_keeps_its_layering() {
         .filter(|c| matches!(c.group, Group::Stage(_)))
         .count();
     assert!(stages >= 8, "only {stages} stage crates found: {crates:#?}");
+    let unplaced: Vec<&str> = crates
+        .iter()
+        .filter(|c| c.group == Group::Other)
+        .map(|c| c.name.as_str())
+        .collect();
+    assert!(
+        unplaced.is_empty(),
+        "crates outside the layout (services/<stage>, services/common, ipc-types, supervisor, lockstep, the root): {unplaced:?}"
+    );
     let violations = check(&crates, &sources, ALLOWED_DEV_EDGES);
     assert!(
         violations.is_empty(),

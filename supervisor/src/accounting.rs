@@ -1,5 +1,5 @@
 //! The match report (`--report FILE`); the accounts it is made from live in
-//! [`runtime::accounting`], shared with the viewer.
+//! [`stack::accounting`], shared with the viewer.
 
 use std::collections::BTreeMap;
 

@@ -1,12 +1,14 @@
-//! The loop every stage process runs, and what the supervisor shares with it.
+//! The loop every stage process runs: the stack's only IPC code.
 //!
 //! A stage is a thin adapter around an algorithm library: it declares its inputs and
 //! outputs as [`topics`], wakes on an iceoryx2 event when its trigger topic has a new
 //! frame (or on a timer), handles the newest frame and publishes the result in place in
 //! shared memory. The runtime does the rest the same way for every stage: the node under
-//! the stack's [`Prefix`], blocking on a WaitSet instead of polling, counting skipped
-//! frames, recording processing time and age in hdrhistograms, a stats heartbeat about
-//! once a second whether or not input arrives, and a clean exit on SIGTERM or SIGINT.
+//! the stack's [`Prefix`], its own configuration section read and checked (and
+//! `--check-config FILE` answered), blocking on a WaitSet instead of polling, counting
+//! skipped frames, recording processing time and age in hdrhistograms, a stats heartbeat
+//! about once a second whether or not input arrives, and a clean exit on SIGTERM or
+//! SIGINT. What is not IPC (configuration, clock, stats) is the `stack` crate's.
 
 pub mod ipc;
 mod ports;
