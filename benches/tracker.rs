@@ -328,7 +328,7 @@ fn score_world(world: &WorldFrame, truth: &WorldFrame, ball: bool, errors: &mut 
 /// The tracker on our own vision's detections of rendered camera frames.
 fn with_vision(seconds: f64) -> serde_json::Value {
     use ipc_types::{CameraFrame, DetectionFrame, RefereeFrame};
-    use vision::simulated::Match;
+    use sim::calibration::Match;
     use vision::{Vision, VisionConfig};
 
     let mut game = Match::new(21);

@@ -19,9 +19,9 @@ use field::camera::CameraModel;
 use hdrhistogram::Histogram;
 use ipc_types::{CameraFrame, DetectionFrame, RGB8_BYTES_PER_PIXEL};
 use serde_json::{Value, json};
+use sim::calibration::{Match, PAPER_LEVELS_LUX, Venue};
 use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
-use vision::simulated::{Match, PAPER_LEVELS_LUX, Venue};
 use vision::{ColorTable, Hsv, Mlp, PhaseTimes, TableKind, TrainConfig, Vision, VisionConfig};
 
 const SIZES: [(u32, u32); 2] = [(640, 480), (1280, 1024)];

@@ -30,8 +30,8 @@ use nalgebra::Point2;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde_json::{Value, json};
+use sim::calibration::{Match, PAPER_LEVELS_LUX, Venue};
 use support::chart::{Series, line_chart};
-use vision::simulated::{Match, PAPER_LEVELS_LUX, Venue};
 use vision::{
     ColorClass, ColorTable, Hsv, Mlp, Sample, TableKind, TrainConfig, Vision, VisionConfig,
 };
@@ -82,7 +82,7 @@ impl Thresholds {
             let colours: Vec<Hsv> = samples
                 .iter()
                 .filter(|s| s.class == class)
-                .map(Sample::hsv)
+                .map(|s| Hsv::from_rgb(s.rgb))
                 .collect();
             if colours.is_empty() {
                 continue;

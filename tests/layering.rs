@@ -45,7 +45,6 @@ const ALLOWED_DEV_EDGES: &[(&str, &str, &str)] = &[
         "sim",
         "tests read rendered frames with the simulator's ground truth",
     ),
-    ("vision", "sim-camera", "tests render frames"),
 ];
 
 /// Where a crate stands in the layering.

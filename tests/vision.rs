@@ -1,8 +1,8 @@
 //! The vision stage as a process: in a full match its detections carry the robots the
 //! simulator's truth has, and its standard output (ssl-vision's `SSL_WrapperPacket`
 //! over loopback multicast) decodes to the same detections; a table that `vision
-//! calibrate` writes is the one the stage classifies with; a corrupt table stops the
-//! stage with an error that names the file.
+//! calibrate` writes from the samples `sim samples` writes is the one the stage
+//! classifies with; a corrupt table stops the stage with an error that names the file.
 
 mod common;
 
@@ -19,10 +19,10 @@ use ipc_types::{
     TruthRobot,
 };
 use runtime::{Input, Output, topics};
+use sim::calibration::Match;
 use ssl_proto::Message;
 use ssl_proto::udp::{MulticastAddress, multicast_receiver};
 use ssl_proto::vision::{SslDetectionRobot, SslWrapperPacket};
-use vision::simulated::Match;
 use vision::{ColorTable, TableKind, Vision, VisionConfig};
 
 /// Long enough for a stack to start on a loaded two-core machine.
@@ -246,23 +246,29 @@ impl Drop for Scratch {
 /// Runs the vision binary with `args` to its end (at most `timeout`): exit success
 /// and stderr.
 fn run_vision(args: &[&std::ffi::OsStr], timeout: Duration) -> (bool, String) {
-    let mut child = Command::new(bin_dir().join("vision"))
+    run_binary("vision", args, timeout)
+}
+
+/// Runs the binary `name` of the release bin directory with `args` to its end (at
+/// most `timeout`): exit success and stderr.
+fn run_binary(name: &str, args: &[&std::ffi::OsStr], timeout: Duration) -> (bool, String) {
+    let mut child = Command::new(bin_dir().join(name))
         .args(args)
         .env_remove(stack::config::PREFIX_ENV)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start vision");
+        .unwrap_or_else(|e| panic!("start {name}: {e}"));
     let deadline = Instant::now() + timeout;
     let status = loop {
-        if let Some(status) = child.try_wait().expect("wait for vision") {
+        if let Some(status) = child.try_wait().expect("wait for the process") {
             break status;
         }
         if Instant::now() > deadline {
             let _ = child.kill();
             let _ = child.wait();
-            panic!("vision still running after {timeout:?}");
+            panic!("{name} still running after {timeout:?}");
         }
         std::thread::sleep(Duration::from_millis(10));
     };
@@ -342,21 +348,32 @@ fn wait_ready(node: &Node<ipc::Service>, stage: StageId) {
     });
 }
 
-/// `vision calibrate --simulate` writes a table; the stage started with it in
-/// `vision.color_table` detects in a rendered frame exactly what the library does with
-/// that table.
+/// `sim samples` writes simulated samples and `vision calibrate --samples` a table
+/// from them; the stage started with it in `vision.color_table` detects in a rendered
+/// frame exactly what the library does with that table.
 #[test]
 fn vision_calibrate_writes_a_table_the_stage_loads() {
     let scratch = Scratch::new("vision-calibrate");
     let table_path = scratch.path("venue.table");
     let samples_path = scratch.path("venue-samples.txt");
+    let (success, stderr) = run_binary(
+        "sim",
+        &[
+            "samples".as_ref(),
+            "--lux".as_ref(),
+            "900,700".as_ref(),
+            "--output".as_ref(),
+            samples_path.as_os_str(),
+        ],
+        START,
+    );
+    assert!(success, "sim samples failed: {stderr}");
+    let samples = color_samples::read_samples(&samples_path).expect("samples written");
+    assert_eq!(samples.len(), 70);
     let (success, stderr) = run_vision(
         &[
             "calibrate".as_ref(),
-            "--simulate".as_ref(),
-            "--lux".as_ref(),
-            "900,700".as_ref(),
-            "--save-samples".as_ref(),
+            "--samples".as_ref(),
             samples_path.as_os_str(),
             "--output".as_ref(),
             table_path.as_os_str(),
@@ -366,8 +383,6 @@ fn vision_calibrate_writes_a_table_the_stage_loads() {
         START,
     );
     assert!(success, "calibrate failed: {stderr}");
-    let samples = vision::samples::read_samples(&samples_path).expect("samples written");
-    assert_eq!(samples.len(), 70);
     let table = ColorTable::read(&table_path, TableKind::Rgb).expect("table written");
     assert_ne!(
         &table,

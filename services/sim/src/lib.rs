@@ -4,10 +4,15 @@
 //! team as the opponent, and a game controller. [`Simulation`] is also the headless
 //! experiment API: it steps as fast as the machine allows and is bit-identical for the
 //! same seed and commands.
+//!
+//! [`calibration`] reads labelled colour samples from the camera's rendered frames with
+//! the simulator's truth, for `sim samples` and for vision's tests and benchmarks: the
+//! only way the truth reaches vision's calibration is a sample file.
 
 #![forbid(unsafe_code)]
 
 pub mod basic_team;
+pub mod calibration;
 pub mod network;
 pub mod physics;
 pub mod referee;

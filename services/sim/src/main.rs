@@ -1,6 +1,10 @@
 //! The simulator stage: on every camera period it applies the newest radio frame to our
 //! robots, steps the world, and publishes the camera frame, the ground truth and the
 //! referee state; the geometry is kept available to every stage that joins.
+//! `sim samples` writes labelled colour samples from its rendered frames for `vision
+//! calibrate`.
+
+mod samples_command;
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
@@ -8,7 +12,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context as _, Result};
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use field::camera::CameraModel;
 use ipc_types::{
     CameraFrame, FrameHeader, GeometryFrame, RadioFrame, RefereeFrame, SimSnapshot, StageId,
@@ -26,14 +30,27 @@ use stack::MatchConfig;
 use stack::config::{RefereeInput, VisionSource};
 
 #[derive(Parser)]
-#[command(about = "The built-in world: physics, both teams, referee and camera")]
+#[command(
+    about = "The built-in world: physics, both teams, referee and camera; \
+             `sim samples` writes colour samples for `vision calibrate`",
+    args_conflicts_with_subcommands = true
+)]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
     #[command(flatten)]
     stage: StageArgs,
     /// Resume after the truth and referee state in this snapshot (written by the
     /// supervisor when it restarts the simulator).
     #[arg(long)]
     resume: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Writes labelled colour samples read from rendered frames with the simulator's
+    /// ground truth (35 a luminance level), for `vision calibrate --samples FILE`.
+    Samples(samples_command::SamplesArgs),
 }
 
 /// The league-protocol mode's sockets.
@@ -210,6 +227,13 @@ fn setup(config: &MatchConfig, settings: SimConfig) -> Setup {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    match &args.command {
+        Some(Command::Samples(samples)) => samples_command::run(samples),
+        None => run(&args),
+    }
+}
+
+fn run(args: &Args) -> ExitCode {
     runtime::run_stage(StageId::Sim, &args.stage, |stage, settings: SimConfig| {
         let config = stage.config().clone();
         let setup = setup(&config, settings);

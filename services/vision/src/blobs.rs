@@ -16,10 +16,11 @@
 
 use std::cmp::{Ordering, Reverse};
 
+use color_samples::ColorClass;
 use ipc_types::{CameraFrame, RGB8_BYTES_PER_PIXEL};
 use nalgebra::Point2;
 
-use crate::color::{ColorClass, Hsv};
+use crate::color::Hsv;
 use crate::error::VisionError;
 use crate::table::{ColorTable, hsv_index, rgb_index};
 

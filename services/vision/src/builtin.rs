@@ -5,9 +5,10 @@
 //!
 //! The samples follow the paper's protocol (section 7.1): 35 at 1000 lux and 35 at
 //! 600 lux, read from simulator frames with the simulator's ground truth by
-//! `vision calibrate --simulate`. The table is what `vision calibrate --samples
-//! builtin-samples.txt` bakes from them with the default training settings (seeded,
-//! so reproducible; a test checks it). It is committed rather than trained at start
+//! `sim samples --lux 1000,600 --output builtin-samples.txt` (the default match
+//! configuration). The table is what `vision calibrate --samples builtin-samples.txt`
+//! bakes from them with the default training settings (seeded, so reproducible; a
+//! test checks it). It is committed rather than trained at start
 //! because training and baking take about 0.3 s, three times what a hot restart may
 //! take; loading it takes well under a millisecond.
 //!
@@ -15,11 +16,12 @@
 //! (`vision calibrate --samples FILE --output FILE`) and name the file in the match
 //! configuration.
 
-use crate::samples::{Sample, SampleError, parse_samples};
+use color_samples::{Sample, SampleError, parse_samples};
+
 use crate::table::{ColorTable, TableError, TableKind};
 
 /// The samples the built-in table was trained on, in the
-/// [sample file format](crate::samples).
+/// [sample file format](color_samples#file-format).
 pub const SAMPLES: &str = include_str!("../calibration/builtin-samples.txt");
 
 /// The built-in table's file, in the [table file format](crate::table).

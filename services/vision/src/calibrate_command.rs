@@ -1,22 +1,54 @@
 //! `vision calibrate`: labelled samples to a trained network to a colour table file
 //! (paper sections 3.1 and 7.1).
 //!
-//! The samples come from a file in the [documented format](vision::samples) (a team
-//! labels pixels of its own camera), or, with `--simulate`, from the built-in
-//! simulator's frames with its ground truth (35 samples a luminance level, the paper's
-//! 1000 and 600 lux by default). The table is written next to its destination and
-//! renamed over it, so a stage (re)starting meanwhile reads the old table or the new
-//! one, never half of one; then it is read back and checked. Deploy it with
-//! `supervisor restart vision`.
+//! The samples come from a file in the [documented format](color_samples#file-format):
+//! a team labels pixels of its own camera, or `sim samples` writes them from the
+//! built-in simulator's frames with its ground truth (vision never links the
+//! simulator). The table is written next to its destination and renamed over it, so a
+//! stage (re)starting meanwhile reads the old table or the new one, never half of one;
+//! then it is read back and checked. Deploy it with `supervisor restart vision`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
+use clap::builder::StyledStr;
+use clap::error::{ContextKind, ContextValue, ErrorKind};
+use color_samples::read_samples;
 use stack::config::MatchConfig;
-use vision::samples::{read_samples, write_samples};
 use vision::{ColorClass, ColorTable, Mlp, Sample, TableKind, TrainConfig, VisionConfig};
+
+/// Where simulated samples come from now.
+const SIMULATED_SAMPLES: &str = "for samples from the simulator's frames, run `sim samples --lux 1000,600 \
+     --output FILE` and then `vision calibrate --samples FILE`";
+
+/// Options `vision calibrate` had when it simulated on its own.
+const SIMULATION_OPTIONS: [&str; 3] = ["--simulate", "--lux", "--save-samples"];
+
+/// Adds a pointer to `sim samples` to a command-line error about calibrating without
+/// a sample file: an option of the old simulation, or no `--samples`.
+pub fn explain(error: &mut clap::Error) {
+    let about = |kind| match error.get(kind) {
+        Some(ContextValue::String(arg)) => arg.clone(),
+        Some(ContextValue::Strings(args)) => args.join(" "),
+        _ => String::new(),
+    };
+    let invalid = about(ContextKind::InvalidArg);
+    let relevant = match error.kind() {
+        ErrorKind::UnknownArgument => SIMULATION_OPTIONS
+            .iter()
+            .any(|option| invalid.split('=').next() == Some(option)),
+        ErrorKind::MissingRequiredArgument => invalid.contains("--samples"),
+        _ => false,
+    };
+    if relevant {
+        error.insert(
+            ContextKind::Suggested,
+            ContextValue::StyledStrs(vec![StyledStr::from(SIMULATED_SAMPLES)]),
+        );
+    }
+}
 
 /// Which table to bake.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -38,34 +70,19 @@ impl From<KindArg> for TableKind {
 
 /// `vision calibrate` arguments.
 #[derive(Debug, clap::Args)]
-#[command(group(clap::ArgGroup::new("source").required(true).args(["samples", "simulate"])))]
 pub struct CalibrateArgs {
     /// Labelled samples: one `r g b class` a line (classes orange, yellow, blue,
-    /// green, pink, cyan, background; `#` comments).
+    /// green, pink, cyan, background; `#` comments). Label your own camera's pixels,
+    /// or let `sim samples --output FILE` read them from the simulator's frames.
     #[arg(long, value_name = "FILE")]
-    samples: Option<PathBuf>,
-    /// Take the samples from the built-in simulator's frames with its ground truth
-    /// (the match configuration's field, camera, robots and patterns).
-    #[arg(long)]
-    simulate: bool,
-    /// Luminance levels to simulate, lux; 35 samples at each.
-    #[arg(
-        long,
-        value_name = "LUX",
-        value_delimiter = ',',
-        default_value = "1000,600"
-    )]
-    lux: Vec<f64>,
-    /// Also write the simulated samples to this file (the sample format).
-    #[arg(long, value_name = "FILE", requires = "simulate")]
-    save_samples: Option<PathBuf>,
+    samples: PathBuf,
     /// Where to write the table; by default the configuration's `vision.color_table`.
     #[arg(long, short, value_name = "FILE")]
     output: Option<PathBuf>,
     /// Kind of table; by default the configuration's `vision.table_kind`.
     #[arg(long, value_enum)]
     kind: Option<KindArg>,
-    /// Match configuration (TOML): field, camera and `[vision]`.
+    /// Match configuration (TOML): its `[vision]` section.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Training epochs.
@@ -107,20 +124,17 @@ fn calibrate(args: &CalibrateArgs) -> Result<()> {
         bail!("no table file: give --output FILE or set vision.color_table in --config");
     };
 
-    let samples = match &args.samples {
-        Some(path) => {
-            let samples = read_samples(path)?;
-            say(&format!(
-                "read {} samples from {}",
-                samples.len(),
-                path.display()
-            ));
-            samples
-        }
-        None => simulate(args, &config, &say)?,
-    };
+    let samples = read_samples(&args.samples)?;
+    say(&format!(
+        "read {} samples from {}",
+        samples.len(),
+        args.samples.display()
+    ));
     if samples.is_empty() {
-        bail!("no samples to train on");
+        bail!(
+            "no samples to train on in {} ({SIMULATED_SAMPLES})",
+            args.samples.display()
+        );
     }
     say(&format!("samples by class: {}", class_counts(&samples)));
 
@@ -173,73 +187,6 @@ fn calibrate(args: &CalibrateArgs) -> Result<()> {
         started.elapsed().as_secs_f64()
     ));
     Ok(())
-}
-
-/// Samples from the simulator at the requested levels.
-#[cfg(feature = "simulator")]
-fn simulate(args: &CalibrateArgs, config: &MatchConfig, say: &dyn Fn(&str)) -> Result<Vec<Sample>> {
-    use vision::simulated::Venue;
-    if args.lux.is_empty() {
-        bail!("--lux needs at least one level");
-    }
-    if let Some(lux) = args
-        .lux
-        .iter()
-        .find(|l| !(l.is_finite() && (1.0..=1e5).contains(*l)))
-    {
-        bail!("--lux {lux} is outside 1..=100000");
-    }
-    let camera = &config.camera;
-    let field = config.field.field();
-    let Some(camera) = field::camera::CameraModel::layout(
-        &field,
-        camera.count,
-        camera.width,
-        camera.height,
-        camera.height_m,
-    )
-    .into_iter()
-    .next() else {
-        bail!("the configuration describes no camera");
-    };
-    let venue = Venue {
-        field,
-        robot: config.robot.clone(),
-        camera,
-        patterns: config.game.patterns.table(),
-    };
-    say(&format!(
-        "simulating a {} x {} camera at {} lux",
-        venue.camera.width,
-        venue.camera.height,
-        args.lux
-            .iter()
-            .map(|l| format!("{l}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    ));
-    let samples = venue.calibration(&args.lux, |i, lux, count| {
-        say(&format!(
-            "level {} of {}: {count} samples at {lux} lux",
-            i + 1,
-            args.lux.len()
-        ));
-    });
-    if let Some(path) = &args.save_samples {
-        let levels: Vec<String> = args.lux.iter().map(|l| format!("{l}")).collect();
-        let comment = format!(
-            "vision calibrate --simulate: 35 samples a level at {} lux, in that order (r g b class)",
-            levels.join(", ")
-        );
-        write_samples(path, &samples, &comment)?;
-        say(&format!("wrote the samples to {}", path.display()));
-    }
-    Ok(samples)
-}
-
-#[cfg(not(feature = "simulator"))]
-fn simulate(_: &CalibrateArgs, _: &MatchConfig, _: &dyn Fn(&str)) -> Result<Vec<Sample>> {
-    bail!("--simulate needs vision built with the `simulator` feature")
 }
 
 /// "orange 10, yellow 10, ...".

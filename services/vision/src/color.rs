@@ -1,94 +1,6 @@
-//! The seven colour classes of the paper's classifier (section 3.1: six colours of
-//! interest and the background) and the HSV space the network reads.
-
-use std::fmt;
-use std::str::FromStr;
-
-/// What a pixel is, as the classifier sees it. The discriminant is the byte a colour
-/// table stores and the index of the network's output.
-#[repr(u8)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum ColorClass {
-    /// The ball.
-    Orange = 0,
-    /// The yellow team's centre dot.
-    Yellow = 1,
-    /// The blue team's centre dot.
-    Blue = 2,
-    /// A green identification dot.
-    Green = 3,
-    /// A pink identification dot.
-    Pink = 4,
-    /// Cyan, a colour of interest in the paper that today's patterns do not use.
-    Cyan = 5,
-    /// Anything else: carpet, lines, robot tops, walls.
-    #[default]
-    Background = 6,
-}
-
-impl ColorClass {
-    /// Number of classes.
-    pub const COUNT: usize = 7;
-
-    /// Every class, in discriminant order.
-    pub const ALL: [Self; Self::COUNT] = [
-        Self::Orange,
-        Self::Yellow,
-        Self::Blue,
-        Self::Green,
-        Self::Pink,
-        Self::Cyan,
-        Self::Background,
-    ];
-
-    /// The class stored as `byte`, or `None` for a byte that is no class.
-    pub fn from_index(byte: u8) -> Option<Self> {
-        Self::ALL.get(usize::from(byte)).copied()
-    }
-
-    /// The byte a colour table stores for this class.
-    pub fn index(self) -> u8 {
-        self as u8
-    }
-
-    /// The class's name in sample files: lower case.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Orange => "orange",
-            Self::Yellow => "yellow",
-            Self::Blue => "blue",
-            Self::Green => "green",
-            Self::Pink => "pink",
-            Self::Cyan => "cyan",
-            Self::Background => "background",
-        }
-    }
-}
-
-impl fmt::Display for ColorClass {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A name that is no colour class.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown colour class {0:?} (expected one of orange, yellow, blue, green, pink, cyan, background)"
-)]
-pub struct UnknownClass(pub String);
-
-impl FromStr for ColorClass {
-    type Err = UnknownClass;
-
-    /// Reads a class name as [`ColorClass::name`] writes it, in any case.
-    fn from_str(name: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|class| class.name().eq_ignore_ascii_case(name))
-            .ok_or_else(|| UnknownClass(name.to_owned()))
-    }
-}
+//! The HSV space the classifier's network reads (paper section 3.1). The seven classes
+//! it tells apart are [`ColorClass`](color_samples::ColorClass), shared with the
+//! sample files.
 
 /// `1 / i` for `i` in 1..=255 (and 0 for 0).
 const RECIPROCALS: [f32; 256] = {
@@ -196,19 +108,6 @@ impl Hsv {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn classes_round_trip_through_bytes_and_names() {
-        for (i, class) in ColorClass::ALL.into_iter().enumerate() {
-            assert_eq!(usize::from(class.index()), i);
-            assert_eq!(ColorClass::from_index(class.index()), Some(class));
-            assert_eq!(class.name().parse(), Ok(class));
-            assert_eq!(class.to_string().to_uppercase().parse(), Ok(class));
-        }
-        assert_eq!(ColorClass::from_index(7), None);
-        let error = "purple".parse::<ColorClass>().expect_err("no such class");
-        assert!(error.to_string().contains("purple"), "{error}");
-    }
 
     #[test]
     fn hsv_of_primaries_and_greys() {

@@ -5,8 +5,8 @@
 //!
 //! 1. [`mlp`]: a 3-20-7 sigmoid network classifies HSV colours into the seven
 //!    [`ColorClass`]es, trained by back-propagation on a few dozen labelled
-//!    [`samples`] (section 3.1; 35 at 1000 lux and 35 at 600 lux in section 7.1), which
-//!    the [`calibration`] helpers read from a camera image.
+//!    [`Sample`]s (section 3.1; 35 at 1000 lux and 35 at 600 lux in section 7.1) read
+//!    from a [sample file](color_samples#file-format).
 //! 2. [`table`]: the network is far too slow per pixel, so it is baked into a
 //!    [`ColorTable`]: the paper's 360 x 100 x 100 HSV table, or (default) one indexed by
 //!    RGB at 6 bits a channel, 256 KiB, one load a pixel.
@@ -23,15 +23,20 @@
 //!
 //! Around the pipeline: [`builtin`] is the committed calibration the stage uses when
 //! the match configuration names no table; [`ssl_output`] encodes detections as
-//! ssl-vision's `SSL_WrapperPacket`s for the stage's standard output; [`simulated`]
-//! (feature `simulator`) reads labelled samples from the built-in simulator's frames.
+//! ssl-vision's `SSL_WrapperPacket`s for the stage's standard output.
+//!
+//! Vision never sees the simulator's truth and does not link the simulator: samples
+//! reach it only as a file, labelled by a team at its own camera or written from
+//! rendered frames with the ground truth by `sim samples` (`sim::calibration`). Only
+//! this crate's tests and the benchmarks use the simulator, to render frames and judge
+//! detections against the truth.
 //!
 //! The binary is the stage (`vision --prefix P --config match.toml`, started by the
 //! supervisor) and the calibration tool: `vision calibrate --samples FILE --output
-//! TABLE` (or `--simulate`) trains the network, bakes the table and writes it; the
-//! stage loads `[vision] color_table` at start, so `supervisor restart vision`
-//! deploys a new one. A table file that cannot be read stops the stage with an error
-//! naming the file and the problem.
+//! TABLE` trains the network, bakes the table and writes it; the stage loads
+//! `[vision] color_table` at start, so `supervisor restart vision` deploys a new one.
+//! A table file that cannot be read stops the stage with an error naming the file and
+//! the problem.
 //!
 //! Calibrating and running, as a library:
 //!
@@ -41,7 +46,7 @@
 //! use vision::{ColorTable, Mlp, TableKind, TrainConfig, Vision, VisionConfig};
 //!
 //! // Once: samples (`r g b class` lines) to a network to a table file.
-//! let samples = vision::samples::read_samples(Path::new("samples.txt"))?;
+//! let samples = color_samples::read_samples(Path::new("samples.txt"))?;
 //! let network = Mlp::train(&samples, &TrainConfig::default(), |epoch, error| {
 //!     println!("epoch {epoch}: {error}");
 //! })?;
@@ -75,24 +80,20 @@
 pub mod blobs;
 pub mod builtin;
 pub mod butterfly;
-pub mod calibration;
 pub mod color;
 pub mod error;
 pub mod heuristics;
 pub mod mlp;
 pub mod pipeline;
 pub mod reference;
-pub mod samples;
-#[cfg(feature = "simulator")]
-pub mod simulated;
 pub mod ssl_output;
 pub mod table;
 
 pub use blobs::{Blob, BlobDetector, BoundingBox, Run};
 pub use butterfly::{ButterflyDetector, Candidate, MatchKind};
-pub use color::{ColorClass, Hsv};
+pub use color::Hsv;
+pub use color_samples::{ColorClass, Sample, SampleError};
 pub use error::VisionError;
 pub use mlp::{Mlp, TrainConfig, TrainError};
 pub use pipeline::{ConfigError, PhaseTimes, SetupError, Vision, VisionConfig};
-pub use samples::{Sample, SampleError};
 pub use table::{ColorTable, TableError, TableKind};

@@ -31,8 +31,9 @@ struct Args {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Trains the colour classifier on labelled samples and writes the table the
-    /// stage loads (deploy it with `supervisor restart vision`).
+    /// Trains the colour classifier on a labelled-samples file (labelled by hand, or
+    /// written by `sim samples`) and writes the table the stage loads (deploy it with
+    /// `supervisor restart vision`).
     Calibrate(calibrate_command::CalibrateArgs),
 }
 
@@ -238,7 +239,10 @@ fn run(args: &Args) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = Args::try_parse().unwrap_or_else(|mut error| {
+        calibrate_command::explain(&mut error);
+        error.exit()
+    });
     match &args.command {
         Some(Command::Calibrate(calibrate)) => calibrate_command::run(calibrate),
         None => run(&args),

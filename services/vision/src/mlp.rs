@@ -11,12 +11,12 @@
 //! samples shuffled every epoch. Everything random comes from one seeded PCG stream,
 //! so one seed and one sample list give the same network bit for bit.
 
+use color_samples::{ColorClass, Sample};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
-use crate::color::{ColorClass, Hsv};
-use crate::samples::Sample;
+use crate::color::Hsv;
 
 /// Inputs: hue, saturation, value.
 pub const INPUTS: usize = 3;
@@ -178,7 +178,12 @@ impl Mlp {
         let mut rng = Pcg64Mcg::seed_from_u64(config.seed ^ 0x5eed_5a3b_1e5a_3b1e);
         let data: Vec<([f64; INPUTS], usize)> = samples
             .iter()
-            .map(|s| (s.hsv().normalized(), usize::from(s.class.index())))
+            .map(|s| {
+                (
+                    Hsv::from_rgb(s.rgb).normalized(),
+                    usize::from(s.class.index()),
+                )
+            })
             .collect();
         let mut order: Vec<usize> = (0..data.len()).collect();
         let mut step = Self {
@@ -291,7 +296,7 @@ impl Mlp {
         }
         let right = samples
             .iter()
-            .filter(|s| self.classify(s.hsv()) == s.class)
+            .filter(|s| self.classify(Hsv::from_rgb(s.rgb)) == s.class)
             .count();
         right as f64 / samples.len() as f64
     }
@@ -338,7 +343,7 @@ mod tests {
         let (first, last) = (errors[0].1, errors[errors.len() - 1].1);
         assert!(last < first / 10.0, "error {first} -> {last}");
         assert_eq!(network.accuracy(&samples), 1.0);
-        let outputs = network.outputs(samples[0].hsv());
+        let outputs = network.outputs(Hsv::from_rgb(samples[0].rgb));
         assert!(outputs.iter().all(|o| (0.0..=1.0).contains(o)));
     }
 

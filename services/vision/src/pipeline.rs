@@ -9,6 +9,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use color_samples::ColorClass;
 use field::Field;
 use field::camera::CameraModel;
 use ipc_types::{CameraFrame, DetectedBall, DetectedRobot, DetectionFrame, MAX_BALLS, MAX_ROBOTS};
@@ -19,7 +20,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::blobs::{Blob, BlobDetector};
 use crate::butterfly::{ButterflyDetector, Candidate, MatchParams};
-use crate::color::ColorClass;
 use crate::error::VisionError;
 use crate::heuristics::{ChangeModel, MotionHistory};
 use crate::ssl_output::SslOutputConfig;

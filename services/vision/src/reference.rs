@@ -2,10 +2,10 @@
 //! every unvisited pixel of a colour of interest, 4-connectivity, statistics summed
 //! pixel by pixel. Slow and obviously right.
 
+use color_samples::ColorClass;
 use std::collections::VecDeque;
 
 use crate::blobs::{Blob, Moments, blob_order};
-use crate::color::ColorClass;
 use crate::error::VisionError;
 
 /// The blobs of at least `min_area_px` pixels in the `width` x `height` class image

@@ -31,9 +31,10 @@
 
 use std::path::Path;
 
+use color_samples::ColorClass;
 use serde::{Deserialize, Serialize};
 
-use crate::color::{ColorClass, Hsv};
+use crate::color::Hsv;
 use crate::mlp::Mlp;
 
 /// Bits kept of each channel by the RGB table.

@@ -6,8 +6,8 @@
 mod common;
 
 use common::{Match, network, paper_samples, table};
-use vision::calibration::sample_frame;
-use vision::{ColorClass, ColorTable, Mlp, Sample, TableKind, TrainConfig};
+use sim::calibration::sample_frame;
+use vision::{ColorClass, ColorTable, Hsv, Mlp, Sample, TableKind, TrainConfig};
 
 /// Every labelled sample of match `seed` after `seconds`, seen at `lux`.
 fn held_out(seed: u64, seconds: f64, lux: f64) -> Vec<Sample> {
@@ -22,7 +22,7 @@ fn held_out(seed: u64, seconds: f64, lux: f64) -> Vec<Sample> {
 fn confusion(mlp: &Mlp, samples: &[Sample]) -> String {
     let mut wrong = Vec::new();
     for s in samples {
-        let got = mlp.classify(s.hsv());
+        let got = mlp.classify(Hsv::from_rgb(s.rgb));
         if got != s.class {
             wrong.push(format!("{:?} {} as {}", s.rgb, s.class, got));
         }
@@ -98,7 +98,7 @@ fn tables_answer_as_the_network_at_bin_centres() {
         // Quantisation costs little accuracy.
         let agree = samples
             .iter()
-            .filter(|s| table.classify(s.rgb) == mlp.classify(s.hsv()))
+            .filter(|s| table.classify(s.rgb) == mlp.classify(Hsv::from_rgb(s.rgb)))
             .count();
         assert!(
             agree * 100 >= samples.len() * 98,

@@ -7,7 +7,7 @@ mod common;
 use common::{Match, RATE_HZ, table};
 use ipc_types::{CameraFrame, DetectionFrame, TeamColor};
 use nalgebra::{Point3, Rotation2, Vector2};
-use vision::calibration::RobotPose;
+use sim::calibration::RobotPose;
 use vision::heuristics::wrap_angle;
 use vision::{TableKind, Vision, VisionConfig};
 

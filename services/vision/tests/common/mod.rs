@@ -6,7 +6,7 @@
 
 use std::sync::OnceLock;
 
-pub use vision::simulated::*;
+pub use sim::calibration::*;
 use vision::{ColorTable, Mlp, Sample, TableKind, TrainConfig};
 
 /// The paper's protocol: 35 samples at 1000 lux and 35 at 600 lux (section 7.1), from

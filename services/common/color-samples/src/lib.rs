@@ -1,7 +1,13 @@
-//! Labelled colour samples: what the classifier learns from (paper section 7.1: 70
-//! samples from the live image, 35 at 1000 lux and 35 at 600 lux), and the text file
-//! a team keeps them in, so that a real camera can be calibrated with the same tools
-//! as the simulated one.
+//! The seven colour classes of the paper's classifier (section 3.1: six colours of
+//! interest and the background) and labelled colour samples: what the classifier
+//! learns from (section 7.1: 70 samples from the live image, 35 at 1000 lux and 35 at
+//! 600 lux), and the text file a team keeps them in.
+//!
+//! A crate of its own because two stages meet here and must not meet anywhere else:
+//! the simulator writes samples read from its frames with its ground truth (`sim
+//! samples`), a team writes them by labelling its own camera's pixels, and vision
+//! learns from the file (`vision calibrate --samples FILE`) without linking the
+//! simulator. So a real camera is calibrated with the same tools as the simulated one.
 //!
 //! # File format
 //!
@@ -16,10 +22,95 @@
 //! 51 107 56 background   # carpet
 //! ```
 
-use std::fmt::Write as _;
+use std::fmt::{self, Write as _};
 use std::path::Path;
+use std::str::FromStr;
 
-use crate::color::{ColorClass, Hsv};
+/// What a pixel is, as the classifier sees it. The discriminant is the byte a colour
+/// table stores and the index of the network's output.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ColorClass {
+    /// The ball.
+    Orange = 0,
+    /// The yellow team's centre dot.
+    Yellow = 1,
+    /// The blue team's centre dot.
+    Blue = 2,
+    /// A green identification dot.
+    Green = 3,
+    /// A pink identification dot.
+    Pink = 4,
+    /// Cyan, a colour of interest in the paper that today's patterns do not use.
+    Cyan = 5,
+    /// Anything else: carpet, lines, robot tops, walls.
+    #[default]
+    Background = 6,
+}
+
+impl ColorClass {
+    /// Number of classes.
+    pub const COUNT: usize = 7;
+
+    /// Every class, in discriminant order.
+    pub const ALL: [Self; Self::COUNT] = [
+        Self::Orange,
+        Self::Yellow,
+        Self::Blue,
+        Self::Green,
+        Self::Pink,
+        Self::Cyan,
+        Self::Background,
+    ];
+
+    /// The class stored as `byte`, or `None` for a byte that is no class.
+    pub fn from_index(byte: u8) -> Option<Self> {
+        Self::ALL.get(usize::from(byte)).copied()
+    }
+
+    /// The byte a colour table stores for this class.
+    pub fn index(self) -> u8 {
+        self as u8
+    }
+
+    /// The class's name in sample files: lower case.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Orange => "orange",
+            Self::Yellow => "yellow",
+            Self::Blue => "blue",
+            Self::Green => "green",
+            Self::Pink => "pink",
+            Self::Cyan => "cyan",
+            Self::Background => "background",
+        }
+    }
+}
+
+impl fmt::Display for ColorClass {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no colour class.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown colour class {0:?} (expected one of orange, yellow, blue, green, pink, cyan, background)"
+)]
+pub struct UnknownClass(pub String);
+
+impl FromStr for ColorClass {
+    type Err = UnknownClass;
+
+    /// Reads a class name as [`ColorClass::name`] writes it, in any case.
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|class| class.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| UnknownClass(name.to_owned()))
+    }
+}
 
 /// One pixel and what it shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -28,13 +119,6 @@ pub struct Sample {
     pub rgb: [u8; 3],
     /// What it is.
     pub class: ColorClass,
-}
-
-impl Sample {
-    /// The sample's colour in HSV.
-    pub fn hsv(&self) -> Hsv {
-        Hsv::from_rgb(self.rgb)
-    }
 }
 
 /// Why a sample file could not be read.
@@ -58,8 +142,8 @@ pub enum SampleError {
     },
 }
 
-/// Reads samples in the [module's format](self); errors name the line and the
-/// problem.
+/// Reads samples in the [file format](crate#file-format); errors name the line and
+/// the problem.
 pub fn parse_samples(text: &str) -> Result<Vec<Sample>, SampleError> {
     let mut samples = Vec::new();
     for (index, line) in text.lines().enumerate() {
@@ -92,8 +176,8 @@ pub fn parse_samples(text: &str) -> Result<Vec<Sample>, SampleError> {
     Ok(samples)
 }
 
-/// Writes samples in the [module's format](self), one a line, after a comment line
-/// `# comment` if `comment` is not empty.
+/// Writes samples in the [file format](crate#file-format), one a line, after a
+/// comment line `# comment` if `comment` is not empty.
 pub fn format_samples(samples: &[Sample], comment: &str) -> String {
     let mut text = String::new();
     for line in comment.lines() {
@@ -126,6 +210,19 @@ pub fn write_samples(path: &Path, samples: &[Sample], comment: &str) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn classes_round_trip_through_bytes_and_names() {
+        for (i, class) in ColorClass::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(class.index()), i);
+            assert_eq!(ColorClass::from_index(class.index()), Some(class));
+            assert_eq!(class.name().parse(), Ok(class));
+            assert_eq!(class.to_string().to_uppercase().parse(), Ok(class));
+        }
+        assert_eq!(ColorClass::from_index(7), None);
+        let error = "purple".parse::<ColorClass>().expect_err("no such class");
+        assert!(error.to_string().contains("purple"), "{error}");
+    }
 
     #[test]
     fn reads_what_it_writes() {
