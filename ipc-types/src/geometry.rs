@@ -65,7 +65,8 @@ pub struct CameraCalibration {
 }
 
 /// The league's two-phase straight and fixed-loss chip ball models
-/// (`SSL_BallModelStraightTwoPhase`, `SSL_BallModelChipFixedLoss`).
+/// (`SSL_BallModelStraightTwoPhase`, `SSL_BallModelChipFixedLoss`), in doubles as on
+/// the wire.
 ///
 /// This is the one description of how a ball moves: the built-in world's physical ball
 /// starts from it (`[sim.ball.motion]`), the model our side assumes where the venue
@@ -78,17 +79,17 @@ pub struct CameraCalibration {
 #[serde(default, deny_unknown_fields)]
 pub struct BallModel {
     /// Deceleration while sliding (negative), m/s^2.
-    pub acc_slide: f32,
+    pub acc_slide: f64,
     /// Deceleration while rolling (negative), m/s^2.
-    pub acc_roll: f32,
+    pub acc_roll: f64,
     /// Fraction of the kick speed at which sliding turns into rolling.
-    pub k_switch: f32,
+    pub k_switch: f64,
     /// Horizontal speed kept after the first bounce of a chip.
-    pub chip_damping_xy_first_hop: f32,
+    pub chip_damping_xy_first_hop: f64,
     /// Horizontal speed kept after later bounces.
-    pub chip_damping_xy_other_hops: f32,
+    pub chip_damping_xy_other_hops: f64,
     /// Vertical speed kept after a bounce.
-    pub chip_damping_z: f32,
+    pub chip_damping_z: f64,
 }
 
 impl BallModel {
@@ -131,7 +132,7 @@ pub struct GeometryFrame {
     /// Camera calibrations.
     pub cameras: [CameraCalibration; MAX_CAMERAS],
 }
-assert_size!(GeometryFrame, 664);
+assert_size!(GeometryFrame, 688);
 impl_frame!(GeometryFrame);
 
 impl GeometryFrame {

@@ -58,8 +58,8 @@ impl BallPhysics {
     /// Speed of a ball kicked flat at `v0`, `t` seconds later, by the two-phase model.
     pub fn flat_speed_after(&self, v0: f64, t: f64) -> f64 {
         let motion = &self.motion;
-        let (acc_slide, acc_roll) = (f64::from(motion.acc_slide), f64::from(motion.acc_roll));
-        let switch = f64::from(motion.k_switch) * v0;
+        let (acc_slide, acc_roll) = (motion.acc_slide, motion.acc_roll);
+        let switch = motion.k_switch * v0;
         let slide_time = (v0 - switch) / -acc_slide;
         if t <= slide_time {
             v0 + acc_slide * t
@@ -392,15 +392,15 @@ impl Physics {
                 self.ball.position += self.ball.velocity * dt;
                 if self.ball.position.z <= radius {
                     self.ball.position.z = radius;
-                    let damping = f64::from(if hops == 0 {
+                    let damping = if hops == 0 {
                         self.ball_physics.motion.chip_damping_xy_first_hop
                     } else {
                         self.ball_physics.motion.chip_damping_xy_other_hops
-                    });
+                    };
                     self.ball.velocity.x *= damping;
                     self.ball.velocity.y *= damping;
                     self.ball.velocity.z =
-                        -self.ball.velocity.z * f64::from(self.ball_physics.motion.chip_damping_z);
+                        -self.ball.velocity.z * self.ball_physics.motion.chip_damping_z;
                     self.ball.motion = if self.ball.velocity.z < LANDING_SPEED {
                         self.ball.velocity.z = 0.0;
                         BallMotion::Rolling
@@ -414,9 +414,9 @@ impl Physics {
                 let speed = self.ball.velocity.xy().norm();
                 let (deceleration, next) = match self.ball.motion {
                     BallMotion::Sliding { switch_speed } if speed > switch_speed => {
-                        (-f64::from(motion.acc_slide), self.ball.motion)
+                        (-motion.acc_slide, self.ball.motion)
                     }
-                    _ => (-f64::from(motion.acc_roll), BallMotion::Rolling),
+                    _ => (-motion.acc_roll, BallMotion::Rolling),
                 };
                 self.ball.motion = next;
                 let slower = (speed - deceleration * dt).max(0.0);
@@ -574,8 +574,7 @@ impl Physics {
             }
             let motion = match motion {
                 BallMotion::Sliding { .. } => BallMotion::Sliding {
-                    switch_speed: f64::from(self.ball_physics.motion.k_switch)
-                        * velocity.xy().norm(),
+                    switch_speed: self.ball_physics.motion.k_switch * velocity.xy().norm(),
                 },
                 other => other,
             };
@@ -780,11 +779,10 @@ mod tests {
                 "t={t}: {speed} vs {expected}"
             );
         }
-        // By hand: slides from 5 down to 3.45 m/s at 3.6 m/s², then rolls at 0.35 m/s²
-        // (the model's values are f32, so equal to about 1e-7).
-        assert!((model.flat_speed_after(5.0, 0.2) - 4.28).abs() < 1e-6);
+        // By hand: slides from 5 down to 3.45 m/s at 3.6 m/s², then rolls at 0.35 m/s².
+        assert!((model.flat_speed_after(5.0, 0.2) - 4.28).abs() < 1e-9);
         let slide = (5.0 - 0.69 * 5.0) / 3.6;
-        assert!((model.flat_speed_after(5.0, slide + 1.0) - (3.45 - 0.35)).abs() < 1e-6);
+        assert!((model.flat_speed_after(5.0, slide + 1.0) - (3.45 - 0.35)).abs() < 1e-9);
     }
 
     fn model_front(physics: &Physics) -> f64 {

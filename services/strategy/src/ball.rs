@@ -32,9 +32,9 @@ impl BallMotion {
     /// The motion `model` describes (decelerations of at least 0.01 m/s²).
     pub fn new(model: &BallModel) -> Self {
         Self {
-            slide: (-f64::from(model.acc_slide)).max(0.01),
-            roll: (-f64::from(model.acc_roll)).max(0.01),
-            k_switch: f64::from(model.k_switch).clamp(0.0, 1.0),
+            slide: (-model.acc_slide).max(0.01),
+            roll: (-model.acc_roll).max(0.01),
+            k_switch: model.k_switch.clamp(0.0, 1.0),
         }
     }
 

@@ -33,13 +33,13 @@ impl TwoPhase {
     /// The straight part of a ball model; the accelerations must be negative and
     /// `k_switch` in (0, 1].
     pub fn new(model: &BallModel) -> Result<Self, ConfigError> {
-        let check = |key: &'static str, value: f32, ok: bool, expected: &'static str| {
+        let check = |key: &'static str, value: f64, ok: bool, expected: &'static str| {
             if ok && value.is_finite() {
-                Ok(f64::from(value))
+                Ok(value)
             } else {
                 Err(ConfigError::Geometry {
                     key,
-                    value: f64::from(value),
+                    value,
                     expected,
                 })
             }
@@ -447,7 +447,7 @@ mod tests {
         assert!(
             TwoPhase::new(&BallModel {
                 acc_slide: -3.6,
-                acc_roll: f32::NAN,
+                acc_roll: f64::NAN,
                 k_switch: 0.69,
                 ..BallModel::default()
             })

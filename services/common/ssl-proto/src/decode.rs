@@ -638,13 +638,12 @@ fn ball_model(geometry: &SslGeometryData) -> Result<Option<BallModel>, PacketErr
             "mm/s² is not a deceleration (negative, at most 100 m/s²)",
             || format!("geometry.models.straight_two_phase.{name}"),
         )
-        .map(|mm| (mm / 1e3) as f32)
+        .map(|mm| mm / 1e3)
     };
     let fraction = |value: f64, name: &'static str| {
         checked(value, 0.0..=1.0, "is not a fraction in 0..=1", || {
             format!("geometry.models.{name}")
         })
-        .map(|value| value as f32)
     };
     if let Some(straight) = &models.straight_two_phase {
         model.acc_slide = deceleration(straight.acc_slide, "acc_slide")?;

@@ -153,14 +153,14 @@ pub fn geometry_data(geometry: &GeometryFrame) -> SslGeometryData {
         .collect();
     let models = geometry.ball_model().map(|ball| SslGeometryModels {
         straight_two_phase: Some(SslBallModelStraightTwoPhase {
-            acc_slide: f64::from(mm(ball.acc_slide)),
-            acc_roll: f64::from(mm(ball.acc_roll)),
-            k_switch: f64::from(ball.k_switch),
+            acc_slide: ball.acc_slide * 1e3,
+            acc_roll: ball.acc_roll * 1e3,
+            k_switch: ball.k_switch,
         }),
         chip_fixed_loss: Some(SslBallModelChipFixedLoss {
-            damping_xy_first_hop: f64::from(ball.chip_damping_xy_first_hop),
-            damping_xy_other_hops: f64::from(ball.chip_damping_xy_other_hops),
-            damping_z: f64::from(ball.chip_damping_z),
+            damping_xy_first_hop: ball.chip_damping_xy_first_hop,
+            damping_xy_other_hops: ball.chip_damping_xy_other_hops,
+            damping_z: ball.chip_damping_z,
         }),
     });
     let whole = |metres: f32| mm(metres).round() as i32;
