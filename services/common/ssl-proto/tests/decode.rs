@@ -526,3 +526,17 @@ proptest! {
         prop_assert_eq!(referee.counts().rejected, referee_errors);
     }
 }
+
+#[test]
+fn geometry_without_models_carries_no_ball_model() {
+    // The golden geometry without its last field, `models` (tag, length, 29 bytes):
+    // older ssl-vision and several simulators leave it out.
+    let good = join(GEOMETRY);
+    assert_eq!(good[good.len() - 31], 3 << 3 | 2, "models tag");
+    let mut bytes = vec![0x12, 134 - 31];
+    bytes.extend_from_slice(&good[3..good.len() - 31]);
+    let packet = vision_packet(&bytes, RECEIVE_NS, &field()).expect("models are optional");
+    let geometry = packet.geometry.expect("geometry");
+    assert!(geometry.ball_model().is_none());
+    assert_eq!(geometry.field.field_length, 9.0);
+}
