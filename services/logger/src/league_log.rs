@@ -184,6 +184,9 @@ pub struct ImportReport {
     pub skipped: u64,
     /// Messages rejected by the decoders.
     pub rejected: u64,
+    /// Balls and robots the decoder dropped from messages it took (each named in
+    /// `errors` while there is room).
+    pub dropped: u64,
     /// The first rejections, with the offset of their record.
     pub errors: Vec<String>,
     /// A torn tail: the unfinished record's description.
@@ -194,8 +197,8 @@ impl fmt::Display for ImportReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "imported {} detection, {} geometry and {} referee frames; {} records of other types skipped, {} rejected",
-            self.detections, self.geometry, self.referee, self.skipped, self.rejected
+            "imported {} detection, {} geometry and {} referee frames; {} records of other types skipped, {} rejected, {} balls and robots dropped",
+            self.detections, self.geometry, self.referee, self.skipped, self.rejected, self.dropped
         )?;
         for error in &self.errors {
             write!(f, "\n  {error}")?;
@@ -297,6 +300,14 @@ pub fn import<R: Read, W: Write>(input: R, out: W, field: &Field) -> Result<(Imp
             MessageType::Vision2014 | MessageType::Vision2010 => {
                 match vision.decode(&record.payload, received_ns) {
                     Ok(packet) => {
+                        report.dropped += packet.dropped.len() as u64;
+                        for error in &packet.dropped {
+                            if report.errors.len() < ERRORS_KEPT {
+                                report.errors.push(format!(
+                                    "record at byte offset {offset}: dropped {error}"
+                                ));
+                            }
+                        }
                         if let Some(geometry) = packet.geometry {
                             referee.set_field(vision.field());
                             let mut frame = geometry;

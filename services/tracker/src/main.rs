@@ -128,6 +128,10 @@ impl TrackerStage {
                             continue;
                         }
                     };
+                    // Each ball or robot left out counts as a rejected input, and says why.
+                    for error in packet.dropped {
+                        ctx.reject(&anyhow::Error::from(error).context("dropped"));
+                    }
                     if let Some(geometry) = packet.geometry {
                         tracker.set_geometry(&geometry)?;
                         if let Some(output) = geometry_out {

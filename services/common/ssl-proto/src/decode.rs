@@ -4,28 +4,42 @@
 //! decodes network input with it and the logger league logs; both own their sockets or
 //! files, this only judges bytes.
 //!
-//! Datagrams come from the network, so every value used is checked and a packet with
-//! anything nonsensical is rejected whole, with an error naming the value: a tracker
-//! fed half-believable data is worse than one that skips a frame. Values the stack does
-//! not use (field lines, team names, game events) are not checked. Required proto2
-//! fields missing on the wire decode as zero (prost does not check them); the checks
-//! below reject the zeros that make no sense (an empty field, no packet timestamp).
+//! Datagrams come from the network, so every value used is checked, with an error
+//! naming the value: exact about what a value means, liberal about how a legal producer
+//! writes it, and one bad entity never takes the rest of a frame with it.
+//!
+//! - A packet whose frame-wide values make no sense (times, camera id, field size) is
+//!   rejected whole; a ball or robot with a nonsensical value is dropped, reported in
+//!   [`VisionPacket::dropped`], and the rest of the frame is kept.
+//! - Any finite orientation is an angle: producers send (-π, π] (ssl-vision) or
+//!   [0, 2π) (several simulators; an f32 2π is above τ), and it is wrapped into
+//!   (-π, π]. More ball candidates than a frame holds keep the most confident.
+//! - Optional fields a producer leaves out take the league's documented meaning: no
+//!   `models` is no ball model (the stages keep the one they assume), no
+//!   `penalty_area_*` is read off the `field_lines`, else the configured field's.
+//!
+//! Values the stack does not use (team names, game events) are not checked. Required
+//! proto2 fields missing on the wire decode as zero (prost does not check them); the
+//! checks below reject the zeros that make no sense (an empty field, no packet
+//! timestamp).
 
+use std::collections::BTreeMap;
 use std::ops::RangeInclusive;
 
 use bytemuck::Zeroable;
 use field::Field;
 use ipc_types::{
     BallModel, CameraCalibration, DetectedBall, DetectedRobot, DetectionFrame, FieldSize,
-    FrameHeader, GeometryFrame, MAX_BALLS, MAX_CAMERAS, MAX_ROBOTS, NO_COMMAND, RefereeCommand,
-    RefereeFrame, RefereeSource, RefereeStage, TeamInfo, flag,
+    FrameHeader, GeometryFrame, MAX_CAMERAS, MAX_ROBOTS, NO_COMMAND, RefereeCommand, RefereeFrame,
+    RefereeSource, RefereeStage, TeamInfo, flag,
 };
 use prost::Message;
 
 use crate::referee::{Referee, TeamInfo as WireTeamInfo};
 use crate::udp::MAX_DATAGRAM;
 use crate::vision::{
-    SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslGeometryData, SslWrapperPacket,
+    SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslGeometryData, SslGeometryFieldSize,
+    SslWrapperPacket,
 };
 
 /// `t_sent` may precede `t_capture` by this much (clocks read in a different order), s.
@@ -108,15 +122,19 @@ pub struct VisionPacket {
     /// Geometry in metres (header zero), with the venue's ball model where the packet
     /// carries one.
     pub geometry: Option<GeometryFrame>,
+    /// Balls and robots left out of `detections`, each with what was wrong.
+    pub dropped: Vec<PacketError>,
 }
 
-/// Accepted and rejected packets so far.
+/// Packets and entities so far.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PacketCounts {
     /// Packets decoded.
     pub accepted: u64,
     /// Packets rejected.
     pub rejected: u64,
+    /// Balls and robots dropped from accepted packets.
+    pub dropped: u64,
 }
 
 impl PacketCounts {
@@ -128,6 +146,34 @@ impl PacketCounts {
     }
 }
 
+impl PacketError {
+    /// What was wrong, without the entity's index, for counting drops by reason:
+    /// `detection.robots_blue[*].orientation is not a finite number`.
+    pub fn reason(&self) -> String {
+        let mut reason = String::new();
+        let mut in_index = false;
+        for c in self.to_string().chars() {
+            match c {
+                '[' => {
+                    in_index = true;
+                    reason.push_str("[*]");
+                }
+                ']' => in_index = false,
+                _ if in_index => {}
+                _ => reason.push(c),
+            }
+        }
+        // Drop the value: `... = 1e6 mm lies far outside` -> `... lies far outside`.
+        match reason.split_once(" = ") {
+            Some((what, rest)) => match rest.split_once(' ') {
+                Some((_value, expected)) => format!("{what} {expected}"),
+                None => what.to_owned(),
+            },
+            None => reason,
+        }
+    }
+}
+
 /// Decodes vision datagrams and counts them. Its limits follow the field: the one it
 /// was made with, then the latest geometry it accepted (the number of robots a team
 /// fields, which geometry does not carry, stays from the first).
@@ -135,6 +181,7 @@ impl PacketCounts {
 pub struct VisionDecoder {
     field: Field,
     counts: PacketCounts,
+    dropped: BTreeMap<String, u64>,
 }
 
 impl VisionDecoder {
@@ -143,6 +190,7 @@ impl VisionDecoder {
         Self {
             field: field.clone(),
             counts: PacketCounts::default(),
+            dropped: BTreeMap::new(),
         }
     }
 
@@ -154,12 +202,14 @@ impl VisionDecoder {
     ) -> Result<VisionPacket, PacketError> {
         let result = vision_packet(bytes, receive_time_ns, &self.field);
         self.counts.count(&result);
-        if let Ok(VisionPacket {
-            geometry: Some(geometry),
-            ..
-        }) = &result
-        {
-            self.field = Field::new(geometry.field);
+        if let Ok(packet) = &result {
+            if let Some(geometry) = &packet.geometry {
+                self.field = Field::new(geometry.field);
+            }
+            self.counts.dropped += packet.dropped.len() as u64;
+            for error in &packet.dropped {
+                *self.dropped.entry(error.reason()).or_default() += 1;
+            }
         }
         result
     }
@@ -167,6 +217,11 @@ impl VisionDecoder {
     /// Packets so far.
     pub fn counts(&self) -> PacketCounts {
         self.counts
+    }
+
+    /// Balls and robots dropped so far, by [`PacketError::reason`].
+    pub fn dropped(&self) -> &BTreeMap<String, u64> {
+        &self.dropped
     }
 
     /// The field whose limits apply.
@@ -228,17 +283,19 @@ pub fn vision_packet(
             field: "SSL_WrapperPacket.detection or .geometry",
         });
     }
+    let mut dropped = Vec::new();
     Ok(VisionPacket {
         detections: packet
             .detection
             .as_ref()
-            .map(|frame| detections(frame, receive_time_ns, field))
+            .map(|frame| detections(frame, receive_time_ns, field, &mut dropped))
             .transpose()?,
         geometry: packet
             .geometry
             .as_ref()
             .map(|geometry| geometry_frame(geometry, &field.size))
             .transpose()?,
+        dropped,
     })
 }
 
@@ -404,6 +461,7 @@ fn detections(
     frame: &SslDetectionFrame,
     receive_time_ns: u64,
     field: &Field,
+    dropped: &mut Vec<PacketError>,
 ) -> Result<DetectionFrame, PacketError> {
     let times = 0.0..=f64::MAX;
     let t_capture = checked(
@@ -443,9 +501,6 @@ fn detections(
             expected: "is not a camera id (0..=7)",
         });
     }
-    count("balls", frame.balls.len(), MAX_BALLS)?;
-    count("yellow robots", frame.robots_yellow.len(), MAX_ROBOTS)?;
-    count("blue robots", frame.robots_blue.len(), MAX_ROBOTS)?;
     let mut out = DetectionFrame::zeroed();
     out.header = FrameHeader {
         camera_frame_id: u64::from(frame.frame_number),
@@ -453,28 +508,71 @@ fn detections(
         ..FrameHeader::default()
     };
     out.camera_id = frame.camera_id;
-    for (i, (ball, slot)) in frame.balls.iter().zip(&mut out.balls).enumerate() {
-        *slot = self::ball(ball, field, &|| format!("detection.balls[{i}]"))?;
+    let mut balls = Vec::with_capacity(frame.balls.len());
+    for (i, ball) in frame.balls.iter().enumerate() {
+        match self::ball(ball, field, &|| format!("detection.balls[{i}]")) {
+            Ok(ball) => balls.push(ball),
+            Err(error) => dropped.push(error),
+        }
     }
-    out.ball_count = frame.balls.len() as u32;
-    let robots = |list: &[SslDetectionRobot],
-                  colour: &str,
-                  slots: &mut [DetectedRobot; MAX_ROBOTS]|
-     -> Result<u32, PacketError> {
-        let mut count = 0;
+    out.ball_count = most_confident(balls, &mut out.balls, "balls", dropped);
+    let mut robots = |list: &[SslDetectionRobot], colour: &str, slots: &mut [DetectedRobot]| {
+        let mut valid = Vec::with_capacity(list.len());
         for (i, robot) in list.iter().enumerate() {
-            if let Some(robot) =
-                self::robot(robot, field, &|| format!("detection.robots_{colour}[{i}]"))?
-            {
-                slots[count] = robot;
-                count += 1;
+            match self::robot(robot, field, &|| format!("detection.robots_{colour}[{i}]")) {
+                Ok(Some(robot)) => valid.push(robot),
+                Ok(None) => {}
+                Err(error) => dropped.push(error),
             }
         }
-        Ok(count as u32)
+        let what = match colour {
+            "yellow" => "yellow robots",
+            _ => "blue robots",
+        };
+        most_confident(valid, slots, what, dropped)
     };
-    out.yellow_count = robots(&frame.robots_yellow, "yellow", &mut out.yellow)?;
-    out.blue_count = robots(&frame.robots_blue, "blue", &mut out.blue)?;
+    out.yellow_count = robots(&frame.robots_yellow, "yellow", &mut out.yellow);
+    out.blue_count = robots(&frame.robots_blue, "blue", &mut out.blue);
     Ok(out)
+}
+
+/// Something a camera reported with a confidence.
+trait Confident {
+    fn confidence(&self) -> f32;
+}
+
+impl Confident for DetectedBall {
+    fn confidence(&self) -> f32 {
+        self.confidence
+    }
+}
+
+impl Confident for DetectedRobot {
+    fn confidence(&self) -> f32 {
+        self.confidence
+    }
+}
+
+/// Fills `slots` with the most confident of `entities` (in their order when they fit,
+/// by confidence when they do not) and returns how many; the rest are dropped.
+fn most_confident<T: Confident + Copy>(
+    mut all: Vec<T>,
+    slots: &mut [T],
+    what: &'static str,
+    dropped: &mut Vec<PacketError>,
+) -> u32 {
+    if all.len() > slots.len() {
+        dropped.push(PacketError::TooMany {
+            what,
+            count: all.len(),
+            max: slots.len(),
+        });
+        // Stable: equally confident ones keep their order.
+        all.sort_by(|a, b| b.confidence().total_cmp(&a.confidence()));
+        all.truncate(slots.len());
+    }
+    slots[..all.len()].copy_from_slice(&all);
+    all.len() as u32
 }
 
 fn ball(
@@ -506,17 +604,9 @@ fn robot(
 ) -> Result<Option<DetectedRobot>, PacketError> {
     let confidence = confidence(robot.confidence, || format!("{}.confidence", name()))?;
     let position = position(robot.x, robot.y, field, name)?;
-    let turn = std::f64::consts::TAU;
     let heading = robot
         .orientation
-        .map(|heading| {
-            checked(
-                f64::from(heading),
-                -turn..=turn,
-                "rad is not an angle within a turn",
-                || format!("{}.orientation", name()),
-            )
-        })
+        .map(|heading| finite(heading, || format!("{}.orientation", name())))
         .transpose()?;
     let height = height_mm(robot.height, || format!("{}.height", name()))?;
     let pixel_x = finite(robot.pixel_x, || format!("{}.pixel_x", name()))?;
@@ -571,6 +661,11 @@ fn geometry_frame(
             .map(|mm| (mm / 1e3) as f32)
         })
     };
+    // Older producers draw the penalty area in the field lines only.
+    let (drawn_depth, drawn_width) = penalty_area_from_lines(wire).map_or(
+        (fallback.defense_area_depth, fallback.defense_area_width),
+        |(depth_mm, width_mm)| ((depth_mm / 1e3) as f32, (width_mm / 1e3) as f32),
+    );
     let size = FieldSize {
         field_length: length(wire.field_length, "field_length", 1.0)?,
         field_width: length(wire.field_width, "field_width", 1.0)?,
@@ -578,16 +673,8 @@ fn geometry_frame(
         goal_depth: length(wire.goal_depth, "goal_depth", 0.0)?,
         goal_height: optional(wire.goal_height, "goal_height", fallback.goal_height)?,
         boundary_width: length(wire.boundary_width, "boundary_width", 0.0)?,
-        defense_area_depth: optional(
-            wire.penalty_area_depth,
-            "penalty_area_depth",
-            fallback.defense_area_depth,
-        )?,
-        defense_area_width: optional(
-            wire.penalty_area_width,
-            "penalty_area_width",
-            fallback.defense_area_width,
-        )?,
+        defense_area_depth: optional(wire.penalty_area_depth, "penalty_area_depth", drawn_depth)?,
+        defense_area_width: optional(wire.penalty_area_width, "penalty_area_width", drawn_width)?,
         center_circle_radius: optional(
             wire.center_circle_radius,
             "center_circle_radius",
@@ -622,6 +709,30 @@ fn geometry_frame(
         *slot = camera(calibration, i)?;
     }
     Ok(frame)
+}
+
+/// The penalty area's depth and width (mm) as the field lines draw it: a penalty
+/// stretch (by type, or by ssl-vision's name where the type is absent) runs across the
+/// field at the area's depth from its goal line, as long as the area is wide. `None`
+/// without one, or for a drawing that makes no sense.
+fn penalty_area_from_lines(wire: &SslGeometryFieldSize) -> Option<(f64, f64)> {
+    use crate::vision::SslFieldShapeType as Shape;
+    let stretch = wire.field_lines.iter().find(|line| {
+        let shape = line.r#type.and_then(|t| Shape::try_from(t).ok());
+        matches!(
+            shape,
+            Some(Shape::LeftPenaltyStretch | Shape::RightPenaltyStretch)
+        ) || line.name == "LeftPenaltyStretch"
+            || line.name == "RightPenaltyStretch"
+    })?;
+    let (p1, p2) = (&stretch.p1, &stretch.p2);
+    let x_mm = (f64::from(p1.x).abs() + f64::from(p2.x).abs()) / 2.0;
+    let depth_mm = f64::from(wire.field_length) / 2.0 - x_mm;
+    let width_mm = (f64::from(p2.y) - f64::from(p1.y)).abs();
+    let half_length = f64::from(wire.field_length) / 2.0;
+    let sensible = |mm: f64, max: f64| mm.is_finite() && mm > 0.0 && mm < max;
+    (sensible(depth_mm, half_length) && sensible(width_mm, f64::from(wire.field_width)))
+        .then_some((depth_mm, width_mm))
 }
 
 /// The venue's ball model, where the packet carries one; parts it leaves out are the

@@ -71,7 +71,7 @@ fn golden_vision_packet_decodes_to_metres_on_our_clock() {
 }
 
 #[test]
-fn golden_geometry_packet_decodes_to_metres_and_feeds_the_tracker() {
+fn golden_geometry_packet_decodes_to_metres() {
     let bytes = join(GEOMETRY);
     assert_eq!(bytes.len(), 137, "hand-counted length");
     let mut decoder = VisionDecoder::new(&field());
@@ -163,45 +163,13 @@ fn golden_referee_packet_decodes_to_a_referee_frame() {
 /// A broken packet: what is wrong, its bytes, and whether an error is the one expected.
 type Broken = (&'static str, Vec<u8>, fn(&PacketError) -> bool);
 
-/// Vision packets each broken in one known way.
+/// Vision packets whose frame-wide values are each broken in one known way: rejected.
 fn bad_vision_packets() -> Vec<Broken> {
     let good = join(VISION);
-    let nan = f32::NAN.to_le_bytes();
-    let far = 1e6f32.to_le_bytes();
-    let mut nine_balls = good.clone();
-    let ball = &good[25..25 + 34];
-    let mut more = Vec::new();
-    for _ in 0..8 {
-        more.extend_from_slice(ball);
-    }
-    nine_balls.splice(25 + 34..25 + 34, more);
-    // The detection's length (129) grows by 8 * 34 = 272 -> 401 = varint 0x91 0x03.
-    nine_balls[1] = 0x91;
-    nine_balls[2] = 0x03;
     let mut t_swapped = good.clone();
     t_swapped[6..14].copy_from_slice(&good[15..23]);
     t_swapped[15..23].copy_from_slice(&(1_700_000_099.0f64).to_le_bytes());
     vec![
-        (
-            "NaN ball x",
-            with(&good, VISION_BALL_X, &nan),
-            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.balls[0].x"),
-        ),
-        (
-            "infinite orientation",
-            with(&good, VISION_BLUE_ORIENTATION, &f32::INFINITY.to_le_bytes()),
-            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.robots_blue[0].orientation"),
-        ),
-        (
-            "robot id 16",
-            with(&good, VISION_YELLOW_ID, &[16]),
-            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.robots_yellow[0].robot_id"),
-        ),
-        (
-            "ball 1 km away",
-            with(&good, VISION_BALL_X, &far),
-            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].x"),
-        ),
         (
             "camera 8",
             with(&good, 24, &[8]),
@@ -212,21 +180,6 @@ fn bad_vision_packets() -> Vec<Broken> {
             t_swapped,
             |e| matches!(e, PacketError::OutOfRange { field, .. } if field.contains("t_sent")),
         ),
-        (
-            "confidence 2",
-            with(&good, 28, &2f32.to_le_bytes()),
-            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].confidence"),
-        ),
-        ("nine balls", nine_balls, |e| {
-            matches!(
-                e,
-                PacketError::TooMany {
-                    what: "balls",
-                    count: 9,
-                    ..
-                }
-            )
-        }),
         ("empty datagram", Vec::new(), |e| {
             matches!(e, PacketError::Missing { .. })
         }),
@@ -238,6 +191,54 @@ fn bad_vision_packets() -> Vec<Broken> {
         ("cut inside t_sent", good[..20].to_vec(), |e| {
             matches!(e, PacketError::Malformed { .. })
         }),
+    ]
+}
+
+/// A packet with one bad ball or robot: what is wrong, its bytes, whether the drop is
+/// the one expected, and the (balls, yellow, blue) kept.
+type BadEntity = (
+    &'static str,
+    Vec<u8>,
+    fn(&PacketError) -> bool,
+    (u32, u32, u32),
+);
+
+/// The golden vision packet (a ball, yellow 5, blue 11) with one entity broken.
+fn bad_entities() -> Vec<BadEntity> {
+    let good = join(VISION);
+    let nan = f32::NAN.to_le_bytes();
+    let far = 1e6f32.to_le_bytes();
+    vec![
+        (
+            "NaN ball x",
+            with(&good, VISION_BALL_X, &nan),
+            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.balls[0].x"),
+            (0, 1, 1),
+        ),
+        (
+            "infinite orientation",
+            with(&good, VISION_BLUE_ORIENTATION, &f32::INFINITY.to_le_bytes()),
+            |e| matches!(e, PacketError::NotFinite { field } if field == "detection.robots_blue[0].orientation"),
+            (1, 1, 0),
+        ),
+        (
+            "robot id 16",
+            with(&good, VISION_YELLOW_ID, &[16]),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.robots_yellow[0].robot_id"),
+            (1, 0, 1),
+        ),
+        (
+            "ball 1 km away",
+            with(&good, VISION_BALL_X, &far),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].x"),
+            (0, 1, 1),
+        ),
+        (
+            "confidence 2",
+            with(&good, 28, &2f32.to_le_bytes()),
+            |e| matches!(e, PacketError::OutOfRange { field, .. } if field == "detection.balls[0].confidence"),
+            (0, 1, 1),
+        ),
     ]
 }
 
@@ -277,9 +278,118 @@ fn broken_vision_packets_are_rejected_naming_the_problem() {
         decoder.counts(),
         PacketCounts {
             accepted: 1,
-            rejected: bad.len() as u64 + 1
+            rejected: bad.len() as u64 + 1,
+            dropped: 0,
         }
     );
+}
+
+#[test]
+fn one_bad_entity_is_dropped_naming_the_problem_and_the_rest_is_kept() {
+    let mut decoder = VisionDecoder::new(&field());
+    let bad = bad_entities();
+    for (what, bytes, expected, (balls, yellow, blue)) in &bad {
+        let packet = decoder
+            .decode(bytes, RECEIVE_NS)
+            .unwrap_or_else(|e| panic!("{what}: the whole packet was rejected: {e}"));
+        assert_eq!(packet.dropped.len(), 1, "{what}: {:?}", packet.dropped);
+        assert!(
+            expected(&packet.dropped[0]),
+            "{what}: {}",
+            packet.dropped[0]
+        );
+        let frame = packet.detections.expect("detections");
+        assert_eq!(
+            (frame.ball_count, frame.yellow_count, frame.blue_count),
+            (*balls, *yellow, *blue),
+            "{what}"
+        );
+        assert_sane(&frame, &field());
+    }
+    assert_eq!(
+        decoder.counts(),
+        PacketCounts {
+            accepted: bad.len() as u64,
+            rejected: 0,
+            dropped: bad.len() as u64,
+        }
+    );
+    // Counted by reason, without the entity's index or value.
+    let reasons = decoder.dropped();
+    assert_eq!(
+        reasons.get("detection.balls[*].x is not a finite number"),
+        Some(&1)
+    );
+    assert_eq!(
+        reasons.get("detection.balls[*].x mm lies far outside the field"),
+        Some(&1),
+        "{reasons:?}"
+    );
+    assert_eq!(reasons.values().sum::<u64>(), bad.len() as u64);
+}
+
+#[test]
+fn a_robot_at_two_pi_keeps_its_heading_and_the_frame() {
+    // [0, 2π) producers: an f32 2π is 6.2831855, above τ in f64; 4 rad is -2.28 rad.
+    let good = join(VISION);
+    for (orientation, expected) in [
+        (std::f32::consts::TAU, 0.0),
+        (4.0, 4.0 - std::f64::consts::TAU),
+        (-7.0, -7.0 + std::f64::consts::TAU),
+    ] {
+        let bytes = with(&good, VISION_BLUE_ORIENTATION, &orientation.to_le_bytes());
+        let packet = vision_packet(&bytes, RECEIVE_NS, &field()).expect("a legal angle");
+        assert!(packet.dropped.is_empty(), "{:?}", packet.dropped);
+        let frame = packet.detections.expect("detections");
+        assert_eq!(
+            (frame.ball_count, frame.yellow_count, frame.blue_count),
+            (1, 1, 1)
+        );
+        let heading = f64::from(frame.blue[0].heading);
+        assert!(
+            (heading - expected).abs() < 1e-6,
+            "{orientation}: {heading}"
+        );
+        assert!(heading > -std::f64::consts::PI && heading <= std::f64::consts::PI);
+    }
+}
+
+#[test]
+fn more_balls_than_slots_keep_the_most_confident() {
+    let good = join(VISION);
+    // The golden ball (confidence 0.875) eight more times, the copies at 0.5 but the
+    // fourth at 0.9: that one and seven others are kept.
+    let ball = &good[25..25 + 34];
+    let mut more = Vec::new();
+    for n in 0..8 {
+        let mut copy = ball.to_vec();
+        let confidence: f32 = if n == 3 { 0.9 } else { 0.5 };
+        copy[3..7].copy_from_slice(&confidence.to_le_bytes());
+        more.extend_from_slice(&copy);
+    }
+    let mut nine_balls = good.clone();
+    nine_balls.splice(25 + 34..25 + 34, more);
+    // The detection's length (129) grows by 8 * 34 = 272 -> 401 = varint 0x91 0x03.
+    nine_balls[1] = 0x91;
+    nine_balls[2] = 0x03;
+    let packet = vision_packet(&nine_balls, RECEIVE_NS, &field()).expect("nine balls");
+    assert!(
+        matches!(
+            packet.dropped[..],
+            [PacketError::TooMany {
+                what: "balls",
+                count: 9,
+                max: 8
+            }]
+        ),
+        "{:?}",
+        packet.dropped
+    );
+    let frame = packet.detections.expect("detections");
+    assert_eq!(frame.ball_count, 8);
+    let confidences: Vec<f32> = frame.balls.iter().map(|b| b.confidence).collect();
+    assert_eq!(confidences[..2], [0.9, 0.875], "{confidences:?}");
+    assert_eq!(confidences.iter().filter(|&&c| c == 0.5).count(), 6);
 }
 
 #[test]
@@ -370,7 +480,8 @@ fn broken_referee_packets_are_rejected_naming_the_problem() {
         decoder.counts(),
         PacketCounts {
             accepted: 1,
-            rejected: 5 + cuts
+            rejected: 5 + cuts,
+            dropped: 0,
         }
     );
 }
@@ -488,7 +599,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_packets_never_panic_and_known_bad_ones_are_all_rejected(
+    fn mutated_packets_never_panic_and_known_bad_ones_are_never_taken(
         edits in prop::collection::vec(prop::collection::vec(mutation(), 1..4), 1..12),
         bad in prop::collection::vec(known_bad(), 1..8),
     ) {
@@ -515,10 +626,21 @@ proptest! {
             }
             referee_errors += u64::from(referee.decode(&referee_bytes).is_err());
         }
+        // A known bad packet is rejected, or its bad entity is dropped: never taken.
+        let mut bad_rejected = 0;
         for bytes in &bad {
-            prop_assert!(vision.decode(bytes, RECEIVE_NS).is_err(), "known bad accepted");
+            let limits = vision.field().clone();
+            match vision.decode(bytes, RECEIVE_NS) {
+                Err(_) => bad_rejected += 1,
+                Ok(packet) => {
+                    prop_assert!(!packet.dropped.is_empty(), "known bad accepted");
+                    if let Some(detections) = &packet.detections {
+                        assert_sane(detections, &limits);
+                    }
+                }
+            }
         }
-        prop_assert_eq!(vision.counts().rejected, vision_errors + bad.len() as u64);
+        prop_assert_eq!(vision.counts().rejected, vision_errors + bad_rejected);
         prop_assert_eq!(
             vision.counts().accepted + vision.counts().rejected,
             (edits.len() + bad.len()) as u64
@@ -539,4 +661,42 @@ fn geometry_without_models_carries_no_ball_model() {
     let geometry = packet.geometry.expect("geometry");
     assert!(geometry.ball_model().is_none());
     assert_eq!(geometry.field.field_length, 9.0);
+}
+
+#[test]
+fn a_penalty_area_only_drawn_in_the_lines_is_read_off_them() {
+    use ssl_proto::Message;
+    use ssl_proto::vision::SslWrapperPacket;
+    let mut geometry: ipc_types::GeometryFrame = bytemuck::Zeroable::zeroed();
+    geometry.field = Division::A.field();
+    let mut wire = ssl_proto::encode::geometry_data(&geometry);
+    wire.field.penalty_area_depth = None;
+    wire.field.penalty_area_width = None;
+    let decoded = |wire: &ssl_proto::vision::SslGeometryData| {
+        let bytes = SslWrapperPacket {
+            detection: None,
+            geometry: Some(wire.clone()),
+        }
+        .encode_to_vec();
+        // The decoder's own field is Division B: 1 m deep, 2 m wide.
+        let size = vision_packet(&bytes, RECEIVE_NS, &field())
+            .expect("geometry")
+            .geometry
+            .expect("geometry")
+            .field;
+        (size.defense_area_depth, size.defense_area_width)
+    };
+    assert_eq!(decoded(&wire), (1.8, 3.6), "by the lines' types");
+    for line in &mut wire.field.field_lines {
+        line.r#type = None;
+    }
+    assert_eq!(decoded(&wire), (1.8, 3.6), "by ssl-vision's names");
+    wire.field
+        .field_lines
+        .retain(|line| !line.name.contains("PenaltyStretch"));
+    assert_eq!(
+        decoded(&wire),
+        (1.0, 2.0),
+        "not drawn: the configured field's"
+    );
 }
