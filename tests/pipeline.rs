@@ -368,3 +368,50 @@ fn pipeline_network_vision_and_referee_from_the_simulators_protocol_mode() {
     );
     assert!(report["frames"].as_u64() > Some(60), "{report}");
 }
+
+#[test]
+fn pipeline_network_inputs_as_other_producers_send_them_lose_no_frame() {
+    // The simulator's league mode with every producer's quirk: orientations in
+    // [0, 2π), no ball models, two overlapping cameras, a sender clock an hour ahead,
+    // geometry every 5 s. The tracker takes every frame: nothing valid is rejected.
+    let port = common::own_ports(4);
+    let config = format!(
+        "{}\n[sim.league]\nvision_port = {port}\nreferee_port = {}\ngrsim_port = {}\nblue_port = {}\nyellow_port = {}\ngeometry_every = 300\n\n\
+         [sim.league.quirks]\norientation_zero_to_two_pi = true\nno_ball_models = true\nsplit_cameras = true\nclock_offset_s = 3600.25\n\n\
+         [tracker.network]\nvision_port = {port}\nreferee_port = {}\n",
+        common::TEST_CONFIG,
+        port + 1,
+        port + 2,
+        port + 3,
+        port + 4,
+        port + 1,
+    );
+    let mut stack = Stack::start_with(
+        "quirks",
+        &config,
+        &[
+            "--vision",
+            "network",
+            "--referee",
+            "network",
+            "--duration",
+            "3",
+        ],
+    );
+    let mut observer = Observer::new(&stack.prefix);
+    observer.wait_until("world frames from quirky network vision", START, |o| {
+        o.seen("world").len() >= 60 && o.seen("radio").len() >= 30
+    });
+    drop(observer);
+    assert!(stack.wait(START).success());
+    let report = stack.report();
+    let tracker = &report["stages"]["tracker"];
+    assert_eq!(tracker["rejected"], 0, "{report}");
+    // Two camera frames a camera period: the tracker handled both of each.
+    let frames = report["frames"].as_u64().unwrap_or(0);
+    assert!(frames > 120, "{report}");
+    assert!(
+        tracker["frames_in"].as_u64().unwrap_or(0) > frames * 3 / 2,
+        "{report}"
+    );
+}

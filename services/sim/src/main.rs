@@ -132,22 +132,29 @@ impl League {
         socket.send_to(&network::referee_packet(&referee).encode_to_vec(), to)?;
         let (socket, to) = &self.vision;
         for camera in cameras {
-            let packet = network::detection_packet(
+            let packets = network::detection_packets(
                 simulation,
                 camera,
                 frame_id as u32,
                 (now, now),
                 self.config.position_noise_m,
+                &self.config.quirks,
                 &mut self.rng,
             );
-            socket.send_to(&network::encode(&packet), to)?;
+            for packet in &packets {
+                socket.send_to(&network::encode(packet), to)?;
+            }
         }
         if self
             .packets
             .is_multiple_of(self.config.geometry_every.max(1))
         {
             socket.send_to(
-                &network::encode(&network::geometry_packet(simulation, cameras)),
+                &network::encode(&network::geometry_packet(
+                    simulation,
+                    cameras,
+                    &self.config.quirks,
+                )),
                 to,
             )?;
         }

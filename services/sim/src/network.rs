@@ -3,6 +3,11 @@
 //! the game controller's `Referee`. Robot commands come back as `RobotControl` and
 //! `grSim_Packet` datagrams, which `ssl_proto::robot_commands` decodes. This module only
 //! makes packets; the stage owns the sockets.
+//!
+//! [`ProducerQuirks`] (`[sim.league.quirks]`) makes the packets as other producers
+//! legally write them (orientations in [0, 2π), no ball models, overlapping cameras, a
+//! sender clock of its own), so a whole match can be played over network inputs as each
+//! producer sends them.
 
 use std::net::Ipv4Addr;
 
@@ -42,7 +47,56 @@ pub struct LeagueConfig {
     pub position_noise_m: f64,
     /// Geometry is sent with every this many detection packets.
     pub geometry_every: u32,
+    /// How the packets differ from ssl-vision's.
+    pub quirks: ProducerQuirks,
 }
+
+/// Ways the league's producers write legal vision packets differently from current
+/// ssl-vision (`[sim.league.quirks]`; all off by default). Seen in practice, see
+/// `ssl-protocols.md`'s list of producers' quirks.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ProducerQuirks {
+    /// Orientations in [0, 2π), as several simulators send them (an f32 2π is above
+    /// τ), instead of ssl-vision's (-π, π].
+    pub orientation_zero_to_two_pi: bool,
+    /// Geometry without the optional ball models, as older ssl-vision and several
+    /// simulators send it.
+    pub no_ball_models: bool,
+    /// Each camera's view sent as two cameras (ids 2n and 2n + 1) over overlapping
+    /// halves, x ≤ 0.5 m and x ≥ -0.5 m: what is near the halfway line is detected
+    /// twice in one instant, as with a real venue's cameras.
+    pub split_cameras: bool,
+    /// The sender's clock runs this far ahead of ours, s (`t_capture` and `t_sent` are
+    /// the sender's).
+    pub clock_offset_s: f64,
+}
+
+impl ProducerQuirks {
+    /// Every quirk at once (the clock an hour and a quarter second ahead).
+    pub fn all() -> Self {
+        Self {
+            orientation_zero_to_two_pi: true,
+            no_ball_models: true,
+            split_cameras: true,
+            clock_offset_s: 3600.25,
+        }
+    }
+
+    /// Checks the values; errors name the key.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.clock_offset_s.is_finite() && self.clock_offset_s.abs() <= 1e9) {
+            return Err(format!(
+                "league.quirks.clock_offset_s = {} must be a finite offset of at most 1e9 s",
+                self.clock_offset_s
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Half the overlap of split cameras' views, m.
+const SPLIT_OVERLAP_HALF_M: f64 = 0.5;
 
 impl Default for LeagueConfig {
     fn default() -> Self {
@@ -58,6 +112,7 @@ impl Default for LeagueConfig {
             yellow_port: 10302,
             position_noise_m: 0.002,
             geometry_every: 60,
+            quirks: ProducerQuirks::default(),
         }
     }
 }
@@ -67,33 +122,77 @@ fn mm(metres: f64) -> f32 {
     (metres * 1000.0) as f32
 }
 
-/// What `camera` sees of the world now, as ssl-vision would report it: positions in
-/// mm with noise of `noise_m`; `t_capture` and `t_sent` in unix seconds.
-pub fn detection_packet(
+/// What `camera` sees of the world now, as a producer with `quirks` reports it: one
+/// packet, or two with [`ProducerQuirks::split_cameras`]; positions in mm with noise
+/// of `noise_m`; `t_capture` and `t_sent` in unix seconds (ours; the sender's clock
+/// offset is added here).
+pub fn detection_packets(
     simulation: &Simulation,
     camera: &CameraModel,
     frame_number: u32,
     (t_capture, t_sent): (f64, f64),
     noise_m: f64,
+    quirks: &ProducerQuirks,
+    rng: &mut impl Rng,
+) -> Vec<SslWrapperPacket> {
+    let offset = quirks.clock_offset_s;
+    let times = (t_capture + offset, t_sent + offset);
+    let views: &[(u32, f64, f64)] = if quirks.split_cameras {
+        &[
+            (0, f64::NEG_INFINITY, SPLIT_OVERLAP_HALF_M),
+            (1, -SPLIT_OVERLAP_HALF_M, f64::INFINITY),
+        ]
+    } else {
+        &[(0, f64::NEG_INFINITY, f64::INFINITY)]
+    };
+    let camera_ids = if quirks.split_cameras { 2 } else { 1 };
+    views
+        .iter()
+        .map(|&(part, from_x, to_x)| {
+            let view = View {
+                camera_id: camera.camera_id * camera_ids + part,
+                x_range: from_x..=to_x,
+                zero_to_two_pi: quirks.orientation_zero_to_two_pi,
+            };
+            detection_packet(simulation, camera, frame_number, times, noise_m, &view, rng)
+        })
+        .collect()
+}
+
+/// The part of the world one (possibly split) camera reports, and how.
+struct View {
+    camera_id: u32,
+    x_range: std::ops::RangeInclusive<f64>,
+    zero_to_two_pi: bool,
+}
+
+fn detection_packet(
+    simulation: &Simulation,
+    camera: &CameraModel,
+    frame_number: u32,
+    (t_capture, t_sent): (f64, f64),
+    noise_m: f64,
+    view: &View,
     rng: &mut impl Rng,
 ) -> SslWrapperPacket {
     let mut noise =
         || noise_m * (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>() * 3f64.sqrt();
     let physics = simulation.physics();
-    let in_view = |pixel: nalgebra::Point2<f64>| {
+    let in_view = |pixel: nalgebra::Point2<f64>, x: f64| {
         (0.0..f64::from(camera.width)).contains(&pixel.x)
             && (0.0..f64::from(camera.height)).contains(&pixel.y)
+            && view.x_range.contains(&x)
     };
     let height = simulation.setup().robot.height;
     let mut frame = SslDetectionFrame {
         frame_number,
         t_capture,
         t_sent,
-        camera_id: camera.camera_id,
+        camera_id: view.camera_id,
         ..SslDetectionFrame::default()
     };
     let ball = physics.ball.position;
-    if let Some(pixel) = camera.project(ball).filter(|p| in_view(*p)) {
+    if let Some(pixel) = camera.project(ball).filter(|p| in_view(*p, ball.x)) {
         let radius = f64::from(simulation.setup().field.size.ball_radius);
         frame.balls.push(SslDetectionBall {
             confidence: 1.0,
@@ -107,15 +206,24 @@ pub fn detection_packet(
     }
     for robot in &physics.robots {
         let top = Point3::new(robot.position.x, robot.position.y, height);
-        let Some(pixel) = camera.project(top).filter(|p| in_view(*p)) else {
+        let Some(pixel) = camera
+            .project(top)
+            .filter(|p| in_view(*p, robot.position.x))
+        else {
             continue;
         };
+        // In single precision, as such producers add 2π: a heading just below zero
+        // becomes exactly the f32 2π, 6.2831855, which is above τ.
+        let mut orientation = robot.heading as f32;
+        if view.zero_to_two_pi && orientation < 0.0 {
+            orientation += std::f32::consts::TAU;
+        }
         let seen = SslDetectionRobot {
             confidence: 1.0,
             robot_id: Some(robot.id),
             x: mm(robot.position.x + noise()),
             y: mm(robot.position.y + noise()),
-            orientation: Some(robot.heading as f32),
+            orientation: Some(orientation),
             pixel_x: pixel.x as f32,
             pixel_y: pixel.y as f32,
             height: Some(mm(height)),
@@ -131,10 +239,18 @@ pub fn detection_packet(
     }
 }
 
-/// The field, cameras and ball model as ssl-vision's geometry packet (millimetres).
-pub fn geometry_packet(simulation: &Simulation, cameras: &[CameraModel]) -> SslWrapperPacket {
+/// The field, cameras and ball model as ssl-vision's geometry packet (millimetres);
+/// without the ball model for [`ProducerQuirks::no_ball_models`].
+pub fn geometry_packet(
+    simulation: &Simulation,
+    cameras: &[CameraModel],
+    quirks: &ProducerQuirks,
+) -> SslWrapperPacket {
     let mut geometry: ipc_types::GeometryFrame = bytemuck::Zeroable::zeroed();
     simulation.write_geometry(&mut geometry, cameras);
+    if quirks.no_ball_models {
+        geometry.has_ball_model = 0;
+    }
     SslWrapperPacket {
         detection: None,
         geometry: Some(ssl_proto::encode::geometry_data(&geometry)),
@@ -181,8 +297,18 @@ mod tests {
         let field = &simulation.setup().field;
         let camera = &CameraModel::layout(field, 1, 1280, 1024, 4.0)[0];
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
-        let packet = detection_packet(&simulation, camera, 7, (100.0, 100.001), 0.0, &mut rng);
-        let bytes = encode(&packet);
+        let quirks = ProducerQuirks::default();
+        let packets = detection_packets(
+            &simulation,
+            camera,
+            7,
+            (100.0, 100.001),
+            0.0,
+            &quirks,
+            &mut rng,
+        );
+        assert_eq!(packets.len(), 1);
+        let bytes = encode(&packets[0]);
         let decoded = SslWrapperPacket::decode(bytes.as_slice()).expect("decodes");
         let frame = decoded.detection.expect("detection");
         assert_eq!((frame.frame_number, frame.camera_id), (7, 0));
@@ -205,7 +331,7 @@ mod tests {
     fn geometry_carries_the_field_in_mm() {
         let simulation = simulation();
         let cameras = CameraModel::layout(&simulation.setup().field, 1, 1280, 1024, 4.0);
-        let packet = geometry_packet(&simulation, &cameras);
+        let packet = geometry_packet(&simulation, &cameras, &ProducerQuirks::default());
         let geometry = packet.geometry.expect("geometry");
         assert_eq!(geometry.field.field_length, 9000);
         assert_eq!(geometry.field.field_width, 6000);
@@ -213,6 +339,61 @@ mod tests {
         assert_eq!(geometry.field.field_lines.len(), 12);
         assert_eq!(geometry.calib.len(), 1);
         assert_eq!(geometry.calib[0].derived_camera_world_tz, Some(4000.0));
+        assert!(geometry.models.is_some());
+        let without = geometry_packet(&simulation, &cameras, &ProducerQuirks::all());
+        assert!(without.geometry.expect("geometry").models.is_none());
+    }
+
+    #[test]
+    fn quirky_packets_are_what_other_producers_send() {
+        let mut simulation = simulation();
+        for _ in 0..30 {
+            simulation.step(None);
+        }
+        let field = &simulation.setup().field;
+        let camera = &CameraModel::layout(field, 1, 1280, 1024, 4.0)[0];
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
+        let quirks = ProducerQuirks::all();
+        let packets = detection_packets(
+            &simulation,
+            camera,
+            9,
+            (100.0, 100.001),
+            0.0,
+            &quirks,
+            &mut rng,
+        );
+        let frames: Vec<SslDetectionFrame> = packets
+            .into_iter()
+            .map(|p| p.detection.expect("detection"))
+            .collect();
+        assert_eq!(
+            frames.iter().map(|f| f.camera_id).collect::<Vec<_>>(),
+            [0, 1]
+        );
+        for frame in &frames {
+            assert!(
+                (frame.t_capture - 3700.25).abs() < 1e-9,
+                "{}",
+                frame.t_capture
+            );
+            for robot in frame.robots_yellow.iter().chain(&frame.robots_blue) {
+                let orientation = robot.orientation.expect("orientation");
+                assert!((0.0..=std::f32::consts::TAU).contains(&orientation));
+            }
+        }
+        // Every robot is seen at least once; those near the halfway line twice.
+        let seen = |id: u32, frame: &SslDetectionFrame| {
+            frame.robots_yellow.iter().any(|r| r.robot_id == Some(id))
+        };
+        for robot in simulation.physics().robots.iter() {
+            if robot.team != TeamColor::Yellow {
+                continue;
+            }
+            let times = frames.iter().filter(|f| seen(robot.id, f)).count();
+            let near_half = robot.position.x.abs() <= SPLIT_OVERLAP_HALF_M;
+            assert_eq!(times, if near_half { 2 } else { 1 }, "{:?}", robot.position);
+        }
     }
 
     #[test]

@@ -48,7 +48,9 @@ impl stack::StageConfig for SimConfig {
         self.camera
             .validate()
             .map_err(|e| anyhow::anyhow!("camera: {e}"))?;
-        field::validate_ball_model(&self.ball.motion, "sim.ball.motion").map_err(anyhow::Error::msg)
+        field::validate_ball_model(&self.ball.motion, "sim.ball.motion")
+            .and_then(|()| self.league.quirks.validate())
+            .map_err(anyhow::Error::msg)
     }
 }
 
