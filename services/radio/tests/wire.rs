@@ -66,32 +66,31 @@ fn commands() -> [RobotCommand; MAX_ROBOTS] {
 fn grsim_golden(timestamp_s: f64) -> Vec<u8> {
     let chip = 2.0_f32 * 45.0_f32.to_radians().cos();
     let chip_z = 2.0_f32 * 45.0_f32.to_radians().sin();
-    // grSim_Robot_Command: id 1, kickspeedx 2, kickspeedz 3, triggermode 4,
-    // veltangent 5, velnormal 6, velangular 7, spinner 8, wheelsspeed 9, wheel1..4 10..13.
+    // grSim_Robot_Command as grSim's own src/proto/grSim_Commands.proto numbers it
+    // (github.com/RoboCup-SSL/grSim, master): id 1, kickspeedx 2, kickspeedz 3,
+    // veltangent 4, velnormal 5, velangular 6, spinner 7, wheelsspeed 8, wheel1..4 9..12.
     let mut robot3 = Vec::new();
     varint(&mut robot3, 1, 3);
     float(&mut robot3, 2, 4.0);
     float(&mut robot3, 3, 0.0);
-    varint(&mut robot3, 4, 2);
-    float(&mut robot3, 5, 1.5);
-    float(&mut robot3, 6, -0.25);
-    float(&mut robot3, 7, 2.0);
-    varint(&mut robot3, 8, 1);
-    varint(&mut robot3, 9, 0);
+    float(&mut robot3, 4, 1.5);
+    float(&mut robot3, 5, -0.25);
+    float(&mut robot3, 6, 2.0);
+    varint(&mut robot3, 7, 1);
+    varint(&mut robot3, 8, 0);
     let mut robot5 = Vec::new();
     varint(&mut robot5, 1, 5);
     float(&mut robot5, 2, chip);
     float(&mut robot5, 3, chip_z);
-    varint(&mut robot5, 4, 1);
+    float(&mut robot5, 4, 0.0);
     float(&mut robot5, 5, 0.0);
     float(&mut robot5, 6, 0.0);
-    float(&mut robot5, 7, 0.0);
-    varint(&mut robot5, 8, 0);
-    varint(&mut robot5, 9, 1);
-    float(&mut robot5, 10, 0.5);
-    float(&mut robot5, 11, -1.0);
-    float(&mut robot5, 12, 1.25);
-    float(&mut robot5, 13, -0.75);
+    varint(&mut robot5, 7, 0);
+    varint(&mut robot5, 8, 1);
+    float(&mut robot5, 9, 0.5);
+    float(&mut robot5, 10, -1.0);
+    float(&mut robot5, 11, 1.25);
+    float(&mut robot5, 12, -0.75);
     // grSim_Commands: timestamp 1 (double), isteamyellow 2, robot_commands 3.
     let mut commands = vec![key(1, FIXED64)];
     commands.extend_from_slice(&timestamp_s.to_le_bytes());

@@ -11,9 +11,12 @@
 //! - A packet whose frame-wide values make no sense (times, camera id, field size) is
 //!   rejected whole; a ball or robot with a nonsensical value is dropped, reported in
 //!   [`VisionPacket::dropped`], and the rest of the frame is kept.
-//! - Any finite orientation is an angle: producers send (-π, π] (ssl-vision) or
-//!   [0, 2π) (several simulators; an f32 2π is above τ), and it is wrapped into
-//!   (-π, π]. More ball candidates than a frame holds keep the most confident.
+//! - Any finite orientation is an angle: producers send [-π, π] in single precision
+//!   (ssl-vision, grSim; the f32 π is above π), a little beyond it with noise (the
+//!   ER-Force simulator), or [0, 2π) (seen in practice; an f32 2π is above τ), and it
+//!   is wrapped into (-π, π]. More ball candidates than a frame holds keep the most
+//!   confident. Times are on the sender's clock (grSim's simulated time starts at
+//!   -1 s): only their difference is used.
 //! - Optional fields a producer leaves out take the league's documented meaning: no
 //!   `models` is no ball model (the stages keep the one they assume), no
 //!   `penalty_area_*` is read off the `field_lines`, else the configured field's.
@@ -431,7 +434,11 @@ fn position(
 }
 
 fn finite(value: f32, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
-    checked(f64::from(value), f64::MIN..=f64::MAX, "", name)
+    finite_f64(f64::from(value), name)
+}
+
+fn finite_f64(value: f64, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
+    checked(value, f64::MIN..=f64::MAX, "", name)
 }
 
 fn confidence(value: f32, name: impl FnOnce() -> String) -> Result<f64, PacketError> {
@@ -463,20 +470,12 @@ fn detections(
     field: &Field,
     dropped: &mut Vec<PacketError>,
 ) -> Result<DetectionFrame, PacketError> {
-    let times = 0.0..=f64::MAX;
-    let t_capture = checked(
-        frame.t_capture,
-        times.clone(),
-        "is a time before 1970",
-        || "detection.t_capture".to_owned(),
-    )?;
-    let t_sent = checked(frame.t_sent, times.clone(), "is a time before 1970", || {
-        "detection.t_sent".to_owned()
-    })?;
+    // Times are on the sender's clock (unix seconds for ssl-vision, simulated time from
+    // -1 s for grSim): only their difference is used, so any finite time is one.
+    let t_capture = finite_f64(frame.t_capture, || "detection.t_capture".to_owned())?;
+    let t_sent = finite_f64(frame.t_sent, || "detection.t_sent".to_owned())?;
     if let Some(camera) = frame.t_capture_camera {
-        checked(camera, times, "is a time before 1970", || {
-            "detection.t_capture_camera".to_owned()
-        })?;
+        finite_f64(camera, || "detection.t_capture_camera".to_owned())?;
     }
     let delay_s = checked(
         t_sent - t_capture,

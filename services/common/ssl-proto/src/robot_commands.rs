@@ -9,13 +9,16 @@
 //! front-right; the simulation protocol's front_right/back_right/back_left/front_left are
 //! reordered); a chip leaves at [`CHIP_ANGLE_DEG`] and a `RobotControl` kick with
 //! `kick_angle` above zero is a chip; a dribbler at [`DRIBBLER_FULL_RPM`] or more runs at
-//! full speed; a grSim kick without a trigger mode fires at once, as grSim does.
+//! full speed. grSim's command has no trigger mode (field numbers as grSim's own
+//! `grSim_Commands.proto`): it kicks when the ball touches the kicker while a kick speed
+//! is set, which the radio resends every frame, so a grSim kick is decoded as one that
+//! fires at once and a stand-down is sent as no kick.
 
 use ipc_types::{DriveMode, KickTrigger, MAX_ROBOTS, RobotCommand, TeamColor};
 use prost::Message;
 use robot_model::BodyVelocity;
 
-use crate::grsim::{GrSimCommands, GrSimPacket, GrSimRobotCommand, TriggerMode};
+use crate::grsim::{GrSimCommands, GrSimPacket, GrSimRobotCommand};
 use crate::simulation::{
     CHIP_ANGLE_DEG, DRIBBLER_FULL_RPM, MoveLocalVelocity, MoveWheelVelocity,
     RobotCommand as SimRobotCommand, RobotControl, RobotMoveCommand,
@@ -94,7 +97,7 @@ pub fn kick(command: &RobotCommand) -> (f32, bool) {
 }
 
 /// A `grSim_Packet` commanding `team`'s active robots, stamped `timestamp_s`. Wheels 1
-/// to 4 are the robot model's wheel order.
+/// to 4 are the robot model's wheel order, contact speeds in m/s.
 pub fn grsim_packet(team: TeamColor, commands: &[RobotCommand], timestamp_s: f64) -> Vec<u8> {
     let robot_commands = active(commands)
         .map(|(id, command)| {
@@ -105,17 +108,11 @@ pub fn grsim_packet(team: TeamColor, commands: &[RobotCommand], timestamp_s: f64
             } else {
                 (speed, 0.0)
             };
-            let trigger = match KickTrigger::from_repr(command.kick_trigger) {
-                Some(KickTrigger::Immediate) => TriggerMode::Immediate,
-                Some(KickTrigger::OnBreakBeam) => TriggerMode::OnBreakBeam,
-                _ => TriggerMode::StandDown,
-            };
             let wheels = wheel_mode(command).then_some(command.wheel_speeds);
             GrSimRobotCommand {
                 id,
                 kickspeedx: kick_x,
                 kickspeedz: kick_z,
-                triggermode: Some(trigger as i32),
                 veltangent: command.velocity[0],
                 velnormal: command.velocity[1],
                 velangular: command.angular_velocity,
@@ -259,17 +256,12 @@ pub fn grsim_commands(bytes: &[u8]) -> Result<(TeamColor, Vec<NetworkCommand>), 
                 })
             };
             let (x, z) = (f64::from(command.kickspeedx), f64::from(command.kickspeedz));
-            let kick_trigger = match command.triggermode.map(|_| command.triggermode()) {
-                None | Some(TriggerMode::Immediate) => KickTrigger::Immediate,
-                Some(TriggerMode::OnBreakBeam) => KickTrigger::OnBreakBeam,
-                Some(TriggerMode::StandDown) => KickTrigger::StandDown,
-            };
             Ok(NetworkCommand {
                 id: check_id(command.id)?,
                 drive,
                 flat_kick_speed: if z > 0.0 { 0.0 } else { x },
                 chip_kick_speed: if z > 0.0 { x.hypot(z) } else { 0.0 },
-                kick_trigger,
+                kick_trigger: KickTrigger::Immediate,
                 dribbler: if command.spinner { 1.0 } else { 0.0 },
             })
         })

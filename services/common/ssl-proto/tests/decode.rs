@@ -700,3 +700,18 @@ fn a_penalty_area_only_drawn_in_the_lines_is_read_off_them() {
         "not drawn: the configured field's"
     );
 }
+
+#[test]
+fn grsims_simulated_clock_is_a_clock() {
+    // grSim stamps t_capture = t_sent with its simulated time, -1 s in its first frame
+    // (src/sslworld.cpp); only the difference is used.
+    let mut bytes = join(VISION);
+    bytes[6..14].copy_from_slice(&(-1.0f64).to_le_bytes());
+    bytes[15..23].copy_from_slice(&(-1.0f64).to_le_bytes());
+    let packet = vision_packet(&bytes, RECEIVE_NS, &field()).expect("grSim's first frame");
+    let frame = packet.detections.expect("detections");
+    assert_eq!(frame.header.capture_time_ns, RECEIVE_NS);
+    let nan = with(&bytes, 6, &f64::NAN.to_le_bytes());
+    let error = vision_packet(&nan, RECEIVE_NS, &field()).expect_err("NaN time");
+    assert!(error.to_string().contains("detection.t_capture"), "{error}");
+}

@@ -6,7 +6,7 @@
 //! test can tell field boundaries from cuts inside a field.
 
 use ssl_proto::Message;
-use ssl_proto::grsim::{GrSimPacket, TriggerMode};
+use ssl_proto::grsim::GrSimPacket;
 use ssl_proto::referee::{Command, MatchType, Referee, Stage};
 use ssl_proto::simulation::{RobotControl, robot_move_command};
 use ssl_proto::vision::SslWrapperPacket;
@@ -146,7 +146,6 @@ fn grsim_packet_decodes_a_robot_command() {
     assert_eq!(robot.id, 4);
     assert_eq!(robot.kickspeedx, 4.0);
     assert_eq!(robot.kickspeedz, 0.0);
-    assert_eq!(robot.triggermode(), TriggerMode::Immediate);
     assert_eq!(robot.veltangent, 1.0);
     assert_eq!(robot.velnormal, -0.5);
     assert_eq!(robot.velangular, 2.0);

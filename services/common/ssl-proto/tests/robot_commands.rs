@@ -61,6 +61,14 @@ fn assert_delivered(commands: &[NetworkCommand], grsim: bool) {
         commands.iter().map(|c| c.id).collect::<Vec<_>>(),
         [2, 9, 11]
     );
+    // Neither protocol carries a trigger: grSim kicks when the ball touches the kicker
+    // while the command holds (decoded as at once, the command comes every frame), the
+    // simulation protocol's kick waits for the ball.
+    let trigger = if grsim {
+        KickTrigger::Immediate
+    } else {
+        KickTrigger::OnBreakBeam
+    };
     let driven = &commands[0];
     assert_eq!(
         driven.drive,
@@ -71,18 +79,12 @@ fn assert_delivered(commands: &[NetworkCommand], grsim: bool) {
         })
     );
     assert_eq!((driven.flat_kick_speed, driven.chip_kick_speed), (5.5, 0.0));
-    assert_eq!(driven.kick_trigger, KickTrigger::OnBreakBeam);
+    assert_eq!(driven.kick_trigger, trigger);
     assert_eq!(driven.dribbler, 1.0);
     let chipper = &commands[1];
     assert_eq!(chipper.drive, Drive::Wheels([0.5, -1.0, 1.5, -2.0]));
     assert_eq!(chipper.flat_kick_speed, 0.0);
     assert!(close(chipper.chip_kick_speed, 3.0), "{chipper:?}");
-    // grSim carries the trigger; the simulation protocol has none and kicks on contact.
-    let trigger = if grsim {
-        KickTrigger::Immediate
-    } else {
-        KickTrigger::OnBreakBeam
-    };
     assert_eq!(chipper.kick_trigger, trigger);
     assert_eq!(chipper.dribbler, 0.0);
     let standing_down = &commands[2];
@@ -252,4 +254,31 @@ fn bad_packets_are_errors_that_say_why() {
         grsim_commands(&empty.encode_to_vec()),
         Err(CommandError::NoCommands)
     ));
+}
+
+#[test]
+fn grsim_commands_are_numbered_as_grsim_numbers_them() {
+    // As grSim's own Qt sample client sends a command (clients/qt/mainwindow.cpp,
+    // MainWindow::sendPacket, every field set), assembled by hand from grSim's
+    // src/proto/grSim_Commands.proto (tests/corpus/README.md): veltangent is field 4.
+    // With triggermode = 4 and veltangent = 5 (a side branch of grSim's history, not
+    // grSim), this did not decode at all.
+    let bytes = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/corpus/grsim-packet-sample-client.bin"
+    ))
+    .expect("corpus fixture");
+    let (team, commands) = grsim_commands(&bytes).expect("grSim's own packet");
+    assert_eq!(team, TeamColor::Blue);
+    assert_eq!(commands.len(), 1);
+    assert_eq!(commands[0].id, 3);
+    assert_eq!(
+        commands[0].drive,
+        Drive::Body(BodyVelocity {
+            forward: 1.5,
+            left: -0.25,
+            angular: 2.0
+        })
+    );
+    assert_eq!(commands[0].dribbler, 0.0);
 }

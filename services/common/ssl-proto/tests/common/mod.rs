@@ -107,21 +107,21 @@ pub const ROBOT_CONTROL: &[&[u8]] = &[&[
     0x2D, 0x00, 0x00, 0x7A, 0x44, //   dribbler_speed (5, fixed32) = 1000.0
 ]];
 
-/// `grSim_Packet` with one robot command.
+/// `grSim_Packet` with one robot command, numbered as grSim's own
+/// `src/proto/grSim_Commands.proto` (github.com/RoboCup-SSL/grSim, master).
 pub const GRSIM: &[&[u8]] = &[&[
-    0x0A, 0x2E, // commands (1, len) = 46 bytes:
+    0x0A, 0x2C, // commands (1, len) = 44 bytes:
     0x09, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x29, 0x40, //   timestamp (1, fixed64) = 12.5
     0x10, 0x01, //   isteamyellow (2, varint) = true
-    0x1A, 0x21, //   robot_commands (3, len) = 33 bytes:
+    0x1A, 0x1F, //   robot_commands (3, len) = 31 bytes:
     0x08, 0x04, //     id (1, varint) = 4
     0x15, 0x00, 0x00, 0x80, 0x40, //     kickspeedx (2, fixed32) = 4.0
     0x1D, 0x00, 0x00, 0x00, 0x00, //     kickspeedz (3, fixed32) = 0.0
-    0x20, 0x01, //     triggermode (4, varint) = IMMEDIATE
-    0x2D, 0x00, 0x00, 0x80, 0x3F, //     veltangent (5, fixed32) = 1.0
-    0x35, 0x00, 0x00, 0x00, 0xBF, //     velnormal (6, fixed32) = -0.5
-    0x3D, 0x00, 0x00, 0x00, 0x40, //     velangular (7, fixed32) = 2.0
-    0x40, 0x01, //     spinner (8, varint) = true
-    0x48, 0x00, //     wheelsspeed (9, varint) = false
+    0x25, 0x00, 0x00, 0x80, 0x3F, //     veltangent (4, fixed32) = 1.0
+    0x2D, 0x00, 0x00, 0x00, 0xBF, //     velnormal (5, fixed32) = -0.5
+    0x35, 0x00, 0x00, 0x00, 0x40, //     velangular (6, fixed32) = 2.0
+    0x38, 0x01, //     spinner (7, varint) = true
+    0x40, 0x00, //     wheelsspeed (8, varint) = false
 ]];
 
 /// Receive time the golden vision packet is decoded at, ns.
