@@ -100,11 +100,12 @@ impl League {
     /// Applies every command datagram that arrived; a bad one is rejected and counted.
     fn receive(&mut self, ctx: &mut Context, simulation: &mut Simulation) -> Result<()> {
         let mut received: Vec<Result<(TeamColor, Vec<NetworkCommand>), CommandError>> = Vec::new();
-        udp::drain(&self.grsim, &mut self.buffer, |datagram| {
+        let most = udp::DATAGRAMS_PER_WAKE;
+        udp::drain(&self.grsim, &mut self.buffer, most, |datagram, _| {
             received.push(robot_commands::grsim_commands(datagram));
         })?;
         for (team, socket) in &self.commands {
-            udp::drain(socket, &mut self.buffer, |datagram| {
+            udp::drain(socket, &mut self.buffer, most, |datagram, _| {
                 received.push(robot_commands::simulation_commands(datagram).map(|c| (*team, c)));
             })?;
         }

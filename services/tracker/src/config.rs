@@ -96,6 +96,24 @@ pub struct NetworkInputs {
     pub referee_group: std::net::Ipv4Addr,
     /// Port of the game controller.
     pub referee_port: u16,
+    /// Addresses vision packets are taken from (empty: any sender on the interface);
+    /// others are rejected as foreign.
+    pub vision_sources: Vec<std::net::IpAddr>,
+    /// Addresses referee packets are taken from (empty: any); of those, the first
+    /// game controller heard (address and `source_identifier`) is the only one taken.
+    pub referee_sources: Vec<std::net::IpAddr>,
+}
+
+impl NetworkInputs {
+    /// Whether a vision packet from `from` is taken.
+    pub fn takes_vision_from(&self, from: std::net::IpAddr) -> bool {
+        self.vision_sources.is_empty() || self.vision_sources.contains(&from)
+    }
+
+    /// Whether a referee packet from `from` is taken.
+    pub fn takes_referee_from(&self, from: std::net::IpAddr) -> bool {
+        self.referee_sources.is_empty() || self.referee_sources.contains(&from)
+    }
 }
 
 impl Default for NetworkInputs {
@@ -106,6 +124,8 @@ impl Default for NetworkInputs {
             vision_port: None,
             referee_group: std::net::Ipv4Addr::new(224, 5, 23, 1),
             referee_port: 10003,
+            vision_sources: Vec::new(),
+            referee_sources: Vec::new(),
         }
     }
 }
@@ -284,5 +304,20 @@ mod tests {
         assert_eq!(config.drop_after_s, TrackerConfig::default().drop_after_s);
         assert_eq!(config.latency_ns(), 45_000_000);
         assert!(toml::from_str::<TrackerConfig>("latncy_ms = 1.0").is_err());
+    }
+
+    #[test]
+    fn only_configured_sources_are_taken() {
+        let any = NetworkInputs::default();
+        let here = "127.0.0.1".parse().expect("address");
+        let there = "127.0.0.2".parse().expect("address");
+        assert!(any.takes_vision_from(there) && any.takes_referee_from(there));
+        let config: TrackerConfig = toml::from_str(
+            "[network]\nvision_sources = [\"127.0.0.1\"]\nreferee_sources = [\"127.0.0.1\"]",
+        )
+        .expect("parse");
+        let network = &config.network;
+        assert!(network.takes_vision_from(here) && !network.takes_vision_from(there));
+        assert!(network.takes_referee_from(here) && !network.takes_referee_from(there));
     }
 }

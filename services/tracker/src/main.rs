@@ -15,7 +15,7 @@ use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use ssl_proto::decode::{RefereeDecoder, VisionDecoder};
 use ssl_proto::udp;
 use stack::config::{RefereeInput, VisionSource, WorldSource};
-use tracker::{Detections, Tracker, TrackerConfig};
+use tracker::{Detections, NetworkInputs, Tracker, TrackerConfig};
 
 #[derive(Parser)]
 #[command(about = "Detections to the tracked world")]
@@ -74,6 +74,8 @@ struct TrackerStage {
     /// ... or from the network, published for every stage when the world is external.
     geometry_out: Option<Output<GeometryFrame>>,
     world: Output<WorldFrame>,
+    /// Which senders are taken.
+    network: NetworkInputs,
     buffer: Vec<u8>,
 }
 
@@ -97,6 +99,7 @@ impl TrackerStage {
             vision,
             geometry_out,
             world,
+            network,
             buffer,
             ..
         } = self;
@@ -117,14 +120,20 @@ impl TrackerStage {
             VisionInput::Network { socket, decoder } => {
                 let received_ns = stack::clock::monotonic_ns();
                 let mut packets = Vec::new();
-                udp::drain(socket, buffer, |datagram| {
-                    packets.push(decoder.decode(datagram, received_ns));
+                udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
+                    packets.push(if network.takes_vision_from(from.ip()) {
+                        decoder.decode(datagram, received_ns).map_err(anyhow::Error::from)
+                    } else {
+                        Err(anyhow::anyhow!(
+                            "vision packet from {from}, not a configured source (tracker.network.vision_sources)"
+                        ))
+                    });
                 })?;
                 for packet in packets {
                     let packet = match packet {
                         Ok(packet) => packet,
                         Err(error) => {
-                            ctx.reject(&error.into());
+                            ctx.reject(&error);
                             continue;
                         }
                     };
@@ -163,17 +172,31 @@ impl TrackerStage {
         else {
             return Ok(());
         };
+        let network = &self.network;
         let mut frames = Vec::new();
-        udp::drain(socket, &mut self.buffer, |datagram| {
-            frames.push(decoder.decode(datagram));
-        })?;
+        udp::drain(
+            socket,
+            &mut self.buffer,
+            udp::DATAGRAMS_PER_WAKE,
+            |datagram, from| {
+                frames.push(if network.takes_referee_from(from.ip()) {
+                decoder
+                    .decode_from(datagram, from.ip())
+                    .map_err(anyhow::Error::from)
+            } else {
+                Err(anyhow::anyhow!(
+                    "referee packet from {from}, not a configured source (tracker.network.referee_sources)"
+                ))
+            });
+            },
+        )?;
         for frame in frames {
             match frame {
                 Ok(frame) => {
                     *blue_on_positive_half = frame.blue_team_on_positive_half != 0;
                     output.send(FrameHeader::default(), |out| *out = frame)?;
                 }
-                Err(error) => ctx.reject(&error.into()),
+                Err(error) => ctx.reject(&error),
             }
         }
         Ok(())
@@ -262,6 +285,7 @@ fn main() -> ExitCode {
                     .then(|| stage.publish(&topics::GEOMETRY))
                     .transpose()?,
                 world: stage.publish(&topics::WORLD)?,
+                network: network.clone(),
                 buffer: vec![0; udp::MAX_DATAGRAM],
             })
         },

@@ -105,6 +105,14 @@ pub enum PacketError {
         /// How many there can be.
         max: usize,
     },
+    /// A second game controller, after the first was taken.
+    #[error("referee packet from {from}, not from {taken}, the game controller taken")]
+    ForeignSource {
+        /// Where it came from.
+        from: String,
+        /// The controller taken.
+        taken: String,
+    },
     /// An enum value this version does not know.
     #[error("{field} = {value} is not a known value")]
     Unknown {
@@ -238,6 +246,8 @@ impl VisionDecoder {
 pub struct RefereeDecoder {
     field: Field,
     counts: PacketCounts,
+    /// The game controller taken, by address and `source_identifier`: the first one.
+    source: Option<(std::net::IpAddr, Option<String>)>,
 }
 
 impl RefereeDecoder {
@@ -247,12 +257,39 @@ impl RefereeDecoder {
         Self {
             field: field.clone(),
             counts: PacketCounts::default(),
+            source: None,
         }
     }
 
     /// One datagram, as a frame ready to publish (header zero).
     pub fn decode(&mut self, bytes: &[u8]) -> Result<RefereeFrame, PacketError> {
         let result = referee_packet(bytes, &self.field);
+        self.counts.count(&result);
+        result
+    }
+
+    /// One datagram from `from`. The first game controller whose packet is accepted
+    /// (its address and `source_identifier`) is the one taken; any other is rejected
+    /// as foreign, so a second controller on the network never steers the match.
+    pub fn decode_from(
+        &mut self,
+        bytes: &[u8],
+        from: std::net::IpAddr,
+    ) -> Result<RefereeFrame, PacketError> {
+        let result = referee(bytes, &self.field).and_then(|(frame, identifier)| {
+            let source = (from, identifier);
+            match &self.source {
+                None => {
+                    self.source = Some(source);
+                    Ok(frame)
+                }
+                Some(locked) if *locked == source => Ok(frame),
+                Some((address, identifier)) => Err(PacketError::ForeignSource {
+                    from: describe_source(&source.0, source.1.as_deref()),
+                    taken: describe_source(address, identifier.as_deref()),
+                }),
+            }
+        });
         self.counts.count(&result);
         result
     }
@@ -302,8 +339,20 @@ pub fn vision_packet(
     })
 }
 
+fn describe_source(address: &std::net::IpAddr, identifier: Option<&str>) -> String {
+    match identifier {
+        Some(identifier) => format!("{address} ({identifier:?})"),
+        None => format!("{address} (no source_identifier)"),
+    }
+}
+
 /// A `Referee` message as a frame (header zero, source network).
 pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, PacketError> {
+    referee(bytes, field).map(|(frame, _)| frame)
+}
+
+/// A `Referee` message as a frame, and its `source_identifier`.
+fn referee(bytes: &[u8], field: &Field) -> Result<(RefereeFrame, Option<String>), PacketError> {
     check_size(bytes)?;
     let referee = Referee::decode(bytes).map_err(|source| PacketError::Malformed {
         message: "Referee",
@@ -341,7 +390,7 @@ pub fn referee_packet(bytes: &[u8], field: &Field) -> Result<RefereeFrame, Packe
     frame.source = RefereeSource::Network as u32;
     frame.yellow = team_info(&referee.yellow, "yellow", field)?;
     frame.blue = team_info(&referee.blue, "blue", field)?;
-    Ok(frame)
+    Ok((frame, referee.source_identifier))
 }
 
 fn check_size(bytes: &[u8]) -> Result<(), PacketError> {

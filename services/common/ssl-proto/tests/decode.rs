@@ -715,3 +715,48 @@ fn grsims_simulated_clock_is_a_clock() {
     let error = vision_packet(&nan, RECEIVE_NS, &field()).expect_err("NaN time");
     assert!(error.to_string().contains("detection.t_capture"), "{error}");
 }
+
+#[test]
+fn the_first_game_controller_heard_is_the_only_one_taken() {
+    use std::net::{IpAddr, Ipv4Addr};
+    let mut decoder = RefereeDecoder::new(&field());
+    let here = IpAddr::V4(Ipv4Addr::new(127, 0, 0, 1));
+    let there = IpAddr::V4(Ipv4Addr::new(127, 0, 0, 2));
+    let bytes = join(REFEREE);
+    decoder
+        .decode_from(&bytes, here)
+        .expect("the first controller");
+    decoder
+        .decode_from(&bytes, here)
+        .expect("the same controller");
+    let error = decoder
+        .decode_from(&bytes, there)
+        .expect_err("another address");
+    assert!(
+        matches!(error, PacketError::ForeignSource { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("127.0.0.2"), "{error}");
+    // Another controller on the same machine: told apart by its source_identifier
+    // (field 18, "B").
+    let mut other = bytes.clone();
+    other.extend_from_slice(&[0x92, 0x01, 0x01, b'B']);
+    let error = decoder
+        .decode_from(&other, here)
+        .expect_err("another identifier");
+    assert!(error.to_string().contains("\"B\""), "{error}");
+    // A bad packet takes no lock.
+    let mut fresh = RefereeDecoder::new(&field());
+    assert!(fresh.decode_from(&[], there).is_err());
+    fresh
+        .decode_from(&bytes, here)
+        .expect("the first good one is taken");
+    assert_eq!(
+        decoder.counts(),
+        PacketCounts {
+            accepted: 2,
+            rejected: 2,
+            dropped: 0,
+        }
+    );
+}
