@@ -415,3 +415,40 @@ fn pipeline_network_inputs_as_other_producers_send_them_lose_no_frame() {
         "{report}"
     );
 }
+
+#[test]
+fn pipeline_a_match_plays_from_tracked_vision() {
+    // The simulator sends TrackerWrapperPackets as a tracker would; the tracker stage
+    // takes the world from them (no camera, no vision stage, no filtering).
+    let port = common::own_ports(5);
+    let config = format!(
+        "{}\n[sim.league]\nvision_port = {port}\nreferee_port = {}\ngrsim_port = {}\nblue_port = {}\nyellow_port = {}\ntracked_port = {}\n\n\
+         [tracker.network]\ntracked_port = {}\n",
+        common::TEST_CONFIG,
+        port + 1,
+        port + 2,
+        port + 3,
+        port + 4,
+        port + 5,
+        port + 5,
+    );
+    let mut stack = Stack::start_with(
+        "tracked",
+        &config,
+        &["--vision", "tracked", "--duration", "3"],
+    );
+    let mut observer = Observer::new(&stack.prefix);
+    observer.wait_until("world frames from tracked vision", START, |o| {
+        o.seen("world").len() >= 60 && o.seen("radio").len() >= 30
+    });
+    assert!(observer.pids(StageId::Vision).is_empty(), "vision ran");
+    drop(observer);
+    assert!(stack.wait(START).success());
+    let report = stack.report();
+    assert_eq!(report["stages"]["vision"]["pid"], 0, "{report}");
+    assert_eq!(report["stages"]["tracker"]["rejected"], 0, "{report}");
+    assert!(
+        report["end_to_end_ns"]["count"].as_u64() > Some(60),
+        "{report}"
+    );
+}

@@ -15,6 +15,7 @@ const PROTO_FILES: &[&str] = &[
     "ssl_gc_referee_message.proto",
     "grSim_Packet.proto",
     "ssl_simulation_robot_control.proto",
+    "ssl_vision_tracked.proto",
 ];
 
 fn main() -> Result<(), Box<dyn Error>> {

@@ -30,7 +30,8 @@ pub struct BaseStationConfig {
     pub serial_port: Option<PathBuf>,
     /// Baud rate of the serial port (≥ 230 400 keeps up with 16 robots at 60 Hz).
     pub baud_rate: u32,
-    /// UDP address of a networked base station.
+    /// UDP address of a networked base station (default port 10050: 10010 is the
+    /// league's tracked vision).
     pub udp_address: SocketAddr,
 }
 
@@ -39,7 +40,7 @@ impl Default for BaseStationConfig {
         Self {
             serial_port: None,
             baud_rate: 460_800,
-            udp_address: local(10_010),
+            udp_address: local(10_050),
         }
     }
 }

@@ -58,6 +58,9 @@ struct League {
     config: LeagueConfig,
     vision: (UdpSocket, SocketAddr),
     referee: (UdpSocket, SocketAddr),
+    tracked: (UdpSocket, SocketAddr),
+    /// The tracked packets' source id.
+    uuid: String,
     grsim: UdpSocket,
     commands: [(TeamColor, UdpSocket); 2],
     rng: Pcg64Mcg,
@@ -85,6 +88,14 @@ impl League {
                 interface,
             })
             .context("opening the referee sender")?,
+            tracked: udp::multicast_sender(udp::MulticastAddress {
+                group: config.vision_group,
+                port: config.tracked_port,
+                interface,
+            })
+            .context("opening the tracked vision sender")?,
+            // Stable across restarts of the simulator, as one source.
+            uuid: format!("ssl-stack-simulator-{seed}"),
             grsim: listen(config.grsim_port)?,
             commands: [
                 (TeamColor::Blue, listen(config.blue_port)?),
@@ -159,6 +170,9 @@ impl League {
                 to,
             )?;
         }
+        let (socket, to) = &self.tracked;
+        let tracked = network::tracked_packet(simulation, frame_id as u32, now, &self.uuid);
+        socket.send_to(&tracked.encode_to_vec(), to)?;
         self.packets = self.packets.wrapping_add(1);
         Ok(())
     }
@@ -288,7 +302,7 @@ fn run(args: &Args) -> ExitCode {
         })?;
         stage.wake_every(Duration::from_nanos(camera.deadline_ns()));
         let league_config = &simulation.setup().config.league;
-        let network = config.game.vision == VisionSource::Network
+        let network = config.game.vision != VisionSource::Camera
             || config.game.referee == RefereeInput::Network;
         let league = (league_config.enabled || network)
             .then(|| League::open(league_config, simulation.setup().config.seed))

@@ -47,6 +47,9 @@ pub struct LeagueConfig {
     pub position_noise_m: f64,
     /// Geometry is sent with every this many detection packets.
     pub geometry_every: u32,
+    /// Port of the tracked vision packets (`TrackerWrapperPacket`, on the vision group),
+    /// which the simulator sends as a tracker would: its truth.
+    pub tracked_port: u16,
     /// How the packets differ from ssl-vision's.
     pub quirks: ProducerQuirks,
 }
@@ -112,6 +115,7 @@ impl Default for LeagueConfig {
             yellow_port: 10302,
             position_noise_m: 0.002,
             geometry_every: 60,
+            tracked_port: 10010,
             quirks: ProducerQuirks::default(),
         }
     }
@@ -260,6 +264,72 @@ pub fn geometry_packet(
 /// Encodes a packet for the wire.
 pub fn encode(packet: &SslWrapperPacket) -> Vec<u8> {
     packet.encode_to_vec()
+}
+
+/// The world now as a tracker reports it (`TrackerWrapperPacket`, metres): the truth,
+/// every robot and the ball, with velocities, from the source `uuid`.
+pub fn tracked_packet(
+    simulation: &Simulation,
+    frame_number: u32,
+    timestamp_s: f64,
+    uuid: &str,
+) -> ssl_proto::tracked::TrackerWrapperPacket {
+    use ssl_proto::tracked::{
+        RobotId, Team, TrackedBall, TrackedFrame, TrackedRobot, TrackerWrapperPacket, Vector2,
+        Vector3,
+    };
+    let physics = simulation.physics();
+    let radius = f64::from(simulation.setup().field.size.ball_radius);
+    let ball = &physics.ball;
+    let balls = vec![TrackedBall {
+        pos: Vector3 {
+            x: ball.position.x as f32,
+            y: ball.position.y as f32,
+            z: (ball.position.z - radius).max(0.0) as f32,
+        },
+        vel: Some(Vector3 {
+            x: ball.velocity.x as f32,
+            y: ball.velocity.y as f32,
+            z: ball.velocity.z as f32,
+        }),
+        visibility: Some(1.0),
+    }];
+    let robots = physics
+        .robots
+        .iter()
+        .map(|robot| TrackedRobot {
+            robot_id: RobotId {
+                id: Some(robot.id),
+                team: Some(match robot.team {
+                    TeamColor::Yellow => Team::Yellow,
+                    TeamColor::Blue => Team::Blue,
+                } as i32),
+            },
+            pos: Vector2 {
+                x: robot.position.x as f32,
+                y: robot.position.y as f32,
+            },
+            orientation: robot.heading as f32,
+            vel: Some(Vector2 {
+                x: robot.velocity.x as f32,
+                y: robot.velocity.y as f32,
+            }),
+            vel_angular: Some(robot.angular_velocity as f32),
+            visibility: Some(1.0),
+        })
+        .collect();
+    TrackerWrapperPacket {
+        uuid: uuid.to_owned(),
+        source_name: Some("ssl-stack simulator".to_owned()),
+        tracked_frame: Some(TrackedFrame {
+            frame_number,
+            timestamp: timestamp_s,
+            balls,
+            robots,
+            kicked_ball: None,
+            capabilities: Vec::new(),
+        }),
+    }
 }
 
 /// The built-in referee's state as the game controller's `Referee` message.

@@ -96,6 +96,12 @@ pub struct NetworkInputs {
     pub referee_group: std::net::Ipv4Addr,
     /// Port of the game controller.
     pub referee_port: u16,
+    /// Multicast group of tracked vision (`--vision tracked`).
+    pub tracked_group: std::net::Ipv4Addr,
+    /// Port of tracked vision.
+    pub tracked_port: u16,
+    /// The tracker whose packets are taken, by `uuid` (default: the first one heard).
+    pub tracked_uuid: Option<String>,
     /// Addresses vision packets are taken from (empty: any sender on the interface);
     /// others are rejected as foreign.
     pub vision_sources: Vec<std::net::IpAddr>,
@@ -124,6 +130,9 @@ impl Default for NetworkInputs {
             vision_port: None,
             referee_group: std::net::Ipv4Addr::new(224, 5, 23, 1),
             referee_port: 10003,
+            tracked_group: std::net::Ipv4Addr::new(224, 5, 23, 2),
+            tracked_port: 10010,
+            tracked_uuid: None,
             vision_sources: Vec::new(),
             referee_sources: Vec::new(),
         }

@@ -13,7 +13,9 @@
 //!   ball among candidates, and writes the [`ipc_types::WorldFrame`] in our frame,
 //!   predicted by the configured latency;
 //! - the league's vision and referee datagrams become the same inputs through
-//!   `ssl_proto::decode`, which rejects anything malformed or nonsensical.
+//!   `ssl_proto::decode`, which rejects anything malformed or nonsensical;
+//! - [`write_tracked_world`] takes a tracker's already filtered world instead
+//!   (`--vision tracked`), only turned into our frame.
 //!
 //! Everything here is pure: the stage binary owns sockets and shared memory.
 //!
@@ -39,6 +41,7 @@ mod config;
 mod detections;
 mod kalman;
 mod robot_filter;
+mod tracked;
 mod tracker;
 
 pub use ball_filter::{BallEstimate, BallFilter, BallMatch, BallPhase, BallSettings, TwoPhase};
@@ -46,4 +49,5 @@ pub use config::{ConfigError, NetworkInputs, TrackerConfig};
 pub use detections::{BallDetection, Detections, RobotDetection};
 pub use kalman::Outcome;
 pub use robot_filter::{RobotEstimate, RobotFilter, RobotSettings};
+pub use tracked::write_tracked_world;
 pub use tracker::{Tracker, TrackerStats};

@@ -12,7 +12,7 @@ use ipc_types::{
     DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame, StageId, TeamColor, WorldFrame,
 };
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
-use ssl_proto::decode::{RefereeDecoder, VisionDecoder};
+use ssl_proto::decode::{RefereeDecoder, TrackedDecoder, VisionDecoder};
 use ssl_proto::udp;
 use stack::config::{RefereeInput, VisionSource, WorldSource};
 use tracker::{Detections, NetworkInputs, Tracker, TrackerConfig};
@@ -32,6 +32,11 @@ enum VisionInput {
     Network {
         socket: UdpSocket,
         decoder: VisionDecoder,
+    },
+    /// A tracker's packets: the world already filtered.
+    Tracked {
+        socket: UdpSocket,
+        decoder: TrackedDecoder,
     },
 }
 
@@ -158,6 +163,45 @@ impl TrackerStage {
                     }
                 }
             }
+            VisionInput::Tracked { socket, decoder } => {
+                let received_ns = stack::clock::monotonic_ns();
+                let mut packets = Vec::new();
+                udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
+                    packets.push(if network.takes_vision_from(from.ip()) {
+                        decoder
+                            .decode(datagram, received_ns)
+                            .map_err(anyhow::Error::from)
+                    } else {
+                        Err(anyhow::anyhow!(
+                            "tracked packet from {from}, not a configured source (tracker.network.vision_sources)"
+                        ))
+                    });
+                })?;
+                for packet in packets {
+                    let tracked = match packet {
+                        Ok(tracked) => tracked,
+                        Err(error) => {
+                            ctx.reject(&error);
+                            continue;
+                        }
+                    };
+                    for error in &tracked.dropped {
+                        ctx.reject(&anyhow::anyhow!("dropped {error}"));
+                    }
+                    // The packet carries no capture time of ours: it is as old as its
+                    // arrival.
+                    ctx.begin_source(u64::from(tracked.frame_number), received_ns);
+                    world.publish(ctx, |world| {
+                        tracker::write_tracked_world(
+                            &tracked,
+                            our_color,
+                            blue_on_positive_half,
+                            received_ns,
+                            world,
+                        );
+                    })?;
+                }
+            }
         }
         Ok(())
     }
@@ -227,6 +271,18 @@ fn main() -> ExitCode {
             let interface = network.interface;
             let game = &config.game;
             let (vision, vision_trigger) = match game.vision {
+                VisionSource::Tracked => {
+                    let (group, port) = (network.tracked_group, network.tracked_port);
+                    let socket = udp::multicast_receiver(udp::MulticastAddress {
+                        group,
+                        port,
+                        interface,
+                    })
+                    .with_context(|| format!("joining {group}:{port} on {interface}"))?;
+                    let trigger = stage.wake_on_socket(&socket)?;
+                    let decoder = TrackedDecoder::new(&field, network.tracked_uuid.clone());
+                    (VisionInput::Tracked { socket, decoder }, trigger)
+                }
                 VisionSource::Camera => (
                     VisionInput::Topic(stage.subscribe(&topics::DETECTIONS)?),
                     stage.wake_on(&topics::DETECTIONS)?,

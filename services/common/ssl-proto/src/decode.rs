@@ -32,9 +32,9 @@ use std::ops::RangeInclusive;
 use bytemuck::Zeroable;
 use field::Field;
 use ipc_types::{
-    BallModel, CameraCalibration, DetectedBall, DetectedRobot, DetectionFrame, FieldSize,
-    FrameHeader, GeometryFrame, MAX_CAMERAS, MAX_ROBOTS, NO_COMMAND, RefereeCommand, RefereeFrame,
-    RefereeSource, RefereeStage, TeamInfo, flag,
+    BallModel, BallState, CameraCalibration, DetectedBall, DetectedRobot, DetectionFrame,
+    FieldSize, FrameHeader, GeometryFrame, MAX_CAMERAS, MAX_ROBOTS, NO_COMMAND, RefereeCommand,
+    RefereeFrame, RefereeSource, RefereeStage, RobotState, TeamInfo, flag,
 };
 use prost::Message;
 
@@ -105,8 +105,8 @@ pub enum PacketError {
         /// How many there can be.
         max: usize,
     },
-    /// A second game controller, after the first was taken.
-    #[error("referee packet from {from}, not from {taken}, the game controller taken")]
+    /// A second source (game controller, tracker), after the first was taken.
+    #[error("packet from {from}, not from {taken}, the source taken")]
     ForeignSource {
         /// Where it came from.
         from: String,
@@ -874,4 +874,213 @@ fn camera(
         image_width: calibration.pixel_image_width.unwrap_or(0),
         image_height: calibration.pixel_image_height.unwrap_or(0),
     })
+}
+
+/// Speeds beyond this are absurd for a robot or a ball, m/s.
+const MAX_SPEED_M_S: f64 = 50.0;
+
+/// A tracker's frame (`TrackerWrapperPacket`, metres, field-fixed), checked: the world
+/// as that source filtered it.
+#[derive(Clone, Debug)]
+pub struct TrackedWorld {
+    /// The source's UUID.
+    pub uuid: String,
+    /// Its frame counter.
+    pub frame_number: u32,
+    /// Unix seconds of the data, on the source's clock.
+    pub timestamp_s: f64,
+    /// The primary ball (the first that makes sense), if the source tracks one.
+    pub ball: Option<BallState>,
+    /// Yellow robots by id; `valid` is set for those tracked.
+    pub yellow: [RobotState; MAX_ROBOTS],
+    /// Blue robots by id.
+    pub blue: [RobotState; MAX_ROBOTS],
+    /// Balls and robots left out, each with what was wrong.
+    pub dropped: Vec<PacketError>,
+}
+
+/// A source that stayed silent this long gives way to another one, ns (a tracker
+/// restarted under a new `uuid` is taken again).
+pub const SOURCE_SILENCE_NS: u64 = 1_000_000_000;
+
+/// Decodes one tracker's packets: the source named, or else the one heard first
+/// (several trackers and autorefs may publish on the same group, told apart by
+/// `uuid`) until it is silent for [`SOURCE_SILENCE_NS`]; packets of any other source
+/// are rejected as foreign.
+#[derive(Clone, Debug)]
+pub struct TrackedDecoder {
+    field: Field,
+    /// The source configured, if one is.
+    named: Option<String>,
+    /// The source taken and when it was last heard.
+    taken: Option<(String, u64)>,
+    counts: PacketCounts,
+}
+
+impl TrackedDecoder {
+    /// A decoder for `field` taking the source `uuid`, or the first one heard.
+    pub fn new(field: &Field, uuid: Option<String>) -> Self {
+        Self {
+            field: field.clone(),
+            named: uuid,
+            taken: None,
+            counts: PacketCounts::default(),
+        }
+    }
+
+    /// One datagram, received at `receive_time_ns`.
+    pub fn decode(
+        &mut self,
+        bytes: &[u8],
+        receive_time_ns: u64,
+    ) -> Result<TrackedWorld, PacketError> {
+        let result = tracked_packet(bytes, &self.field).and_then(|world| {
+            let foreign = |taken: &str| PacketError::ForeignSource {
+                from: format!("tracker {:?}", world.uuid),
+                taken: format!("tracker {taken:?}"),
+            };
+            if let Some(named) = &self.named {
+                if *named != world.uuid {
+                    return Err(foreign(named));
+                }
+            } else if let Some((taken, heard_ns)) = &self.taken
+                && *taken != world.uuid
+                && receive_time_ns.saturating_sub(*heard_ns) < SOURCE_SILENCE_NS
+            {
+                return Err(foreign(taken));
+            }
+            self.taken = Some((world.uuid.clone(), receive_time_ns));
+            Ok(world)
+        });
+        self.counts.count(&result);
+        if let Ok(world) = &result {
+            self.counts.dropped += world.dropped.len() as u64;
+        }
+        result
+    }
+
+    /// Packets so far.
+    pub fn counts(&self) -> PacketCounts {
+        self.counts
+    }
+
+    /// Uses another field's limits from now on.
+    pub fn set_field(&mut self, field: &Field) {
+        self.field = field.clone();
+    }
+}
+
+/// A `TrackerWrapperPacket`; positions must lie within [`COORDINATE_MARGIN_M`] of
+/// `field`'s walls.
+pub fn tracked_packet(bytes: &[u8], field: &Field) -> Result<TrackedWorld, PacketError> {
+    use crate::tracked::{Team, TrackerWrapperPacket};
+    check_size(bytes)?;
+    let packet = TrackerWrapperPacket::decode(bytes).map_err(|source| PacketError::Malformed {
+        message: "TrackerWrapperPacket",
+        source,
+    })?;
+    let frame = packet.tracked_frame.as_ref().ok_or(PacketError::Missing {
+        field: "TrackerWrapperPacket.tracked_frame",
+    })?;
+    let timestamp_s = finite_f64(frame.timestamp, || "tracked_frame.timestamp".to_owned())?;
+    let mut world = TrackedWorld {
+        uuid: packet.uuid.clone(),
+        frame_number: frame.frame_number,
+        timestamp_s,
+        ball: None,
+        yellow: [RobotState::default(); MAX_ROBOTS],
+        blue: [RobotState::default(); MAX_ROBOTS],
+        dropped: Vec::new(),
+    };
+    // Metres on this wire, where `position` takes millimetres.
+    let metres =
+        |x: f32, y: f32, name: &dyn Fn() -> String| position(x * 1e3, y * 1e3, field, name);
+    let speed = |value: f32, name: &dyn Fn() -> String| {
+        checked(
+            f64::from(value),
+            -MAX_SPEED_M_S..=MAX_SPEED_M_S,
+            "m/s is not a plausible speed",
+            name,
+        )
+    };
+    for (i, ball) in frame.balls.iter().enumerate() {
+        let name = || format!("tracked_frame.balls[{i}]");
+        let checked_ball = (|| {
+            let [x, y] = metres(ball.pos.x, ball.pos.y, &|| format!("{}.pos", name()))?;
+            let z = height_mm(Some(ball.pos.z * 1e3), || format!("{}.pos.z", name()))?;
+            let velocity = match &ball.vel {
+                Some(v) => [
+                    speed(v.x, &|| format!("{}.vel.x", name()))?,
+                    speed(v.y, &|| format!("{}.vel.y", name()))?,
+                    speed(v.z, &|| format!("{}.vel.z", name()))?,
+                ],
+                None => [0.0; 3],
+            };
+            Ok::<_, PacketError>(BallState {
+                valid: 1,
+                reserved: 0,
+                position: [x, y, z as f32],
+                velocity: velocity.map(|v| v as f32),
+            })
+        })();
+        match checked_ball {
+            Ok(ball) if world.ball.is_none() => world.ball = Some(ball),
+            Ok(_) => {}
+            Err(error) => world.dropped.push(error),
+        }
+    }
+    for (i, robot) in frame.robots.iter().enumerate() {
+        let name = || format!("tracked_frame.robots[{i}]");
+        let checked_robot = (|| {
+            let id = robot.robot_id.id.ok_or(PacketError::Missing {
+                field: "tracked_frame.robots[].robot_id.id",
+            })?;
+            if id as usize >= MAX_ROBOTS {
+                return Err(PacketError::OutOfRange {
+                    field: format!("{}.robot_id.id", name()),
+                    value: f64::from(id),
+                    expected: "is not a robot id (0..=15)",
+                });
+            }
+            let team = robot
+                .robot_id
+                .team
+                .map_or(Team::Unknown, |_| robot.robot_id.team());
+            let [x, y] = metres(robot.pos.x, robot.pos.y, &|| format!("{}.pos", name()))?;
+            let heading = finite(robot.orientation, || format!("{}.orientation", name()))?;
+            let velocity = match &robot.vel {
+                Some(v) => [
+                    speed(v.x, &|| format!("{}.vel.x", name()))?,
+                    speed(v.y, &|| format!("{}.vel.y", name()))?,
+                ],
+                None => [0.0; 2],
+            };
+            let angular = robot.vel_angular.map_or(Ok(0.0), |w| {
+                checked(
+                    f64::from(w),
+                    -100.0..=100.0,
+                    "rad/s is not a plausible turn rate",
+                    || format!("{}.vel_angular", name()),
+                )
+            })?;
+            let state = RobotState {
+                valid: 1,
+                heading: field::wrap_angle(heading) as f32,
+                position: [x, y],
+                velocity: velocity.map(|v| v as f32),
+                angular_velocity: angular as f32,
+                reserved: 0,
+            };
+            Ok((team, id, state))
+        })();
+        match checked_robot {
+            Ok((Team::Yellow, id, state)) => world.yellow[id as usize] = state,
+            Ok((Team::Blue, id, state)) => world.blue[id as usize] = state,
+            Ok((Team::Unknown, _, _)) => world.dropped.push(PacketError::Missing {
+                field: "tracked_frame.robots[].robot_id.team",
+            }),
+            Err(error) => world.dropped.push(error),
+        }
+    }
+    Ok(world)
 }

@@ -63,6 +63,13 @@ pub mod referee {
     pub use self::referee::{Command, Stage};
 }
 
+/// Tracked vision, as autorefs and trackers multicast it (224.5.23.2:10010): one
+/// source's filtered world, in metres.
+pub mod tracked {
+    #![allow(missing_docs, clippy::all, clippy::pedantic)]
+    include!(concat!(env!("OUT_DIR"), "/ssl.tracked.rs"));
+}
+
 /// grSim's own robot command and replacement packet (UDP port 20011).
 /// Velocities m/s and rad/s; replacements metres and degrees.
 pub mod grsim {

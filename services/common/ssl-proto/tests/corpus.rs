@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use field::{Division, Field};
 use serde_json::Value;
-use ssl_proto::decode::{referee_packet, vision_packet};
+use ssl_proto::decode::{referee_packet, tracked_packet, vision_packet};
 use ssl_proto::robot_commands::grsim_commands;
 
 const RECEIVE_NS: u64 = 10_000_000_000;
@@ -207,6 +207,59 @@ fn check_referee(name: &str, bytes: &[u8], want: &Value) {
     );
 }
 
+fn check_tracked(name: &str, bytes: &[u8], want: &Value) {
+    let field = Field::new(Division::A.field());
+    let world = tracked_packet(bytes, &field).unwrap_or_else(|e| panic!("{name} rejected: {e}"));
+    assert!(world.dropped.is_empty(), "{name}: {:?}", world.dropped);
+    assert_eq!(Some(world.uuid.as_str()), want["uuid"].as_str(), "{name}");
+    let frame = &want["tracked_frame"];
+    assert_eq!(
+        u64::from(world.frame_number),
+        frame["frame_number"].as_u64().unwrap_or(0)
+    );
+    // Metres on this wire; the first ball is the primary one.
+    let ball = world.ball.expect("a ball");
+    let first = &frame["balls"][0];
+    assert!(
+        close(ball.position[0], number(&first["pos"], "x") as f32),
+        "{name}"
+    );
+    assert!(
+        close(ball.velocity[0], number(&first["vel"], "x") as f32),
+        "{name}"
+    );
+    let robots = frame["robots"].as_array().cloned().unwrap_or_default();
+    for want in &robots {
+        let id = want["robot_id"]["id"].as_u64().unwrap_or(99) as usize;
+        let got = match want["robot_id"]["team"].as_u64() {
+            Some(1) => world.yellow[id],
+            Some(2) => world.blue[id],
+            other => panic!("{name}: team {other:?}"),
+        };
+        assert_eq!(got.valid, 1, "{name}");
+        assert!(
+            close(got.position[0], number(&want["pos"], "x") as f32),
+            "{name}"
+        );
+        assert!(
+            close(got.position[1], number(&want["pos"], "y") as f32),
+            "{name}"
+        );
+        assert!(
+            close(got.heading, wrapped(number(want, "orientation"))),
+            "{name}: {} for {}",
+            got.heading,
+            want["orientation"]
+        );
+    }
+    let tracked = world
+        .yellow
+        .iter()
+        .chain(&world.blue)
+        .filter(|r| r.valid != 0);
+    assert_eq!(tracked.count(), robots.len(), "{name}");
+}
+
 #[test]
 fn every_producers_packets_decode_to_their_content() {
     let expected = expected();
@@ -230,17 +283,16 @@ fn every_producers_packets_decode_to_their_content() {
                     .map_or(0, Vec::len);
                 assert_eq!(commands.len(), count, "{name}");
             }
-            // Tracked vision has no decoder yet (issue: the tracked input).
-            Some("TrackerWrapperPacket") => continue,
+            Some("TrackerWrapperPacket") => check_tracked(name, &bytes, want),
             other => panic!("{name}: unknown message {other:?}"),
         }
         decoded.push(name.as_str());
     }
-    // Every producer but the tracked one is in the corpus.
     for producer in [
         "ssl-vision-",
         "ssl-vision-2019-",
         "grsim-",
+        "tigers-",
         "erforce-",
         "gc-",
     ] {

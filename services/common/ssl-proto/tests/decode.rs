@@ -760,3 +760,91 @@ fn the_first_game_controller_heard_is_the_only_one_taken() {
         }
     );
 }
+
+fn tracked(uuid: &str, robots: Vec<ssl_proto::tracked::TrackedRobot>) -> Vec<u8> {
+    use ssl_proto::Message;
+    use ssl_proto::tracked::{TrackedFrame, TrackerWrapperPacket};
+    TrackerWrapperPacket {
+        uuid: uuid.to_owned(),
+        source_name: None,
+        tracked_frame: Some(TrackedFrame {
+            frame_number: 5,
+            timestamp: 1.0,
+            balls: Vec::new(),
+            robots,
+            kicked_ball: None,
+            capabilities: Vec::new(),
+        }),
+    }
+    .encode_to_vec()
+}
+
+fn tracked_robot(id: u32, x: f32, orientation: f32) -> ssl_proto::tracked::TrackedRobot {
+    use ssl_proto::tracked::{RobotId, Team, TrackedRobot, Vector2};
+    TrackedRobot {
+        robot_id: RobotId {
+            id: Some(id),
+            team: Some(Team::Blue as i32),
+        },
+        pos: Vector2 { x, y: 0.0 },
+        orientation,
+        vel: None,
+        vel_angular: None,
+        visibility: None,
+    }
+}
+
+#[test]
+fn a_bad_tracked_robot_is_dropped_and_the_rest_kept() {
+    use ssl_proto::decode::tracked_packet;
+    let bytes = tracked(
+        "a",
+        vec![
+            tracked_robot(1, 1.0, 6.2831855),
+            tracked_robot(2, f32::NAN, 0.0),
+            tracked_robot(16, 0.0, 0.0),
+        ],
+    );
+    let world = tracked_packet(&bytes, &field()).expect("decodes");
+    assert_eq!(world.blue[1].valid, 1);
+    assert!(
+        world.blue[1].heading.abs() < 1e-6,
+        "{}",
+        world.blue[1].heading
+    );
+    assert_eq!(world.blue[1].position, [1.0, 0.0]);
+    assert_eq!(world.dropped.len(), 2, "{:?}", world.dropped);
+    assert!(world.dropped[0].to_string().contains("robots[1].pos.x"));
+    assert!(
+        world.dropped[1]
+            .to_string()
+            .contains("robots[2].robot_id.id")
+    );
+    assert!(world.ball.is_none());
+}
+
+#[test]
+fn one_tracker_is_taken_until_it_falls_silent() {
+    use ssl_proto::decode::{SOURCE_SILENCE_NS, TrackedDecoder};
+    let mut decoder = TrackedDecoder::new(&field(), None);
+    let (a, b) = (tracked("a", Vec::new()), tracked("b", Vec::new()));
+    decoder.decode(&a, 1_000).expect("the first heard");
+    let error = decoder.decode(&b, 2_000).expect_err("another tracker");
+    assert!(
+        matches!(error, PacketError::ForeignSource { .. }),
+        "{error}"
+    );
+    decoder.decode(&a, 3_000).expect("the one taken");
+    // Silent for a second: the other one is taken (a tracker restarted under a new id).
+    decoder
+        .decode(&b, 3_000 + SOURCE_SILENCE_NS)
+        .expect("the silent one gave way");
+    assert!(decoder.decode(&a, 3_001 + SOURCE_SILENCE_NS).is_err());
+    // A named tracker is the only one, however long the others wait.
+    let mut named = TrackedDecoder::new(&field(), Some("b".to_owned()));
+    assert!(named.decode(&a, 0).is_err());
+    assert!(named.decode(&a, 10 * SOURCE_SILENCE_NS).is_err());
+    named
+        .decode(&b, 10 * SOURCE_SILENCE_NS)
+        .expect("the named one");
+}

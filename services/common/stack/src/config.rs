@@ -127,6 +127,9 @@ pub enum VisionSource {
     Camera,
     /// `SSL_WrapperPacket`s on the network, into the tracker; no camera, no vision stage.
     Network,
+    /// A tracker's or autoref's `TrackerWrapperPacket`s on the network: the world
+    /// already filtered, which the tracker stage only turns into our frame.
+    Tracked,
 }
 
 /// Where the referee's state comes from.
@@ -296,10 +299,10 @@ impl MatchConfig {
         self.field.validate().map_err(anyhow::Error::msg)?;
         let game = &self.game;
         if game.world == WorldSource::External
-            && (game.vision != VisionSource::Network || game.referee != RefereeInput::Network)
+            && (game.vision == VisionSource::Camera || game.referee != RefereeInput::Network)
         {
             bail!(
-                "match.world = \"external\" needs match.vision = \"network\" and match.referee = \"network\""
+                "match.world = \"external\" needs match.vision = \"network\" (or \"tracked\") and match.referee = \"network\""
             );
         }
         let supervisor = &self.supervisor;
