@@ -105,6 +105,20 @@ pub enum PacketError {
         /// How many there can be.
         max: usize,
     },
+    /// A camera's frame captured before the latest one taken from that camera (a
+    /// datagram overtaken on the network, or a duplicate).
+    #[error(
+        "detection.t_capture_camera = {t_s} s of camera {camera} is not after {latest_s} s, \
+         that camera's latest frame"
+    )]
+    OutOfOrder {
+        /// The camera.
+        camera: u32,
+        /// Its `t_capture_camera`.
+        t_s: f64,
+        /// The latest `t_capture_camera` taken from that camera.
+        latest_s: f64,
+    },
     /// A second source (game controller, tracker), after the first was taken.
     #[error("packet from {from}, not from {taken}, the source taken")]
     ForeignSource {
@@ -133,7 +147,10 @@ pub struct VisionPacket {
     /// Geometry in metres (header zero), with the venue's ball model where the packet
     /// carries one.
     pub geometry: Option<GeometryFrame>,
-    /// Balls and robots left out of `detections`, each with what was wrong.
+    /// The camera's own capture time (`t_capture_camera`, checked finite), where sent.
+    pub camera_capture_s: Option<f64>,
+    /// Balls and robots left out of `detections`, each with what was wrong, and the
+    /// detections themselves when a packet with geometry carried them out of order.
     pub dropped: Vec<PacketError>,
 }
 
@@ -144,7 +161,7 @@ pub struct PacketCounts {
     pub accepted: u64,
     /// Packets rejected.
     pub rejected: u64,
-    /// Balls and robots dropped from accepted packets.
+    /// Balls, robots and out-of-order detections dropped from accepted packets.
     pub dropped: u64,
 }
 
@@ -193,7 +210,13 @@ pub struct VisionDecoder {
     field: Field,
     counts: PacketCounts,
     dropped: BTreeMap<String, u64>,
+    /// The latest `t_capture_camera` taken, by camera id.
+    latest_capture_s: [Option<f64>; MAX_CAMERAS],
 }
+
+/// How far back a camera's capture time may jump and still be an overtaken datagram;
+/// further back, the camera (or its producer) restarted and its clock with it.
+pub const CAMERA_RESTART_S: f64 = 1.0;
 
 impl VisionDecoder {
     /// A decoder for `field`.
@@ -202,16 +225,22 @@ impl VisionDecoder {
             field: field.clone(),
             counts: PacketCounts::default(),
             dropped: BTreeMap::new(),
+            latest_capture_s: [None; MAX_CAMERAS],
         }
     }
 
-    /// One datagram received at `receive_time_ns` (`CLOCK_MONOTONIC`).
+    /// One datagram received at `receive_time_ns` (`CLOCK_MONOTONIC`). Detections are
+    /// taken in the order of their camera's `t_capture_camera` where the producer sends
+    /// it: an earlier frame than the latest of its camera (up to [`CAMERA_RESTART_S`]
+    /// back) is out of order, and rejected, or dropped from a packet that also
+    /// carries geometry.
     pub fn decode(
         &mut self,
         bytes: &[u8],
         receive_time_ns: u64,
     ) -> Result<VisionPacket, PacketError> {
-        let result = vision_packet(bytes, receive_time_ns, &self.field);
+        let result = vision_packet(bytes, receive_time_ns, &self.field)
+            .and_then(|packet| self.in_camera_order(packet));
         self.counts.count(&result);
         if let Ok(packet) = &result {
             if let Some(geometry) = &packet.geometry {
@@ -225,12 +254,36 @@ impl VisionDecoder {
         result
     }
 
+    fn in_camera_order(&mut self, mut packet: VisionPacket) -> Result<VisionPacket, PacketError> {
+        let (Some(detections), Some(t_s)) = (&packet.detections, packet.camera_capture_s) else {
+            return Ok(packet);
+        };
+        let camera = detections.camera_id;
+        let latest = &mut self.latest_capture_s[camera as usize];
+        match *latest {
+            Some(latest_s) if t_s <= latest_s && latest_s - t_s < CAMERA_RESTART_S => {
+                let error = PacketError::OutOfOrder {
+                    camera,
+                    t_s,
+                    latest_s,
+                };
+                if packet.geometry.is_none() {
+                    return Err(error);
+                }
+                packet.detections = None;
+                packet.dropped.push(error);
+            }
+            _ => *latest = Some(t_s),
+        }
+        Ok(packet)
+    }
+
     /// Packets so far.
     pub fn counts(&self) -> PacketCounts {
         self.counts
     }
 
-    /// Balls and robots dropped so far, by [`PacketError::reason`].
+    /// Balls, robots and out-of-order detections dropped so far, by [`PacketError::reason`].
     pub fn dropped(&self) -> &BTreeMap<String, u64> {
         &self.dropped
     }
@@ -324,6 +377,12 @@ pub fn vision_packet(
         });
     }
     let mut dropped = Vec::new();
+    let camera_capture_s = packet
+        .detection
+        .as_ref()
+        .and_then(|frame| frame.t_capture_camera)
+        .map(|t| finite_f64(t, || "detection.t_capture_camera".to_owned()))
+        .transpose()?;
     Ok(VisionPacket {
         detections: packet
             .detection
@@ -335,6 +394,7 @@ pub fn vision_packet(
             .as_ref()
             .map(|geometry| geometry_frame(geometry, &field.size))
             .transpose()?,
+        camera_capture_s,
         dropped,
     })
 }
@@ -523,9 +583,6 @@ fn detections(
     // -1 s for grSim): only their difference is used, so any finite time is one.
     let t_capture = finite_f64(frame.t_capture, || "detection.t_capture".to_owned())?;
     let t_sent = finite_f64(frame.t_sent, || "detection.t_sent".to_owned())?;
-    if let Some(camera) = frame.t_capture_camera {
-        finite_f64(camera, || "detection.t_capture_camera".to_owned())?;
-    }
     let delay_s = checked(
         t_sent - t_capture,
         -MAX_SEND_BEFORE_CAPTURE_S..=MAX_VISION_DELAY_S,

@@ -848,3 +848,65 @@ fn one_tracker_is_taken_until_it_falls_silent() {
         .decode(&b, 10 * SOURCE_SILENCE_NS)
         .expect("the named one");
 }
+
+/// The golden packet from `camera` with `t_capture_camera` set, and geometry if asked.
+fn from_camera_at(camera: u32, t_capture_camera: f64, with_geometry: bool) -> Vec<u8> {
+    use ssl_proto::Message;
+    use ssl_proto::vision::SslWrapperPacket;
+    let mut packet = SslWrapperPacket::decode(join(VISION).as_slice()).expect("golden");
+    let detection = packet.detection.as_mut().expect("golden detection");
+    detection.camera_id = camera;
+    detection.t_capture_camera = Some(t_capture_camera);
+    if with_geometry {
+        let geometry = SslWrapperPacket::decode(join(GEOMETRY).as_slice()).expect("golden");
+        packet.geometry = geometry.geometry;
+    }
+    packet.encode_to_vec()
+}
+
+#[test]
+fn detections_are_taken_in_their_cameras_capture_order() {
+    let mut decoder = VisionDecoder::new(&field());
+    let taken = |decoder: &mut VisionDecoder, camera, t, geometry| {
+        decoder
+            .decode(&from_camera_at(camera, t, geometry), RECEIVE_NS)
+            .map(|packet| (packet.detections.is_some(), packet.geometry.is_some()))
+    };
+    assert_eq!(taken(&mut decoder, 0, 100.0, false), Ok((true, false)));
+    assert_eq!(taken(&mut decoder, 0, 100.1, false), Ok((true, false)));
+    // Overtaken on the network: older than camera 0's latest, and a duplicate.
+    for t in [100.05, 100.1] {
+        let error = taken(&mut decoder, 0, t, false).expect_err("out of order");
+        assert!(
+            matches!(error, PacketError::OutOfOrder { camera: 0, latest_s, .. } if latest_s == 100.1),
+            "{error}"
+        );
+        assert!(
+            error
+                .to_string()
+                .contains("of camera 0 is not after 100.1 s"),
+            "{error}"
+        );
+    }
+    // Each camera has its own clock.
+    assert_eq!(taken(&mut decoder, 1, 5.0, false), Ok((true, false)));
+    // With geometry, the geometry is kept and the old detections dropped.
+    assert_eq!(taken(&mut decoder, 0, 100.0, true), Ok((false, true)));
+    assert_eq!(decoder.counts().dropped, 1);
+    assert!(
+        decoder
+            .dropped()
+            .keys()
+            .any(|reason| reason.contains("t_capture_camera")),
+        "{:?}",
+        decoder.dropped()
+    );
+    // A second or more back: the camera restarted, and its new clock is taken.
+    assert_eq!(taken(&mut decoder, 0, 3.0, false), Ok((true, false)));
+    assert_eq!(taken(&mut decoder, 0, 3.1, false), Ok((true, false)));
+    let nan = decoder.decode(&from_camera_at(0, f64::NAN, false), RECEIVE_NS);
+    assert!(
+        matches!(&nan, Err(PacketError::NotFinite { field }) if field == "detection.t_capture_camera"),
+        "{nan:?}"
+    );
+}
