@@ -25,6 +25,8 @@ mod header;
 mod referee;
 mod stats;
 mod task;
+mod team_link;
+mod text;
 mod truth;
 mod world;
 
@@ -38,11 +40,13 @@ pub use header::*;
 pub use referee::*;
 pub use stats::*;
 pub use task::*;
+pub use team_link::*;
+pub use text::*;
 pub use truth::*;
 pub use world::*;
 
 /// Version of the frame layouts; part of every service name.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// Robots a team can field at most (SSL robot ids are 0..=15).
 pub const MAX_ROBOTS: usize = 16;

@@ -89,6 +89,29 @@ pub struct TeamInfo {
     pub can_place_ball: u32,
     /// Robots the team may have on the field.
     pub max_allowed_bots: u32,
+    /// Nonzero when the team asked to substitute a robot at the next stoppage.
+    pub bot_substitution_intent: u32,
+    /// Nonzero while the team may substitute robots.
+    pub bot_substitution_allowed: u32,
+    /// Substitutions the team has left in this half.
+    pub bot_substitutions_left: u32,
+    /// Time left for the substitution under way, microseconds.
+    pub bot_substitution_time_left_us: u32,
+    /// The team's name, as the game controller spells it ([`crate::read_text`]).
+    pub name: [u8; TEAM_NAME_BYTES],
+}
+
+/// Bytes a team's name may take in a frame.
+pub const TEAM_NAME_BYTES: usize = 32;
+
+/// Bytes the referee's status message may take in a frame.
+pub const STATUS_MESSAGE_BYTES: usize = 96;
+
+impl TeamInfo {
+    /// The team's name.
+    pub fn name(&self) -> &str {
+        crate::read_text(&self.name)
+    }
 }
 
 /// The referee's state, field-fixed, as in the league's `Referee` message. One
@@ -129,8 +152,10 @@ pub struct RefereeFrame {
     pub yellow: TeamInfo,
     /// The blue team.
     pub blue: TeamInfo,
+    /// A message for the teams from the game controller ([`crate::read_text`]).
+    pub status_message: [u8; STATUS_MESSAGE_BYTES],
 }
-assert_size!(RefereeFrame, 184);
+assert_size!(RefereeFrame, 376);
 impl_frame!(RefereeFrame);
 
 impl RefereeFrame {
@@ -142,5 +167,32 @@ impl RefereeFrame {
     /// The current stage, if it is one this version knows.
     pub fn stage(&self) -> Option<RefereeStage> {
         RefereeStage::from_repr(self.stage)
+    }
+
+    /// The team named `name`, if exactly one is; `None` for an empty name.
+    pub fn color_named(&self, name: &str) -> Option<crate::TeamColor> {
+        let yellow = !name.is_empty() && self.yellow.name() == name;
+        let blue = !name.is_empty() && self.blue.name() == name;
+        match (yellow, blue) {
+            (true, false) => Some(crate::TeamColor::Yellow),
+            (false, true) => Some(crate::TeamColor::Blue),
+            _ => None,
+        }
+    }
+
+    /// The team of `color`.
+    pub fn team(&self, color: crate::TeamColor) -> &TeamInfo {
+        match color {
+            crate::TeamColor::Yellow => &self.yellow,
+            crate::TeamColor::Blue => &self.blue,
+        }
+    }
+
+    /// The team of `color`, to change.
+    pub fn team_mut(&mut self, color: crate::TeamColor) -> &mut TeamInfo {
+        match color {
+            crate::TeamColor::Yellow => &mut self.yellow,
+            crate::TeamColor::Blue => &mut self.blue,
+        }
     }
 }

@@ -16,6 +16,7 @@ const PROTO_FILES: &[&str] = &[
     "grSim_Packet.proto",
     "ssl_simulation_robot_control.proto",
     "ssl_vision_tracked.proto",
+    "ssl_gc_rcon_team.proto",
 ];
 
 fn main() -> Result<(), Box<dyn Error>> {

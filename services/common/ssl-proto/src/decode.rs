@@ -448,9 +448,19 @@ fn referee(bytes: &[u8], field: &Field) -> Result<(RefereeFrame, Option<String>)
     }
     frame.blue_team_on_positive_half = flag(referee.blue_team_on_positive_half.unwrap_or(false));
     frame.source = RefereeSource::Network as u32;
+    if let Some(message) = &referee.status_message {
+        ipc_types::write_text(&mut frame.status_message, message);
+    }
     frame.yellow = team_info(&referee.yellow, "yellow", field)?;
     frame.blue = team_info(&referee.blue, "blue", field)?;
     Ok((frame, referee.source_identifier))
+}
+
+/// `text` in a fixed-size field, cut where it does not fit.
+fn text<const N: usize>(text: &str) -> [u8; N] {
+    let mut field = [0; N];
+    ipc_types::write_text(&mut field, text);
+    field
 }
 
 fn check_size(bytes: &[u8]) -> Result<(), PacketError> {
@@ -499,6 +509,11 @@ fn team_info(
         // Game controllers before the field existed let every team place the ball.
         can_place_ball: flag(team.can_place_ball.unwrap_or(true)),
         max_allowed_bots,
+        bot_substitution_intent: flag(team.bot_substitution_intent.unwrap_or(false)),
+        bot_substitution_allowed: flag(team.bot_substitution_allowed.unwrap_or(false)),
+        bot_substitutions_left: team.bot_substitutions_left.unwrap_or(0),
+        bot_substitution_time_left_us: team.bot_substitution_time_left.unwrap_or(0),
+        name: text(&team.name),
     })
 }
 

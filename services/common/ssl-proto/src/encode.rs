@@ -187,11 +187,10 @@ pub fn geometry_data(geometry: &GeometryFrame) -> SslGeometryData {
     }
 }
 
-/// A referee frame as the game controller's message (team names are not in frames:
-/// `yellow` and `blue`).
+/// A referee frame as the game controller's message.
 pub fn referee_message(frame: &RefereeFrame) -> Referee {
-    let team = |info: &ipc_types::TeamInfo, name: &str| WireTeamInfo {
-        name: name.to_owned(),
+    let team = |info: &ipc_types::TeamInfo| WireTeamInfo {
+        name: info.name().to_owned(),
         score: info.score,
         red_cards: info.red_cards,
         yellow_card_times: Vec::new(),
@@ -203,6 +202,10 @@ pub fn referee_message(frame: &RefereeFrame) -> Referee {
         ball_placement_failures: Some(info.ball_placement_failures),
         can_place_ball: Some(info.can_place_ball != 0),
         max_allowed_bots: Some(info.max_allowed_bots),
+        bot_substitution_intent: Some(info.bot_substitution_intent != 0),
+        bot_substitution_allowed: Some(info.bot_substitution_allowed != 0),
+        bot_substitutions_left: Some(info.bot_substitutions_left),
+        bot_substitution_time_left: Some(info.bot_substitution_time_left_us),
         ..WireTeamInfo::default()
     };
     Referee {
@@ -212,8 +215,8 @@ pub fn referee_message(frame: &RefereeFrame) -> Referee {
         command: frame.command as i32,
         command_counter: frame.command_counter,
         command_timestamp: frame.command_timestamp_us,
-        yellow: team(&frame.yellow, "yellow"),
-        blue: team(&frame.blue, "blue"),
+        yellow: team(&frame.yellow),
+        blue: team(&frame.blue),
         designated_position: (frame.has_designated_position != 0).then(|| Point {
             x: mm(frame.designated_position[0]),
             y: mm(frame.designated_position[1]),
@@ -221,6 +224,9 @@ pub fn referee_message(frame: &RefereeFrame) -> Referee {
         blue_team_on_positive_half: Some(frame.blue_team_on_positive_half != 0),
         next_command: (frame.next_command != NO_COMMAND).then_some(frame.next_command as i32),
         current_action_time_remaining: Some(frame.action_time_remaining_us),
+        status_message: Some(ipc_types::read_text(&frame.status_message))
+            .filter(|message| !message.is_empty())
+            .map(str::to_owned),
         ..Referee::default()
     }
 }

@@ -41,6 +41,7 @@ pub mod decode;
 pub mod encode;
 pub mod log_file;
 pub mod robot_commands;
+pub mod team;
 pub mod udp;
 
 /// Vision: detection frames, geometry and the wrapper packet that
@@ -68,6 +69,13 @@ pub mod referee {
 pub mod tracked {
     #![allow(missing_docs, clippy::all, clippy::pedantic)]
     include!(concat!(env!("OUT_DIR"), "/ssl.tracked.rs"));
+}
+
+/// The game controller's team protocol messages (TCP port 10008); [`team`] frames,
+/// signs and checks them.
+pub mod rcon {
+    #![allow(missing_docs, clippy::all, clippy::pedantic)]
+    include!(concat!(env!("OUT_DIR"), "/ssl.team.rs"));
 }
 
 /// grSim's own robot command and replacement packet (UDP port 20011).

@@ -91,10 +91,12 @@ pub struct MatchConfig {
 }
 
 /// Who we are, and where the world, the vision and the referee come from.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GameConfig {
-    /// Our team colour.
+    /// Our team's name, exactly as the game controller spells it in `TeamInfo.name`.
+    pub team_name: String,
+    /// Our team colour where no game controller names us.
     pub team_color: TeamColor,
     /// The robots' butterfly pattern table: `paper` (12 ids) or `standard` (16).
     pub patterns: PatternSet,
@@ -105,6 +107,32 @@ pub struct GameConfig {
     pub vision: VisionSource,
     /// The referee: the simulator's built-in game controller, or one on the network.
     pub referee: RefereeInput,
+}
+
+/// The name a team has when the configuration gives none.
+pub const DEFAULT_TEAM_NAME: &str = "RoboFEI";
+
+impl Default for GameConfig {
+    fn default() -> Self {
+        Self {
+            team_name: DEFAULT_TEAM_NAME.to_owned(),
+            team_color: TeamColor::default(),
+            patterns: PatternSet::default(),
+            world: WorldSource::default(),
+            vision: VisionSource::default(),
+            referee: RefereeInput::default(),
+        }
+    }
+}
+
+impl GameConfig {
+    /// Our colour in the match `referee` describes: the team the game controller
+    /// names `team_name`, else `team_color`.
+    pub fn our_color(&self, referee: Option<&ipc_types::RefereeFrame>) -> TeamColor {
+        referee
+            .and_then(|referee| referee.color_named(&self.team_name))
+            .unwrap_or(self.team_color)
+    }
 }
 
 /// Where the world is.
@@ -272,6 +300,13 @@ impl MatchConfig {
 
     /// Checks values that parse but make no sense; errors name the key.
     pub fn validate(&self) -> Result<()> {
+        let name = &self.game.team_name;
+        if name.trim().is_empty() || name.len() > ipc_types::TEAM_NAME_BYTES {
+            bail!(
+                "match.team_name = {name:?} must be 1..={} bytes, not blank",
+                ipc_types::TEAM_NAME_BYTES
+            );
+        }
         let camera = &self.camera;
         if camera.width == 0 || camera.width as usize > ipc_types::MAX_CAMERA_WIDTH {
             bail!(
@@ -375,6 +410,28 @@ impl MatchConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn our_colour_is_the_one_the_controller_names_us() {
+        use bytemuck::Zeroable;
+        let config = MatchConfig::parse("[match]\nteam_name = \"TIGERs\"\n", "t").expect("valid");
+        let mut referee = ipc_types::RefereeFrame::zeroed();
+        // No controller, or one that does not name us: the configured colour.
+        assert_eq!(config.game.our_color(None), TeamColor::Yellow);
+        assert_eq!(config.game.our_color(Some(&referee)), TeamColor::Yellow);
+        ipc_types::write_text(&mut referee.blue.name, "TIGERs");
+        ipc_types::write_text(&mut referee.yellow.name, "ER-Force");
+        assert_eq!(config.game.our_color(Some(&referee)), TeamColor::Blue);
+        // Both named alike: ambiguous, so the configured colour.
+        ipc_types::write_text(&mut referee.yellow.name, "TIGERs");
+        assert_eq!(config.game.our_color(Some(&referee)), TeamColor::Yellow);
+        for bad in ["\"\"", "\"  \"", &format!("{:?}", "x".repeat(33))] {
+            let error = MatchConfig::parse(&format!("[match]\nteam_name = {bad}\n"), "t")
+                .expect_err("bad name");
+            let error = format!("{error:#}");
+            assert!(error.contains("match.team_name"), "{error}");
+        }
+    }
 
     #[test]
     fn the_assumed_ball_is_the_leagues_unless_set() {
