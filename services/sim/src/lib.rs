@@ -17,5 +17,6 @@ pub mod network;
 pub mod physics;
 pub mod referee;
 mod simulation;
+pub mod team_server;
 
 pub use simulation::{Setup, SimConfig, Simulation, WorldNoise, write_world};

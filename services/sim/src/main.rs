@@ -22,6 +22,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use sim::network::{self, LeagueConfig};
+use sim::team_server::TeamServer;
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
 use ssl_proto::robot_commands::{self, CommandError, NetworkCommand};
@@ -191,6 +192,8 @@ struct SimStage {
     /// The referee topic, unless the referee comes from the network (one publisher).
     referee: Option<Output<RefereeFrame>>,
     geometry: Output<GeometryFrame>,
+    /// The game controller's team port.
+    team_server: Option<TeamServer>,
 }
 
 impl Handler for SimStage {
@@ -205,6 +208,10 @@ impl Handler for SimStage {
         self.last_radio = radio.map(|r| r.header.publish_time_ns).or(self.last_radio);
         if let Some(league) = &mut self.league {
             league.receive(ctx, &mut self.simulation)?;
+        }
+        if let Some(server) = &self.team_server {
+            let referee = self.simulation.referee_mut();
+            server.serve(|team, request| referee.request(team, request));
         }
         let frame_id = self.simulation.step(radio);
         // The image shows the world as this step left it: that is its capture; rendering
@@ -236,12 +243,31 @@ fn load_snapshot(path: &Path) -> Result<SimSnapshot> {
     SimSnapshot::from_bytes(&bytes).with_context(|| format!("in {}", path.display()))
 }
 
-/// The simulation the match configuration describes.
-fn setup(config: &MatchConfig, settings: SimConfig) -> Setup {
+/// The simulation the match configuration describes. The built-in game controller
+/// names us `[match] team_name` on our configured colour and the basic team on the
+/// other, unless `[sim.referee]` names the teams; we then play the colour it names us.
+fn setup(config: &MatchConfig, mut settings: SimConfig) -> Setup {
+    let game = &config.game;
+    let referee = &mut settings.referee;
+    for (color, name) in [
+        (TeamColor::Yellow, &mut referee.yellow_name),
+        (TeamColor::Blue, &mut referee.blue_name),
+    ] {
+        if name.is_empty() {
+            *name = if color == game.team_color {
+                game.team_name.clone()
+            } else {
+                sim::referee::BASIC_TEAM_NAME.to_owned()
+            };
+        }
+    }
+    let mut names: RefereeFrame = bytemuck::Zeroable::zeroed();
+    ipc_types::write_text(&mut names.yellow.name, &referee.yellow_name);
+    ipc_types::write_text(&mut names.blue.name, &referee.blue_name);
     Setup {
         field: config.field.field(),
         robot: config.robot.clone(),
-        our_color: config.game.team_color,
+        our_color: game.our_color(Some(&names)),
         tick_s: config.camera.deadline_ns() as f64 / 1e9,
         config: settings,
     }
@@ -310,6 +336,7 @@ fn run(args: &Args) -> ExitCode {
         let referee = (config.game.referee == RefereeInput::Sim)
             .then(|| stage.publish(&topics::REFEREE))
             .transpose()?;
+        let team_server = open_team_server(&simulation);
         Ok(SimStage {
             simulation,
             league,
@@ -323,6 +350,34 @@ fn run(args: &Args) -> ExitCode {
             truth: stage.publish(&topics::TRUTH)?,
             referee,
             geometry,
+            team_server,
         })
     })
+}
+
+/// The team port of the built-in game controller, if enabled. A port already taken
+/// (another stack on this machine) leaves the match without one, said in the log.
+fn open_team_server(simulation: &Simulation) -> Option<TeamServer> {
+    let config = &simulation.setup().config;
+    if !config.team_server.enabled {
+        return None;
+    }
+    let referee = &config.referee;
+    match TeamServer::start(
+        &config.team_server,
+        &referee.yellow_name,
+        &referee.blue_name,
+    ) {
+        Ok(server) => {
+            tracing::info!("team port listening on {}", server.address());
+            Some(server)
+        }
+        Err(error) => {
+            tracing::warn!(
+                "team port {}: {error}; teams cannot connect to this game controller",
+                config.team_server.address
+            );
+            None
+        }
+    }
 }

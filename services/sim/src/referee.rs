@@ -9,7 +9,7 @@
 //! `next_command`), so a restarted simulator resumes the game from its last frame.
 
 use field::{Field, Side};
-use ipc_types::{NO_COMMAND, TeamColor, TeamInfo, flag};
+use ipc_types::{AdvantageChoice, NO_COMMAND, TeamColor, TeamInfo, flag};
 use ipc_types::{RefereeCommand as Command, RefereeFrame, RefereeSource, RefereeStage as Stage};
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
@@ -46,7 +46,18 @@ pub struct RefereeConfig {
     /// A ball in play that does not move for this long restarts the game, s (the
     /// league's "no progress in game").
     pub no_progress_s: f64,
+    /// Yellow's name (empty: ours if we are yellow, else the basic team's).
+    pub yellow_name: String,
+    /// Blue's name (empty: ours if we are blue, else the basic team's).
+    pub blue_name: String,
+    /// Substitutions a team may make in a half.
+    pub bot_substitutions: u32,
+    /// How long a substitution holds the game in HALT, s.
+    pub bot_substitution_s: f64,
 }
+
+/// The basic team's name in the built-in game controller.
+pub const BASIC_TEAM_NAME: &str = "Basic team";
 
 impl Default for RefereeConfig {
     fn default() -> Self {
@@ -63,6 +74,10 @@ impl Default for RefereeConfig {
             placing_teams: Vec::new(),
             placement_timeout_s: 15.0,
             no_progress_s: 10.0,
+            yellow_name: String::new(),
+            blue_name: String::new(),
+            bot_substitutions: 5,
+            bot_substitution_s: 20.0,
         }
     }
 }
@@ -97,6 +112,19 @@ pub struct GameController {
     progress: (Point2<f64>, u64),
     now_us: u64,
     epoch_us: u64,
+    /// Per team (yellow, blue): what the team protocol changes.
+    teams: [TeamDesk; 2],
+}
+
+/// What a team asked through the team protocol, and what it was granted.
+#[derive(Clone, Debug, Default)]
+struct TeamDesk {
+    goalkeeper: u32,
+    advantage: AdvantageChoice,
+    substitution_intent: bool,
+    /// Time left of the substitution under way, if one is, µs.
+    substitution_left_us: Option<u64>,
+    substitutions_left: u32,
 }
 
 /// Simulated seconds as whole microseconds, the referee's clock (exact across resumes).
@@ -144,7 +172,13 @@ pub fn command_team(command: Command) -> Option<TeamColor> {
 impl GameController {
     /// A match about to start, on `field`; `epoch_us` is the unix time of its start.
     pub fn new(config: RefereeConfig, field: Field, epoch_us: u64) -> Self {
+        let desk = |goalkeeper| TeamDesk {
+            goalkeeper,
+            substitutions_left: config.bot_substitutions,
+            ..TeamDesk::default()
+        };
         Self {
+            teams: [desk(config.yellow_goalkeeper), desk(config.blue_goalkeeper)],
             robots_per_team: field.size.robots_per_team,
             blue_on_positive_half: config.blue_on_positive_half,
             stage_time_left_us: micros(config.half_duration_s) as i64,
@@ -180,7 +214,16 @@ impl GameController {
             )
         });
         let waiting = frame.action_time_remaining_us > 0;
+        let desk = |team: &TeamInfo| TeamDesk {
+            goalkeeper: team.goalkeeper,
+            substitution_intent: team.bot_substitution_intent != 0,
+            substitution_left_us: (team.bot_substitution_allowed != 0)
+                .then_some(u64::from(team.bot_substitution_time_left_us)),
+            substitutions_left: team.bot_substitutions_left,
+            advantage: AdvantageChoice::Stop,
+        };
         Self {
+            teams: [desk(&frame.yellow), desk(&frame.blue)],
             robots_per_team: field.size.robots_per_team,
             config,
             field,
@@ -235,6 +278,107 @@ impl GameController {
     /// Where the ball must be placed now, if anywhere.
     pub fn designated(&self) -> Option<Point2<f64>> {
         self.designated
+    }
+
+    /// The goalkeeper of `team` now.
+    pub fn goalkeeper(&self, team: TeamColor) -> u32 {
+        self.teams[team_index(team)].goalkeeper
+    }
+
+    /// The advantage choice `team` made last (STOP unless connected and said).
+    pub fn advantage(&self, team: TeamColor) -> AdvantageChoice {
+        self.teams[team_index(team)].advantage
+    }
+
+    /// True while `team` may substitute robots (the game is halted for it).
+    pub fn substituting(&self, team: TeamColor) -> bool {
+        self.teams[team_index(team)].substitution_left_us.is_some()
+    }
+
+    /// A request of `team` through the team protocol, decided as the
+    /// ssl-game-controller decides it (`server_team.go`, `processRequest`): a keeper
+    /// change only while the game neither runs nor is being prepared; an advantage
+    /// choice and a substitution intent always taken. The error is the controller's
+    /// reason.
+    pub fn request(
+        &mut self,
+        team: TeamColor,
+        request: crate::team_server::TeamRequest,
+    ) -> Result<(), String> {
+        use crate::team_server::TeamRequest;
+        let desk = &mut self.teams[team_index(team)];
+        match request {
+            TeamRequest::DesiredKeeper(id) => {
+                if u32::try_from(id).is_ok_and(|id| id == desk.goalkeeper) {
+                    return Ok(());
+                }
+                use Command::*;
+                if matches!(
+                    self.command,
+                    DirectFreeYellow
+                        | DirectFreeBlue
+                        | NormalStart
+                        | ForceStart
+                        | PrepareKickoffYellow
+                        | PrepareKickoffBlue
+                        | PreparePenaltyYellow
+                        | PreparePenaltyBlue
+                ) {
+                    return Err("Can not change keeper while game is running.".to_owned());
+                }
+                let id = u32::try_from(id)
+                    .ok()
+                    .filter(|&id| (id as usize) < ipc_types::MAX_ROBOTS)
+                    .ok_or_else(|| format!("Keeper id {id} is not a robot id (0..=15)."))?;
+                desk.goalkeeper = id;
+            }
+            TeamRequest::Advantage(choice) => desk.advantage = choice,
+            TeamRequest::SubstituteBot(intent) => {
+                desk.substitution_intent = intent;
+                // Done substituting: the game may go on.
+                if !intent {
+                    desk.substitution_left_us = None;
+                }
+            }
+            TeamRequest::Disconnected => desk.advantage = AdvantageChoice::Stop,
+            TeamRequest::Ping => {}
+        }
+        Ok(())
+    }
+
+    /// A team that asked to substitute gets a HALT for it at the next stoppage
+    /// (`BOT_SUBSTITUTION`), for `bot_substitution_s` or until it withdraws the intent;
+    /// the game then goes on with a STOP before the restart it was waiting for.
+    /// Returns true while a substitution holds the game.
+    fn substitutions(&mut self, dt_us: u64) -> bool {
+        let stoppage =
+            matches!(self.command, Command::Stop | Command::Halt) && self.stage != Stage::PostGame;
+        let mut holding = false;
+        for desk in &mut self.teams {
+            match desk.substitution_left_us {
+                Some(left) => {
+                    let left = left.saturating_sub(dt_us);
+                    if left == 0 {
+                        desk.substitution_left_us = None;
+                        desk.substitution_intent = false;
+                    } else {
+                        desk.substitution_left_us = Some(left);
+                        holding = true;
+                    }
+                }
+                None if desk.substitution_intent && stoppage && desk.substitutions_left > 0 => {
+                    desk.substitutions_left -= 1;
+                    desk.substitution_left_us = Some(micros(self.config.bot_substitution_s));
+                    holding = true;
+                }
+                None => {}
+            }
+        }
+        if holding && self.command != Command::Halt {
+            let next = self.next_command;
+            self.issue(Command::Halt, next);
+        }
+        holding
     }
 
     fn issue(&mut self, command: Command, next: Option<Command>) {
@@ -329,6 +473,9 @@ impl GameController {
         if self.stage_time_left_us <= 0 {
             return self.end_of_stage();
         }
+        if self.substitutions(dt_us) {
+            return None;
+        }
         self.advance(ball)
     }
 
@@ -369,6 +516,9 @@ impl GameController {
                 self.stage = Stage::NormalSecondHalfPre;
                 self.stage_time_left_us = micros(self.config.half_duration_s) as i64;
                 self.blue_on_positive_half = !self.blue_on_positive_half;
+                for desk in &mut self.teams {
+                    desk.substitutions_left = self.config.bot_substitutions;
+                }
                 self.designated = Some(Point2::origin());
                 self.issue(
                     Command::Stop,
@@ -489,17 +639,28 @@ impl GameController {
         }
         frame.blue_team_on_positive_half = flag(self.blue_on_positive_half);
         frame.source = RefereeSource::Simulator as u32;
-        let team = |color: TeamColor, goalkeeper: u32| TeamInfo {
-            score: self.score(color),
-            timeouts: 4,
-            timeout_time_us: 300_000_000,
-            goalkeeper,
-            can_place_ball: flag(self.config.placing_teams.contains(&color)),
-            max_allowed_bots: self.robots_per_team,
-            ..TeamInfo::default()
+        let team = |color: TeamColor, name: &str| {
+            let desk = &self.teams[team_index(color)];
+            let mut info = TeamInfo {
+                score: self.score(color),
+                timeouts: 4,
+                timeout_time_us: 300_000_000,
+                goalkeeper: desk.goalkeeper,
+                can_place_ball: flag(self.config.placing_teams.contains(&color)),
+                max_allowed_bots: self.robots_per_team,
+                bot_substitution_intent: flag(desk.substitution_intent),
+                bot_substitution_allowed: flag(desk.substitution_left_us.is_some()),
+                bot_substitutions_left: desk.substitutions_left,
+                bot_substitution_time_left_us: desk
+                    .substitution_left_us
+                    .map_or(0, |us| us.min(u64::from(u32::MAX)) as u32),
+                ..TeamInfo::default()
+            };
+            ipc_types::write_text(&mut info.name, name);
+            info
         };
-        frame.yellow = team(TeamColor::Yellow, self.config.yellow_goalkeeper);
-        frame.blue = team(TeamColor::Blue, self.config.blue_goalkeeper);
+        frame.yellow = team(TeamColor::Yellow, &self.config.yellow_name);
+        frame.blue = team(TeamColor::Blue, &self.config.blue_name);
     }
 }
 

@@ -39,6 +39,8 @@ pub struct SimConfig {
     pub league: crate::network::LeagueConfig,
     /// How the camera renders: lighting, noise, blur.
     pub camera: sim_camera::RenderSettings,
+    /// The built-in game controller's team port.
+    pub team_server: crate::team_server::TeamServerConfig,
 }
 
 impl stack::StageConfig for SimConfig {
@@ -214,6 +216,11 @@ impl Simulation {
         &self.referee
     }
 
+    /// The referee, for the teams' requests through the team protocol.
+    pub fn referee_mut(&mut self) -> &mut GameController {
+        &mut self.referee
+    }
+
     /// Simulated time since the match started, s.
     pub fn time_s(&self) -> f64 {
         self.time_s
@@ -332,10 +339,7 @@ impl Simulation {
         if self.network_until_s[color as usize] >= self.time_s {
             return;
         }
-        let goalkeeper = match color {
-            TeamColor::Yellow => self.setup.config.referee.yellow_goalkeeper,
-            TeamColor::Blue => self.setup.config.referee.blue_goalkeeper,
-        };
+        let goalkeeper = self.referee.goalkeeper(color);
         let situation = Situation {
             command: self.referee.command(),
             in_play: self.referee.in_play(),
@@ -370,10 +374,7 @@ impl Simulation {
     /// experiments and benchmarks that need both teams moving.
     pub fn basic_team_radio(&self) -> RadioFrame {
         let team = BasicTeam::new(self.setup.our_color);
-        let goalkeeper = match team.color {
-            TeamColor::Yellow => self.setup.config.referee.yellow_goalkeeper,
-            TeamColor::Blue => self.setup.config.referee.blue_goalkeeper,
-        };
+        let goalkeeper = self.referee.goalkeeper(team.color);
         let situation = Situation {
             command: self.referee.command(),
             in_play: self.referee.in_play(),
