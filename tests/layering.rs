@@ -45,6 +45,11 @@ const ALLOWED_DEV_EDGES: &[(&str, &str, &str)] = &[
         "sim",
         "tests read rendered frames with the simulator's ground truth",
     ),
+    (
+        "team-client",
+        "sim",
+        "tests talk to the built-in game controller's team port",
+    ),
 ];
 
 /// Where a crate stands in the layering.

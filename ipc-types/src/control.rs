@@ -15,6 +15,8 @@ pub enum ControlCommand {
     Halt = 2,
     /// Releases an operator stop.
     Release = 3,
+    /// Asks the game controller for another goalkeeper (`argument`: the robot id).
+    Keeper = 4,
 }
 
 /// A request to the running supervisor.
@@ -25,8 +27,12 @@ pub struct ControlRequest {
     pub command: u32,
     /// A [`StageId`], for commands about one stage.
     pub stage: u32,
+    /// The command's value, for commands that take one.
+    pub argument: u32,
+    /// Keeps the layout free of padding.
+    pub reserved: u32,
 }
-assert_size!(ControlRequest, 8);
+assert_size!(ControlRequest, 16);
 
 /// The lifecycle state of one supervised stage.
 #[repr(u32)]
@@ -116,8 +122,11 @@ pub struct ControlResponse {
     pub end_to_end_p99_ns: u64,
     /// Every stage, in [`StageId`] order.
     pub stages: [StageStatus; StageId::COUNT],
+    /// The team client's last word on its connection to the game controller (zero
+    /// when it has said none).
+    pub team_link: crate::TeamLinkFrame,
 }
-assert_size!(ControlResponse, 632);
+assert_size!(ControlResponse, 960);
 
 /// The operator's stop, as the supervisor holds it; the radio obeys the newest one.
 #[repr(C)]
@@ -127,8 +136,8 @@ pub struct OperatorFrame {
     pub header: FrameHeader,
     /// Nonzero while every robot must stay stopped.
     pub stop: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// The goalkeeper the operator wants, or [`crate::NO_KEEPER`].
+    pub desired_keeper: u32,
 }
 assert_size!(OperatorFrame, 40);
 impl_frame!(OperatorFrame);

@@ -20,7 +20,7 @@ use crate::{FrameHeader, assert_size, impl_frame};
     strum::IntoStaticStr,
     strum::Display,
 )]
-#[strum(serialize_all = "lowercase")]
+#[strum(serialize_all = "kebab-case")]
 pub enum StageId {
     /// The built-in world: physics, both teams, referee, camera.
     Sim = 0,
@@ -38,11 +38,14 @@ pub enum StageId {
     Logger = 6,
     /// Read-only: serves the live field view and latency panel to browsers.
     Viewer = 7,
+    /// Our side of the game controller's team protocol: registration, keeper,
+    /// advantage choice.
+    TeamClient = 8,
 }
 
 impl StageId {
     /// Number of stages.
-    pub const COUNT: usize = 8;
+    pub const COUNT: usize = 9;
 
     /// The stage's name, as on the command line.
     pub fn name(self) -> &'static str {

@@ -183,6 +183,13 @@ fn relay(id: StageId, stage: &mut Stage) -> Result<Relay> {
                 tap::<StatsFrame>(stage, &topics::STATS)?,
             ],
         },
+        // Reads the world as the team client does; talks to no controller.
+        StageId::TeamClient => Relay::Sink {
+            inputs: vec![
+                tap::<WorldFrame>(stage, &topics::WORLD)?,
+                tap::<RefereeFrame>(stage, &topics::REFEREE)?,
+            ],
+        },
     })
 }
 

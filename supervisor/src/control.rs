@@ -105,5 +105,26 @@ pub fn to_json(response: &ControlResponse) -> serde_json::Value {
         "end_to_end_p50_ns": response.end_to_end_p50_ns,
         "end_to_end_p99_ns": response.end_to_end_p99_ns,
         "stages": stages,
+        "team_link": team_link_json(&response.team_link),
+    })
+}
+
+/// The team client's connection as JSON.
+fn team_link_json(link: &ipc_types::TeamLinkFrame) -> serde_json::Value {
+    let state = link.state().unwrap_or_default();
+    let verification =
+        ipc_types::TeamVerification::from_repr(link.verification).unwrap_or_default();
+    let advantage = ipc_types::AdvantageChoice::from_repr(link.advantage).unwrap_or_default();
+    json!({
+        "state": state.to_string(),
+        "controller": link.controller(),
+        "verification": verification.to_string(),
+        "advantage": advantage.to_string(),
+        "desired_keeper": (link.desired_keeper != ipc_types::NO_KEEPER).then_some(link.desired_keeper),
+        "registrations": link.registrations,
+        "disconnects": link.disconnects,
+        "replies": link.replies,
+        "rejections": link.rejections,
+        "last_error": link.last_error(),
     })
 }

@@ -14,7 +14,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context as _, Result, anyhow};
+use anyhow::{Context as _, Result, anyhow, bail};
 use clap::{Args, Parser, Subcommand};
 use ipc_types::{ControlCommand, ControlRequest, StageId};
 use runtime::Prefix;
@@ -45,7 +45,8 @@ enum Command {
     },
     /// Hot-restarts one stage of the running match; the others keep running.
     Restart {
-        /// The stage: sim, vision, tracker, strategy, planner, radio, logger or viewer.
+        /// The stage: sim, vision, tracker, strategy, planner, radio, logger, viewer or
+        /// team-client.
         stage: String,
         #[command(flatten)]
         prefix: PrefixArg,
@@ -58,6 +59,14 @@ enum Command {
     },
     /// Releases an operator stop: the robots follow the planner again.
     Release {
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
+    /// Asks the game controller for another goalkeeper; the team client asks until the
+    /// controller grants it (it refuses while the game runs).
+    Keeper {
+        /// The robot id.
+        id: u32,
         #[command(flatten)]
         prefix: PrefixArg,
     },
@@ -171,6 +180,17 @@ fn run(cli: Cli) -> Result<()> {
             println!("operator stop released");
             Ok(())
         }
+        Command::Keeper { id, prefix } => {
+            if id as usize >= ipc_types::MAX_ROBOTS {
+                bail!("keeper {id} is not a robot id (0..=15)");
+            }
+            let prefix = Prefix::new(&prefix.prefix)?;
+            let mut keeper = request(ControlCommand::Keeper, 0);
+            keeper.argument = id;
+            control::ask(&prefix, keeper)?;
+            println!("asking the game controller for keeper {id}");
+            Ok(())
+        }
         Command::Replay {
             file,
             speed,
@@ -215,6 +235,8 @@ fn request(command: ControlCommand, stage: u32) -> ControlRequest {
     ControlRequest {
         command: command as u32,
         stage,
+        argument: 0,
+        reserved: 0,
     }
 }
 

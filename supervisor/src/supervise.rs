@@ -10,9 +10,9 @@ use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use ipc_types::{
-    ControlCommand, ControlOutcome, ControlRequest, ControlResponse, FrameHeader, OperatorFrame,
-    RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame, TruthFrame,
-    stats_flags,
+    ControlCommand, ControlOutcome, ControlRequest, ControlResponse, FrameHeader, NO_KEEPER,
+    OperatorFrame, RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame,
+    TeamLinkFrame, TruthFrame, stats_flags,
 };
 use runtime::{Input, Output, Prefix, topics};
 use stack::MatchConfig;
@@ -28,7 +28,8 @@ use crate::process::{Launcher, StageProcess, describe_exit};
 
 /// Stages started before the simulator, downstream first, so the first camera frame
 /// finds every stage listening.
-const DOWNSTREAM_FIRST: [StageId; 7] = [
+const DOWNSTREAM_FIRST: [StageId; 8] = [
+    StageId::TeamClient,
     StageId::Viewer,
     StageId::Logger,
     StageId::Radio,
@@ -96,7 +97,12 @@ pub struct Supervisor {
     /// The operator's stop, held here and published for the radio (history 1, so a
     /// restarted radio obeys it at once).
     operator_stop: bool,
+    /// The goalkeeper the operator asked for, or `NO_KEEPER`.
+    desired_keeper: u32,
     operator: Output<OperatorFrame>,
+    /// The team client's connection, and its last word on it.
+    team_link: Input<TeamLinkFrame>,
+    last_team_link: TeamLinkFrame,
     /// The last truth and referee state the simulator published: a restarted simulator
     /// resumes from them. The subscriber keeps only the newest, and iceoryx2 keeps a dead
     /// publisher's frames readable.
@@ -118,10 +124,15 @@ impl Supervisor {
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
         let mut stages = config.game.stages();
-        // The viewer checks its own section; a value that is no `false` starts it, and it
-        // names the bad value.
-        if config.viewer.get("enabled") == Some(&toml::Value::Boolean(false)) {
-            stages.retain(|&stage| stage != StageId::Viewer);
+        // The viewer and the team client check their own sections; a value that is no
+        // `false` starts them, and they name the bad value.
+        for (section, stage) in [
+            (&config.viewer, StageId::Viewer),
+            (&config.team_client, StageId::TeamClient),
+        ] {
+            if section.get("enabled") == Some(&toml::Value::Boolean(false)) {
+                stages.retain(|&s| s != stage);
+            }
         }
         launcher.check_binaries(&stages)?;
 
@@ -143,7 +154,11 @@ impl Supervisor {
             .map_err(|e| anyhow!("a supervisor is already running on prefix {prefix} ({e:?})"))?;
         let stats = Input::open(&node, &topics::STATS)?;
         let mut operator = Output::open(&node, &topics::OPERATOR)?;
-        operator.send(FrameHeader::default(), |frame| frame.stop = 0)?;
+        operator.send(FrameHeader::default(), |frame| {
+            frame.stop = 0;
+            frame.desired_keeper = NO_KEEPER;
+        })?;
+        let team_link = Input::open(&node, &topics::TEAM_LINK)?;
         let truth = Input::open(&node, &topics::TRUTH)?;
         let referee = Input::open(&node, &topics::REFEREE)?;
         let deadline_ns = config.camera.deadline_ns();
@@ -166,7 +181,10 @@ impl Supervisor {
             server,
             stats,
             operator_stop: false,
+            desired_keeper: NO_KEEPER,
             operator,
+            team_link,
+            last_team_link: bytemuck::Zeroable::zeroed(),
             truth,
             referee,
             node,
@@ -324,6 +342,11 @@ impl Supervisor {
     }
 
     fn receive_stats(&mut self) {
+        match self.team_link.latest() {
+            Ok(Some(link)) => self.last_team_link = *link,
+            Ok(None) => {}
+            Err(error) => warn!("team link: {error:#}"),
+        }
         let mut frames = Vec::new();
         if let Err(error) = self.stats.drain(|frame| frames.push(*frame)) {
             warn!("{error:#}");
@@ -367,6 +390,7 @@ impl Supervisor {
                 (Some(ControlCommand::Restart), None) => ControlOutcome::UnknownStage,
                 (Some(ControlCommand::Halt), _) => self.set_operator_stop(true),
                 (Some(ControlCommand::Release), _) => self.set_operator_stop(false),
+                (Some(ControlCommand::Keeper), _) => self.set_desired_keeper(request.argument),
                 (None, _) => ControlOutcome::UnknownCommand,
             };
             if let Err(error) = request.send_copy(self.status(outcome)) {
@@ -385,12 +409,28 @@ impl Supervisor {
             });
         }
         self.operator_stop = stop;
+        self.publish_operator()
+    }
+
+    /// Asks the team client for keeper `id`.
+    fn set_desired_keeper(&mut self, id: u32) -> ControlOutcome {
+        if id as usize >= ipc_types::MAX_ROBOTS {
+            return ControlOutcome::Failed;
+        }
+        self.event(format!("keeper {id} asked of the game controller"));
+        self.desired_keeper = id;
+        self.publish_operator()
+    }
+
+    fn publish_operator(&mut self) -> ControlOutcome {
+        let (stop, keeper) = (ipc_types::flag(self.operator_stop), self.desired_keeper);
         match self.operator.send(FrameHeader::default(), |frame| {
-            frame.stop = ipc_types::flag(stop)
+            frame.stop = stop;
+            frame.desired_keeper = keeper;
         }) {
             Ok(()) => ControlOutcome::Ok,
             Err(error) => {
-                warn!("publishing the operator stop: {error:#}");
+                warn!("publishing the operator's frame: {error:#}");
                 ControlOutcome::Failed
             }
         }
@@ -581,6 +621,7 @@ impl Supervisor {
             end_to_end_p50_ns: self.accounting.end_to_end().p50,
             end_to_end_p99_ns: self.accounting.end_to_end().p99,
             stages: [StageStatus::default(); StageId::COUNT],
+            team_link: self.last_team_link,
         };
         for (slot, status) in self.slots.iter().zip(response.stages.iter_mut()) {
             *status = StageStatus {

@@ -29,7 +29,7 @@ pub fn render(
     }
     let _ = writeln!(
         out,
-        "{:<9} {:<10} {:>7} {:>8} {:>9} {:>9} {:>11} {:>8} {:>8}",
+        "{:<11} {:<10} {:>7} {:>8} {:>9} {:>9} {:>11} {:>8} {:>8}",
         "stage", "state", "pid", "rate Hz", "p50 ms", "p99 ms", "age p99 ms", "skipped", "restarts"
     );
     for stage in status.stages.iter().take(status.stage_count as usize) {
@@ -37,7 +37,7 @@ pub fn render(
         let state = StageState::from_repr(stage.state).unwrap_or_default();
         let _ = writeln!(
             out,
-            "{name:<9} {:<10} {:>7} {:>8.1} {:>9.3} {:>9.3} {:>11.3} {:>8} {:>8}",
+            "{name:<11} {:<10} {:>7} {:>8.1} {:>9.3} {:>9.3} {:>11.3} {:>8} {:>8}",
             state.to_string(),
             stage.pid,
             stage.rate_hz,
@@ -47,6 +47,20 @@ pub fn render(
             stage.skipped,
             stage.restarts
         );
+    }
+    let link = &status.team_link;
+    if let Some(state) = link.state().filter(|&s| s != ipc_types::TeamLinkState::Off) {
+        let _ = write!(
+            out,
+            "game controller {}  {state}  registrations {}  rejections {}",
+            link.controller(),
+            link.registrations,
+            link.rejections
+        );
+        if !link.last_error().is_empty() {
+            let _ = write!(out, "  last: {}", link.last_error());
+        }
+        let _ = writeln!(out);
     }
     let _ = writeln!(
         out,

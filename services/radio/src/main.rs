@@ -14,6 +14,7 @@ use ipc_types::{
 use radio::{RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use stack::clock::{monotonic_ns, unix_us};
+use stack::config::GameConfig;
 
 /// How often the stage checks the watchdog between command frames.
 const WATCH_PERIOD: Duration = Duration::from_millis(10);
@@ -29,7 +30,10 @@ struct Args {
 }
 
 struct RadioStage {
+    /// Our colour now: the one the game controller names us, else the configured one.
     team_color: TeamColor,
+    game: GameConfig,
+    config: RadioConfig,
     limits: SafetyLimits,
     watchdog: Watchdog,
     link: RadioLink,
@@ -63,6 +67,13 @@ impl RadioStage {
         robots: &[RobotCommand; MAX_ROBOTS],
         reasons: StopReasons,
     ) -> Result<()> {
+        let color = self.game.our_color(self.referee.latest()?);
+        if color != self.team_color {
+            tracing::info!("the game controller names us {color}: commanding the {color} robots");
+            self.link = RadioLink::open(&self.config, color)
+                .with_context(|| format!("opening the {:?} output", self.config.output))?;
+            self.team_color = color;
+        }
         let sent = self.link.send(robots, unix_us() as f64 / 1e6);
         let (team_color, output) = (self.team_color as u32, self.link.output() as u32);
         let fill = |frame: &mut RadioFrame| {
@@ -119,19 +130,23 @@ impl Handler for RadioStage {
 fn main() -> ExitCode {
     let args = Args::parse();
     runtime::run_stage(StageId::Radio, &args.stage, |stage, config: RadioConfig| {
-        let team_color = stage.config().game.team_color;
+        let game = stage.config().game.clone();
+        let mut referee: Input<RefereeFrame> = stage.subscribe(&topics::REFEREE)?;
+        let team_color = game.our_color(referee.latest()?);
         let link = RadioLink::open(&config, team_color)
             .with_context(|| format!("opening the {:?} output", config.output))?;
         stage.wake_on(&topics::COMMANDS)?;
         stage.wake_every(WATCH_PERIOD);
         Ok(RadioStage {
             team_color,
+            game,
             limits: SafetyLimits::new(stage.config().robot.clone()),
             watchdog: Watchdog::new(config.watchdog_ns()),
+            config,
             link,
             last_stop_ns: 0,
             commands: stage.subscribe(&topics::COMMANDS)?,
-            referee: stage.subscribe(&topics::REFEREE)?,
+            referee,
             operator: stage.subscribe(&topics::OPERATOR)?,
             radio: stage.publish(&topics::RADIO)?,
         })

@@ -14,7 +14,7 @@ use ipc_types::{
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use ssl_proto::decode::{RefereeDecoder, TrackedDecoder, VisionDecoder};
 use ssl_proto::udp;
-use stack::config::{RefereeInput, VisionSource, WorldSource};
+use stack::config::{GameConfig, RefereeInput, VisionSource, WorldSource};
 use tracker::{Detections, NetworkInputs, Tracker, TrackerConfig};
 
 #[derive(Parser)]
@@ -49,27 +49,30 @@ enum RefereeIn {
         socket: UdpSocket,
         decoder: RefereeDecoder,
         output: Box<Output<RefereeFrame>>,
-        blue_on_positive_half: bool,
+        /// The last frame decoded.
+        latest: Option<Box<RefereeFrame>>,
     },
 }
 
 impl RefereeIn {
-    fn blue_on_positive_half(&mut self) -> Result<bool> {
-        Ok(match self {
-            Self::Topic(input) => input
-                .latest()?
-                .is_some_and(|r| r.blue_team_on_positive_half != 0),
-            Self::Network {
-                blue_on_positive_half,
-                ..
-            } => *blue_on_positive_half,
-        })
+    /// Who we are now: our colour (the one the game controller names us, else the
+    /// configured one) and whether blue defends the positive half.
+    fn identity(&mut self, game: &GameConfig) -> Result<(TeamColor, bool)> {
+        let latest = match self {
+            Self::Topic(input) => input.latest()?,
+            Self::Network { latest, .. } => latest.as_deref(),
+        };
+        Ok((
+            game.our_color(latest),
+            latest.is_some_and(|r| r.blue_team_on_positive_half != 0),
+        ))
     }
 }
 
 struct TrackerStage {
     tracker: Tracker,
-    our_color: TeamColor,
+    /// Who we are: our name, and our colour where no controller names us.
+    game: GameConfig,
     vision: VisionInput,
     vision_trigger: usize,
     referee: RefereeIn,
@@ -97,10 +100,9 @@ impl TrackerStage {
     }
 
     fn receive_vision(&mut self, ctx: &mut Context) -> Result<()> {
-        let blue_on_positive_half = self.referee.blue_on_positive_half()?;
+        let (our_color, blue_on_positive_half) = self.referee.identity(&self.game)?;
         let Self {
             tracker,
-            our_color,
             vision,
             geometry_out,
             world,
@@ -108,7 +110,6 @@ impl TrackerStage {
             buffer,
             ..
         } = self;
-        let our_color = *our_color;
         let mut track = |ctx: &mut Context, tracker: &mut Tracker, detections: &Detections| {
             tracker.update(detections);
             let tracker = &*tracker;
@@ -211,7 +212,7 @@ impl TrackerStage {
             socket,
             decoder,
             output,
-            blue_on_positive_half,
+            latest,
         } = &mut self.referee
         else {
             return Ok(());
@@ -237,8 +238,8 @@ impl TrackerStage {
         for frame in frames {
             match frame {
                 Ok(frame) => {
-                    *blue_on_positive_half = frame.blue_team_on_positive_half != 0;
                     output.send(FrameHeader::default(), |out| *out = frame)?;
+                    *latest = Some(Box::new(frame));
                 }
                 Err(error) => ctx.reject(&error),
             }
@@ -319,7 +320,7 @@ fn main() -> ExitCode {
                         socket,
                         decoder: RefereeDecoder::new(&field),
                         output: Box::new(stage.publish(&topics::REFEREE)?),
-                        blue_on_positive_half: false,
+                        latest: None,
                     };
                     (input, Some(trigger))
                 }
@@ -331,7 +332,7 @@ fn main() -> ExitCode {
             };
             Ok(TrackerStage {
                 tracker,
-                our_color: game.team_color,
+                game: game.clone(),
                 vision,
                 vision_trigger,
                 referee,

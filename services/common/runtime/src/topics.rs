@@ -9,7 +9,7 @@ use std::marker::PhantomData;
 
 use ipc_types::{
     CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, GeometryFrame, OperatorFrame,
-    RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TruthFrame, WorldFrame,
+    RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TeamLinkFrame, TruthFrame, WorldFrame,
 };
 
 /// A named stream of frames of one type, with its sizing.
@@ -132,11 +132,16 @@ pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).sub
 /// What vision saw.
 pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
 
-/// The tracked world: strategy, planner, logger, viewer, and spare readers (tests).
-pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(7);
+/// The tracked world: strategy, planner, logger, viewer, team client, and spare readers
+/// (tests).
+pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(8);
 
 /// The referee's state; exactly one publisher per stack, late joiners get the last one.
-pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(8);
+pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(10);
+
+/// The team client's connection to the game controller: the supervisor, the viewer and
+/// spare readers; late joiners get the last one.
+pub const TEAM_LINK: Topic<TeamLinkFrame> = Topic::new("team_link").history(1).subscribers(4);
 
 /// The strategy's tasks: planner, logger, viewer, and a spare reader.
 pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(5);

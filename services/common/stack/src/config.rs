@@ -88,6 +88,9 @@ pub struct MatchConfig {
     pub logger: toml::Table,
     /// The viewer's settings (address, enabled), read by the `viewer` library.
     pub viewer: toml::Table,
+    /// The team client's settings (the game controller's address, key, keeper), read
+    /// by the `team-client` library.
+    pub team_client: toml::Table,
 }
 
 /// Who we are, and where the world, the vision and the referee come from.
@@ -395,6 +398,7 @@ impl MatchConfig {
             "radio" => &self.radio,
             "logger" => &self.logger,
             "viewer" => &self.viewer,
+            "team_client" => &self.team_client,
             other => bail!("no configuration section [{other}]"),
         };
         T::deserialize(toml::Value::Table(table.clone()))
