@@ -408,7 +408,7 @@ pub fn output_topic(stage: StageId) -> Option<&'static str> {
         StageId::Strategy => Some(topics::TASKS.name),
         StageId::Planner => Some(topics::COMMANDS.name),
         StageId::Radio => Some(topics::RADIO.name),
-        StageId::Logger | StageId::Viewer => None,
+        StageId::Logger | StageId::Viewer | StageId::TeamClient => None,
     }
 }
 

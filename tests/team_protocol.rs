@@ -1,0 +1,227 @@
+//! Match day against the built-in game controller, as whole matches: the team client
+//! registers on the controller's team port, the keeper we ask for is granted when the
+//! game allows and refused while it runs, our colour is the one the controller names
+//! us, and a controller that goes away mid-match is reconnected to without any stage
+//! stalling. One at a time with the other whole-pipeline tests (nextest group).
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Observer, Stack, Wakeups, supervisor};
+use ipc_types::{
+    RadioFrame, RefereeCommand, RefereeFrame, StageId, TeamColor, TeamLinkFrame, TeamLinkState,
+    WorldFrame,
+};
+use runtime::{Input, topics};
+
+const START: Duration = Duration::from_secs(30);
+/// A stoppage comes within this in any match (ball out, goal, no progress).
+const STOPPAGE: Duration = Duration::from_secs(90);
+
+/// What the test reads of the stack: the referee, the team link, the world, the radio.
+struct Watch {
+    referee: Input<RefereeFrame>,
+    link: Input<TeamLinkFrame>,
+    world: Input<WorldFrame>,
+    radio: Input<RadioFrame>,
+    wakeups: Wakeups,
+    _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+}
+
+/// The newest of each, as seen at one wake-up.
+#[derive(Clone, Copy)]
+struct Seen {
+    referee: Option<RefereeFrame>,
+    link: Option<TeamLinkFrame>,
+    world: Option<WorldFrame>,
+    radio: Option<RadioFrame>,
+}
+
+impl Watch {
+    fn new(stack: &Stack) -> Self {
+        let node = stack.prefix.node("team-watch").expect("node");
+        let wakeups = Wakeups::default()
+            .on(&node, &topics::REFEREE)
+            .on(&node, &topics::TEAM_LINK)
+            .on(&node, &topics::WORLD);
+        Self {
+            referee: Input::open(&node, &topics::REFEREE).expect("referee"),
+            link: Input::open(&node, &topics::TEAM_LINK).expect("team link"),
+            world: Input::open(&node, &topics::WORLD).expect("world"),
+            radio: Input::open(&node, &topics::RADIO).expect("radio"),
+            wakeups,
+            _node: node,
+        }
+    }
+
+    /// Waits until `done` holds of what is seen; returns that.
+    fn until(
+        &mut self,
+        what: &str,
+        timeout: Duration,
+        mut done: impl FnMut(&Seen) -> bool,
+    ) -> Seen {
+        let mut seen = None;
+        let (referee, link, world, radio) = (
+            &mut self.referee,
+            &mut self.link,
+            &mut self.world,
+            &mut self.radio,
+        );
+        self.wakeups.until(what, timeout, || {
+            let now = Seen {
+                referee: referee.latest().expect("referee").copied(),
+                link: link.latest().expect("link").copied(),
+                world: world.latest().expect("world").copied(),
+                radio: radio.latest().expect("radio").copied(),
+            };
+            let holds = done(&now);
+            seen = Some(now);
+            holds
+        });
+        seen.expect("seen once")
+    }
+}
+
+fn ours(seen: &Seen) -> Option<&ipc_types::TeamInfo> {
+    seen.referee.as_ref().map(|r| &r.blue)
+}
+
+fn running(command: Option<RefereeCommand>) -> bool {
+    matches!(
+        command,
+        Some(
+            RefereeCommand::NormalStart
+                | RefereeCommand::ForceStart
+                | RefereeCommand::DirectFreeYellow
+                | RefereeCommand::DirectFreeBlue
+        )
+    )
+}
+
+#[test]
+fn pipeline_match_day_against_the_built_in_game_controller() {
+    let port = common::own_ports(7);
+    // Our configured colour is yellow, but the controller names us blue: we play blue.
+    let config = format!(
+        "{}\n[match]\nteam_name = \"RoboFEI\"\nteam_color = \"yellow\"\n\n\
+         [sim.referee]\nyellow_name = \"Basic team\"\nblue_name = \"RoboFEI\"\n\n\
+         [sim.team_server]\naddress = \"127.0.0.1:{port}\"\n\n\
+         [team_client]\naddress = \"127.0.0.1:{port}\"\ndesired_keeper = 2\nreconnect_min_ms = 50\nreconnect_max_ms = 200\nkeeper_retry_ms = 500\n",
+        common::TEST_CONFIG,
+    );
+    let stack = Stack::start_with("matchday", &config, &[]);
+    let mut watch = Watch::new(&stack);
+
+    // Registered, and the keeper asked for from the start granted before kickoff.
+    let seen = watch.until("registration and keeper 2", START, |s| {
+        s.link
+            .is_some_and(|l| l.state() == Some(TeamLinkState::Registered))
+            && ours(s).is_some_and(|t| t.goalkeeper == 2)
+    });
+    assert_eq!(ours(&seen).map(|t| t.name()), Some("RoboFEI"));
+
+    // Our colour is the controller's: the world is blue's, the radio commands blue.
+    let seen = watch.until("the world and the radio as blue", START, |s| {
+        s.world.is_some()
+            && s.radio
+                .is_some_and(|r| r.robots.iter().any(|c| c.active != 0))
+    });
+    assert_eq!(
+        seen.world.map(|w| w.our_color),
+        Some(TeamColor::Blue as u32)
+    );
+    assert_eq!(
+        seen.radio.map(|r| r.team_color),
+        Some(TeamColor::Blue as u32)
+    );
+
+    // While the game runs, a keeper change is refused with the controller's reason...
+    let mut asked = 3;
+    let refused = loop {
+        watch.until("the game running", STOPPAGE, |s| {
+            running(s.referee.and_then(|r| r.command()))
+        });
+        let before = watch.until("the link", START, |s| s.link.is_some()).link;
+        let rejections = before.map_or(0, |l| l.rejections);
+        let output = supervisor(&[
+            "keeper",
+            &asked.to_string(),
+            "--prefix",
+            stack.prefix.as_str(),
+        ]);
+        assert!(output.status.success(), "{output:?}");
+        let seen = watch.until("an answer to the keeper request", START, |s| {
+            s.link.is_some_and(|l| l.rejections > rejections)
+                || ours(s).is_some_and(|t| t.goalkeeper == asked)
+        });
+        match seen.link.filter(|l| l.rejections > rejections) {
+            Some(link) => break link,
+            // The game had just stopped: granted at once. Ask again while it runs.
+            None => asked += 1,
+        }
+    };
+    assert_eq!(
+        refused.last_error(),
+        "Can not change keeper while game is running."
+    );
+    assert_eq!(refused.desired_keeper, asked);
+    // ...and granted at the next stoppage, the team client asking again.
+    let seen = watch.until("the keeper granted at a stoppage", STOPPAGE, |s| {
+        ours(s).is_some_and(|t| t.goalkeeper == asked)
+    });
+    assert!(
+        !running(seen.referee.and_then(|r| r.command())),
+        "granted while running"
+    );
+
+    let status = stack.status();
+    assert_eq!(status["team_link"]["state"], "registered", "{status}");
+    assert_eq!(status["team_link"]["desired_keeper"], asked, "{status}");
+
+    // The controller goes away mid-match (its simulator restarted): the client
+    // reconnects, no other stage restarts, and the granted keeper survives.
+    let mut observer = Observer::new(&stack.prefix);
+    observer.wait_until("stats from every stage", START, |o| {
+        [
+            StageId::Tracker,
+            StageId::Strategy,
+            StageId::Planner,
+            StageId::Radio,
+            StageId::TeamClient,
+        ]
+        .iter()
+        .all(|&s| !o.pids(s).is_empty())
+    });
+    let registrations = watch
+        .until("the link", START, |s| s.link.is_some())
+        .link
+        .map_or(0, |l| l.registrations);
+    let output = supervisor(&["restart", "sim", "--prefix", stack.prefix.as_str()]);
+    assert!(output.status.success(), "{output:?}");
+    let seen = watch.until("a new registration after the restart", START, |s| {
+        s.link.is_some_and(|l| {
+            l.registrations > registrations
+                && l.disconnects >= 1
+                && l.state() == Some(TeamLinkState::Registered)
+        })
+    });
+    assert_eq!(ours(&seen).map(|t| t.goalkeeper), Some(asked));
+    observer.wait_until("frames flowing on after the restart", START, |o| {
+        o.seen("radio").len() >= 120
+    });
+    for stage in [
+        StageId::Tracker,
+        StageId::Strategy,
+        StageId::Planner,
+        StageId::Radio,
+        StageId::TeamClient,
+    ] {
+        assert_eq!(
+            observer.pids(stage).len(),
+            1,
+            "{stage} restarted with the simulator"
+        );
+    }
+}
