@@ -217,6 +217,36 @@ fn pipeline_hot_restart_of_every_stage() {
 }
 
 #[test]
+fn pipeline_a_requested_simulator_restart_resumes_the_game() {
+    // A simulator stopped cleanly (`supervisor restart sim`) takes its shared memory
+    // with it; the next one must still resume from its last truth and referee state.
+    let stack = Stack::start("simresume", &[]);
+    let mut observer = Observer::new(&stack.prefix);
+    wait_for_flow(&mut observer);
+    observer.wait_until("60 truth frames", START, |o| o.seen("truth").len() >= 60);
+    let output = supervisor(&["restart", "sim", "--prefix", stack.prefix.as_str()]);
+    assert!(output.status.success(), "{output:?}");
+    observer.wait_until("the simulator to restart and publish", RESTART, |o| {
+        o.pids(StageId::Sim).len() == 2
+            && o.seen("truth")
+                .windows(2)
+                .any(|pair| pair[1].sequence < pair[0].sequence)
+    });
+    let truth = observer.seen("truth");
+    let first_of_second = truth
+        .windows(2)
+        .position(|pair| pair[1].sequence < pair[0].sequence)
+        .expect("frames of both simulator processes")
+        + 1;
+    assert!(
+        truth[first_of_second].camera_frame_id > truth[first_of_second - 1].camera_frame_id,
+        "the game started anew: camera frame {} after {}",
+        truth[first_of_second].camera_frame_id,
+        truth[first_of_second - 1].camera_frame_id
+    );
+}
+
+#[test]
 fn pipeline_silent_stage_is_killed_and_restarted() {
     let _stack = Stack::start("silent", &[]);
     let mut observer = Observer::new(&_stack.prefix);

@@ -108,6 +108,10 @@ pub struct Supervisor {
     /// publisher's frames readable.
     truth: Input<TruthFrame>,
     referee: Input<RefereeFrame>,
+    /// Copies of the newest of both, taken as they come: a simulator that stops
+    /// cleanly takes its shared memory, and its last frames, with it.
+    last_truth: Option<Box<TruthFrame>>,
+    last_referee: Option<Box<RefereeFrame>>,
     node: Node<ipc::Service>,
 }
 
@@ -187,6 +191,8 @@ impl Supervisor {
             last_team_link: bytemuck::Zeroable::zeroed(),
             truth,
             referee,
+            last_truth: None,
+            last_referee: None,
             node,
         })
     }
@@ -346,6 +352,9 @@ impl Supervisor {
             Ok(Some(link)) => self.last_team_link = *link,
             Ok(None) => {}
             Err(error) => warn!("team link: {error:#}"),
+        }
+        if let Err(error) = self.keep_sim_state() {
+            warn!("reading the simulator's state: {error:#}");
         }
         let mut frames = Vec::new();
         if let Err(error) = self.stats.drain(|frame| frames.push(*frame)) {
@@ -517,23 +526,31 @@ impl Supervisor {
         }
     }
 
+    /// Copies the newest truth and referee state, if new ones came.
+    fn keep_sim_state(&mut self) -> Result<()> {
+        if let Some(truth) = self.truth.latest()? {
+            **self.last_truth.get_or_insert_with(bytemuck::zeroed_box) = *truth;
+        }
+        if let Some(referee) = self.referee.latest()? {
+            **self.last_referee.get_or_insert_with(bytemuck::zeroed_box) = *referee;
+        }
+        Ok(())
+    }
+
     /// Saves the simulator's last published truth and referee state, read before its
     /// resources are removed, for the next simulator to resume from.
     fn save_sim_snapshot(&mut self) -> Result<()> {
-        let Some(truth) = self.truth.latest()?.copied() else {
+        self.keep_sim_state()?;
+        let Some(truth) = self.last_truth.as_deref() else {
             return Ok(());
         };
         let referee = self
-            .referee
-            .latest()?
-            .copied()
+            .last_referee
+            .as_deref()
             .context("the simulator published truth but no referee state")?;
         let path = run_dir(&self.prefix).join("sim-snapshot.bin");
-        std::fs::write(
-            &path,
-            bytemuck::bytes_of(&SimSnapshot::new(&truth, &referee)),
-        )
-        .with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, bytemuck::bytes_of(&SimSnapshot::new(truth, referee)))
+            .with_context(|| format!("writing {}", path.display()))?;
         self.launcher.set_resume(path);
         Ok(())
     }

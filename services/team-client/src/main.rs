@@ -1,7 +1,8 @@
-//! The team-client stage: keeps our connection to the game controller's team port
-//! (its own thread), asks for the keeper the operator or the configuration wants until
-//! it is granted, sends our advantage choice as the world changes, and publishes the
-//! connection's state for the supervisor and the viewer.
+//! The team-client stage: wakes on every world (and on its clock without one), keeps
+//! our connection to the game controller's team port (its own thread), asks for the
+//! keeper the operator or the configuration wants until it is granted, sends our
+//! advantage choice as the world changes, and publishes the connection's state for the
+//! supervisor and the viewer.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -23,7 +24,7 @@ struct Args {
     stage: StageArgs,
 }
 
-/// How often the stage looks at the world, the referee and the connection.
+/// How often the stage looks at the referee and the connection between worlds.
 const PERIOD: Duration = Duration::from_millis(20);
 
 /// The link is published at least this often.
@@ -130,22 +131,29 @@ impl TeamClientStage {
                 self.keeper_pending = true;
             }
         }
-        if let Some(world) = self.world.latest()? {
-            let choice = advantage_choice(world);
-            if self.advantage_sent != Some(choice) {
-                self.connection.send(Request::Advantage(choice));
-                self.advantage_sent = Some(choice);
-                self.link.advantage = choice as u32;
-            }
-        }
         Ok(())
+    }
+
+    /// Sends our advantage choice in `world` when it changed.
+    fn choose_advantage(&mut self, world: &WorldFrame) {
+        let choice = advantage_choice(world);
+        if self.registered && self.advantage_sent != Some(choice) {
+            self.connection.send(Request::Advantage(choice));
+            self.advantage_sent = Some(choice);
+            self.link.advantage = choice as u32;
+        }
     }
 }
 
 impl Handler for TeamClientStage {
-    fn on_wake(&mut self, _ctx: &mut Context, _wake: Wake) -> Result<()> {
+    fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
         let changed = self.take_events();
         self.ask()?;
+        if let Wake::Input(_) = wake
+            && let Some(world) = self.world.take(ctx)?.copied()
+        {
+            self.choose_advantage(&world);
+        }
         let due = self
             .last_published
             .is_none_or(|at| at.elapsed() >= PUBLISH_EVERY);
@@ -185,6 +193,7 @@ fn main() -> ExitCode {
             link.desired_keeper = settings.desired_keeper.unwrap_or(NO_KEEPER);
             let connection =
                 TeamConnection::spawn(settings.settings(), game.team_name.clone(), team, key)?;
+            stage.wake_on(&topics::WORLD)?;
             stage.wake_every(PERIOD);
             Ok(TeamClientStage {
                 settings,
