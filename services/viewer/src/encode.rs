@@ -61,6 +61,8 @@ pub struct Scene<'a> {
     pub debug: Option<&'a DebugFrame>,
     /// The newest referee state.
     pub referee: Option<&'a RefereeFrame>,
+    /// The team client's connection to the game controller.
+    pub team_link: Option<&'a ipc_types::TeamLinkFrame>,
     /// Include the search tree.
     pub tree: bool,
     /// Now, CLOCK_MONOTONIC ns (for the age shown).
@@ -225,13 +227,49 @@ pub fn world(out: &mut String, scene: &Scene<'_>) {
             let command = referee
                 .command()
                 .map_or_else(|| "unknown".to_owned(), |c| format!("{c:?}"));
+            let next = ipc_types::RefereeCommand::from_repr(referee.next_command)
+                .map(|c| format!("{c:?}"));
+            let team = |t: &ipc_types::TeamInfo| {
+                json!({
+                    "name": t.name(),
+                    "goalkeeper": t.goalkeeper,
+                    "yellow_cards": t.yellow_cards,
+                    "max_allowed_bots": t.max_allowed_bots,
+                    "substituting": t.bot_substitution_allowed != 0,
+                })
+            };
             let _ = write!(
                 out,
-                "{{\"stage\":\"{stage}\",\"command\":\"{command}\",\"yellow\":{},\"blue\":{},\"time_left_s\":{},\"blue_positive\":{}}}",
+                "{{\"stage\":\"{stage}\",\"command\":\"{command}\",\"yellow\":{},\"blue\":{},\"time_left_s\":{},\"blue_positive\":{},\"next_command\":{},\"action_time_left_s\":{},\"status_message\":{},\"teams\":{}}}",
                 referee.yellow.score,
                 referee.blue.score,
                 referee.stage_time_left_us / 1_000_000,
-                referee.blue_team_on_positive_half != 0
+                referee.blue_team_on_positive_half != 0,
+                json!(next),
+                referee.action_time_remaining_us / 1_000_000,
+                json!(ipc_types::read_text(&referee.status_message)),
+                json!({"yellow": team(&referee.yellow), "blue": team(&referee.blue)}),
+            );
+        }
+        None => out.push_str("null"),
+    }
+    out.push_str(",\"team_link\":");
+    match scene
+        .team_link
+        .filter(|l| l.state() != Some(ipc_types::TeamLinkState::Off))
+    {
+        Some(link) => {
+            let state = link.state().unwrap_or_default();
+            let _ = write!(
+                out,
+                "{}",
+                json!({
+                    "state": state.to_string(),
+                    "controller": link.controller(),
+                    "registrations": link.registrations,
+                    "rejections": link.rejections,
+                    "last_error": link.last_error(),
+                })
             );
         }
         None => out.push_str("null"),
@@ -390,6 +428,7 @@ mod tests {
                 tasks: Some(&tasks),
                 debug: Some(&debug),
                 referee: None,
+                team_link: None,
                 tree: true,
                 now_ns: 0,
             },
@@ -402,6 +441,43 @@ mod tests {
         assert_eq!(value["paths"][0], json!([3, [0, 0, 1000, 1000]]));
         assert_eq!(value["tree"][1], json!([0, 0, 0, 0]));
         assert!(value["referee"].is_null());
+        assert!(value["team_link"].is_null());
+    }
+
+    #[test]
+    fn the_referee_and_the_game_controller_link_are_shown() {
+        let frame = WorldFrame::zeroed();
+        let mut referee = RefereeFrame::zeroed();
+        referee.command = ipc_types::RefereeCommand::Stop as u32;
+        referee.next_command = ipc_types::RefereeCommand::DirectFreeBlue as u32;
+        referee.blue.goalkeeper = 3;
+        ipc_types::write_text(&mut referee.blue.name, "Robo\"FEI\"");
+        ipc_types::write_text(&mut referee.status_message, "keep 0.5 m");
+        let mut link = ipc_types::TeamLinkFrame::zeroed();
+        link.state = ipc_types::TeamLinkState::Backoff as u32;
+        ipc_types::write_text(&mut link.controller, "127.0.0.1:10008");
+        ipc_types::write_text(&mut link.last_error, "connection refused");
+        let mut out = String::new();
+        world(
+            &mut out,
+            &Scene {
+                world: &frame,
+                tasks: None,
+                debug: None,
+                referee: Some(&referee),
+                team_link: Some(&link),
+                tree: false,
+                now_ns: 0,
+            },
+        );
+        let value: serde_json::Value = serde_json::from_str(&out).expect(&out);
+        let shown = &value["referee"];
+        assert_eq!(shown["next_command"], "DirectFreeBlue");
+        assert_eq!(shown["status_message"], "keep 0.5 m");
+        assert_eq!(shown["teams"]["blue"]["name"], "Robo\"FEI\"");
+        assert_eq!(shown["teams"]["blue"]["goalkeeper"], 3);
+        assert_eq!(value["team_link"]["state"], "backoff");
+        assert_eq!(value["team_link"]["last_error"], "connection refused");
     }
 
     #[test]

@@ -8,7 +8,8 @@ use std::time::Duration;
 use anyhow::Result;
 use clap::Parser;
 use ipc_types::{
-    DebugFrame, GeometryFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, WorldFrame,
+    DebugFrame, GeometryFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, TeamLinkFrame,
+    WorldFrame,
 };
 use runtime::{Context, Handler, Input, StageArgs, Wake, topics};
 use stack::clock::monotonic_ns;
@@ -42,6 +43,7 @@ struct ViewerStage {
     tasks: Input<TaskFrame>,
     debug: Input<DebugFrame>,
     referee: Input<RefereeFrame>,
+    team_link: Input<TeamLinkFrame>,
     geometry: Input<GeometryFrame>,
     stats: Input<StatsFrame>,
     board: LatencyBoard,
@@ -70,6 +72,7 @@ impl ViewerStage {
         self.worlds_sent += 1;
         let tasks = self.tasks.latest()?.copied();
         let referee = self.referee.latest()?.copied();
+        let team_link = self.team_link.latest()?.copied();
         let debug = self.debug.latest()?;
         encode::world(
             &mut self.buffer,
@@ -78,6 +81,7 @@ impl ViewerStage {
                 tasks: tasks.as_ref(),
                 debug,
                 referee: referee.as_ref(),
+                team_link: team_link.as_ref(),
                 tree,
                 now_ns: now,
             },
@@ -154,6 +158,7 @@ fn main() -> ExitCode {
                 tasks: stage.subscribe(&topics::TASKS)?,
                 debug: stage.subscribe(&topics::DEBUG)?,
                 referee: stage.subscribe(&topics::REFEREE)?,
+                team_link: stage.subscribe(&topics::TEAM_LINK)?,
                 geometry: stage.subscribe(&topics::GEOMETRY)?,
                 stats: stage.subscribe(&topics::STATS)?,
                 board,

@@ -252,10 +252,16 @@
     if (r) {
       const left = r.time_left_s;
       const clock = `${left < 0 ? '-' : ''}${Math.floor(Math.abs(left) / 60)}:${String(Math.abs(left) % 60).padStart(2, '0')}`;
-      $('referee').textContent = `${r.stage} · ${r.command} · ${clock}`;
+      const next = r.next_command ? ` → ${r.next_command}` : '';
+      const message = r.status_message ? ` · ${r.status_message}` : '';
+      $('referee').textContent = `${r.stage} · ${r.command}${next} · ${clock}${message}`;
       $('score').innerHTML = `<span style="color:${COLORS.yellow}">yellow ${r.yellow}</span> : <span style="color:${COLORS.blue}">${r.blue} blue</span>`;
     }
     $('frame').textContent = `frame ${w.frame} · age ${(w.age_us / 1000).toFixed(1)} ms · we are ${w.our_color}`;
+    const link = w.team_link;
+    $('team-link').textContent = link
+      ? `game controller ${link.controller}: ${link.state}${link.last_error ? ` · ${link.last_error}` : ''}`
+      : '';
     schedule();
   }
 

@@ -542,7 +542,7 @@ mod tests {
             "t",
         )
         .expect("valid");
-        assert_eq!(external.game.stages().len(), 6);
+        assert_eq!(external.game.stages().len(), 7);
         assert_eq!(external.game.source_stage(), StageId::Tracker);
         let error = format!(
             "{:#}",
