@@ -192,3 +192,103 @@ fn the_supervisor_asks_the_binaries_it_starts() {
     );
     assert!(prefix.shm_files().is_empty());
 }
+
+#[test]
+fn supervisor_check_names_each_wrong_setting() {
+    // A game controller to check against: the simulator's, alone, on a port of ours.
+    let port = common::own_ports(8);
+    let sim = common::LoneStage::start(
+        "sim",
+        "check-gc",
+        &format!(
+            "{}\n[sim.team_server]\naddress = \"127.0.0.1:{port}\"\n",
+            common::TEST_CONFIG
+        ),
+    );
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the game controller never listened"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let dir = tempfile::tempdir().expect("temporary dir");
+    let check = |name: &str, team_client: &str| {
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &path,
+            format!(
+                "[match]\nteam_name = \"{name}\"\nworld = \"external\"\nvision = \"network\"\nreferee = \"network\"\n\n\
+                 [tracker.network]\nvision_port = {}\nreferee_port = {}\n\n[team_client]\n{team_client}\n",
+                port + 1,
+                port + 2
+            ),
+        )
+        .expect("config");
+        let output = supervisor(&["check", "--config", path.to_str().expect("utf-8")]);
+        let said = String::from_utf8_lossy(&output.stdout).into_owned();
+        (output.status.success(), said)
+    };
+    let controller = format!("address = \"127.0.0.1:{port}\"");
+
+    // Our real name: the controller takes it; nothing sends vision or referee packets.
+    let (holds, said) = check("RoboFEI", &controller);
+    assert!(!holds, "{said}");
+    assert!(
+        said.contains(&format!(
+            "ok    game controller 127.0.0.1:{port}: registered as \"RoboFEI\" (unverified)"
+        )),
+        "{said}"
+    );
+    assert!(
+        said.contains(&format!(
+            "FAIL  vision 224.5.23.2:{} on 127.0.0.1: no vision packet in 2 s",
+            port + 1
+        )),
+        "{said}"
+    );
+    assert!(
+        said.contains(&format!(
+            "FAIL  referee 224.5.23.1:{} on 127.0.0.1: no referee packet in 2 s",
+            port + 2
+        )),
+        "{said}"
+    );
+    assert!(said.contains("ok    radio output"), "{said}");
+
+    // A name the controller does not know, with its reason.
+    let (_, said) = check("Nobody", &controller);
+    assert!(
+        said.contains("registration refused: Invalid team name: 'Nobody'. Expecting one of these: [RoboFEI Basic team]"),
+        "{said}"
+    );
+    // An address where no controller listens.
+    let free = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port");
+    let (_, said) = check("RoboFEI", &format!("address = \"{free}\""));
+    assert!(
+        said.contains(&format!(
+            "FAIL  game controller {free}: {free}: Connection refused"
+        )),
+        "{said}"
+    );
+    // A key that is not a private key.
+    let public = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("services/common/ssl-proto/tests/team-keys/Test Team.pub.pem");
+    let (_, said) = check(
+        "RoboFEI",
+        &format!(
+            "{controller}\nprivate_key = {:?}",
+            public.display().to_string()
+        ),
+    );
+    assert!(
+        said.contains(
+            "team-client  FAIL  configuration: in section [team_client]: private_key: key"
+        ) && said.contains("RSA PRIVATE KEY"),
+        "{said}"
+    );
+    drop(sim);
+}

@@ -35,6 +35,11 @@ struct Cli {
 enum Command {
     /// Plays a match in the built-in simulator until Ctrl-C (or --duration).
     Match(MatchArgs),
+    /// Checks, before kickoff, what a match with these settings would use and whether
+    /// it works: every stage's configuration, the game controller reachable and our
+    /// name accepted, the key loaded, vision and referee packets arriving (and from how
+    /// many cameras), the radio's output open. Exits 1 if anything fails.
+    Check(MatchArgs),
     /// Shows every stage of the running match.
     Status {
         #[command(flatten)]
@@ -147,6 +152,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Match(args) => play(args),
+        Command::Check(args) => check(args),
         Command::Status { prefix, json } => {
             let prefix = Prefix::new(&prefix.prefix)?;
             let status = control::ask(&prefix, request(ControlCommand::Status, 0))?;
@@ -281,7 +287,48 @@ fn build_stages_when_run_by_cargo(bin_dir: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-fn play(args: MatchArgs) -> Result<()> {
+/// `supervisor check`: each stage's live checks of the match, side by side.
+fn check(args: MatchArgs) -> Result<()> {
+    let config = resolve(&args)?;
+    let bin_dir = bin_dir_or_own(config.supervisor.bin_dir.clone())?;
+    build_stages_when_run_by_cargo(&bin_dir)?;
+    let dir = std::env::temp_dir().join(format!("ssl-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("match.toml");
+    let written = std::fs::write(&path, config.to_toml()?)
+        .with_context(|| format!("writing {}", path.display()));
+    let launcher = process::Launcher::new(bin_dir, &config.supervisor.prefix, path, None);
+    let stages = supervise::match_stages(&config);
+    let checked = written
+        .and_then(|()| launcher.check_binaries(&stages))
+        .and_then(|()| launcher.check_match(&stages));
+    let _ = std::fs::remove_dir_all(&dir);
+    let game = &config.game;
+    let name = |value: &dyn std::fmt::Debug| format!("{value:?}").to_lowercase();
+    println!(
+        "match: world {}, vision {}, referee {}; we are {:?} ({} where no game controller names us)",
+        name(&game.world),
+        name(&game.vision),
+        name(&game.referee),
+        game.team_name,
+        game.team_color
+    );
+    let mut all_hold = true;
+    for (stage, holds, said) in checked? {
+        all_hold &= holds;
+        for line in said.lines() {
+            println!("{:<12} {line}", stage.name());
+        }
+    }
+    if !all_hold {
+        bail!("the match would not work as configured: see FAIL above");
+    }
+    println!("every check holds");
+    Ok(())
+}
+
+/// The configuration a match with `args` plays: the file, then the flags.
+fn resolve(args: &MatchArgs) -> Result<MatchConfig> {
     let mut config = match &args.config {
         Some(path) => MatchConfig::load(path)?,
         None => MatchConfig::default(),
@@ -300,14 +347,14 @@ fn play(args: MatchArgs) -> Result<()> {
         supervisor.duration_s = duration;
     }
     supervisor.headless |= args.headless;
-    if let Some(report) = args.report {
-        supervisor.report = Some(report);
+    if let Some(report) = &args.report {
+        supervisor.report = Some(report.clone());
     }
-    if let Some(prefix) = args.prefix {
-        supervisor.prefix = prefix;
+    if let Some(prefix) = &args.prefix {
+        supervisor.prefix = prefix.clone();
     }
-    if let Some(bin_dir) = args.bin_dir {
-        supervisor.bin_dir = Some(bin_dir);
+    if let Some(bin_dir) = &args.bin_dir {
+        supervisor.bin_dir = Some(bin_dir.clone());
     }
     if args.realtime && supervisor.realtime_priority == 0 {
         supervisor.realtime_priority = 20;
@@ -318,6 +365,11 @@ fn play(args: MatchArgs) -> Result<()> {
             .insert("enabled".to_owned(), toml::Value::Boolean(false));
     }
     config.validate().context("in the flags")?;
+    Ok(config)
+}
+
+fn play(args: MatchArgs) -> Result<()> {
+    let config = resolve(&args)?;
     // Each stage checks its own section (`--check-config`) before any stage starts.
 
     let prefix = Prefix::new(&config.supervisor.prefix)?;

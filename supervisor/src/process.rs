@@ -106,6 +106,36 @@ impl Launcher {
         Ok(())
     }
 
+    /// Runs `--check-match` on every binary of `stages` at once; what each printed, and
+    /// whether all its checks held.
+    pub fn check_match(&self, stages: &[StageId]) -> Result<Vec<(StageId, bool, String)>> {
+        let checks = stages
+            .iter()
+            .map(|&stage| {
+                let binary = self.binary(stage);
+                Command::new(&binary)
+                    .arg("--check-match")
+                    .arg(&self.config_path)
+                    .stdin(Stdio::null())
+                    .stdout(Stdio::piped())
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .with_context(|| format!("starting {} --check-match", binary.display()))
+                    .map(|child| (stage, child))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        checks
+            .into_iter()
+            .map(|(stage, child)| {
+                let output = child
+                    .wait_with_output()
+                    .with_context(|| format!("checking the match with {stage}"))?;
+                let said = String::from_utf8_lossy(&output.stdout).into_owned();
+                Ok((stage, output.status.success(), said))
+            })
+            .collect()
+    }
+
     /// Starts `stage`.
     pub fn spawn(&self, stage: StageId) -> Result<StageProcess> {
         let binary = self.binary(stage);

@@ -115,6 +115,22 @@ pub struct Supervisor {
     node: Node<ipc::Service>,
 }
 
+/// The stages a match with `config` runs.
+pub fn match_stages(config: &MatchConfig) -> Vec<StageId> {
+    let mut stages = config.game.stages();
+    // The viewer and the team client check their own sections; a value that is no
+    // `false` starts them, and they name the bad value.
+    for (section, stage) in [
+        (&config.viewer, StageId::Viewer),
+        (&config.team_client, StageId::TeamClient),
+    ] {
+        if section.get("enabled") == Some(&toml::Value::Boolean(false)) {
+            stages.retain(|&s| s != stage);
+        }
+    }
+    stages
+}
+
 /// Where the match keeps its resolved configuration and, with the live table, logs.
 pub fn run_dir(prefix: &Prefix) -> PathBuf {
     std::env::temp_dir().join("ssl-stack").join(prefix.as_str())
@@ -127,17 +143,7 @@ impl Supervisor {
         let dir = run_dir(&prefix);
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
-        let mut stages = config.game.stages();
-        // The viewer and the team client check their own sections; a value that is no
-        // `false` starts them, and they name the bad value.
-        for (section, stage) in [
-            (&config.viewer, StageId::Viewer),
-            (&config.team_client, StageId::TeamClient),
-        ] {
-            if section.get("enabled") == Some(&toml::Value::Boolean(false)) {
-                stages.retain(|&s| s != stage);
-            }
-        }
+        let stages = match_stages(&config);
         launcher.check_binaries(&stages)?;
 
         if let Some((_, pid)) = prefix

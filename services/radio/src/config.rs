@@ -69,6 +69,32 @@ impl stack::StageConfig for RadioConfig {
     fn validate(&self) -> anyhow::Result<()> {
         Ok(Self::validate(self)?)
     }
+
+    /// Opens the output the match would send on.
+    fn check_match(&self, config: &stack::MatchConfig) -> Vec<stack::config::MatchCheck> {
+        use stack::config::MatchCheck;
+        let color = config.game.team_color;
+        let destination = match self.output {
+            OutputKind::Simulator => "the built-in simulator (radio topic)".to_owned(),
+            OutputKind::Grsim => format!("grSim at {}", self.grsim_address),
+            OutputKind::Simulation => format!(
+                "simulation protocol at {}",
+                match color {
+                    ipc_types::TeamColor::Blue => self.simulation_blue_address,
+                    ipc_types::TeamColor::Yellow => self.simulation_yellow_address,
+                }
+            ),
+            OutputKind::BaseStation => match &self.base_station.serial_port {
+                Some(path) => format!("base station on {}", path.display()),
+                None => format!("base station at {}", self.base_station.udp_address),
+            },
+        };
+        let what = format!("radio output to {destination}");
+        vec![match crate::RadioLink::open(self, color) {
+            Ok(_) => MatchCheck::ok(what, format!("open, commanding the {color} robots")),
+            Err(error) => MatchCheck::failed(what, error.to_string()),
+        }]
+    }
 }
 
 fn local(port: u16) -> SocketAddr {

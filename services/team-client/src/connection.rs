@@ -80,10 +80,12 @@ impl TeamConnection {
         let (requests, queue) = channel::unbounded();
         let (report, events) = channel::unbounded();
         let session = Session {
-            settings,
-            team_name,
-            team,
-            key,
+            who: Registration {
+                settings,
+                team_name,
+                team,
+                key,
+            },
             queue,
             report,
         };
@@ -107,10 +109,7 @@ impl TeamConnection {
 }
 
 struct Session {
-    settings: ConnectionSettings,
-    team_name: String,
-    team: Option<Team>,
-    key: Option<TeamKey>,
+    who: Registration,
     queue: Receiver<Request>,
     report: Sender<LinkEvent>,
 }
@@ -125,7 +124,7 @@ enum End {
 
 impl Session {
     fn run(self) {
-        let mut backoff = self.settings.reconnect_min;
+        let mut backoff = self.who.settings.reconnect_min;
         loop {
             if self.report.send(LinkEvent::Connecting).is_err() {
                 return;
@@ -135,7 +134,7 @@ impl Session {
                 End::Failed(reason, registered) => (reason, registered),
             };
             if registered {
-                backoff = self.settings.reconnect_min;
+                backoff = self.who.settings.reconnect_min;
             }
             if self.report.send(LinkEvent::Failed(reason)).is_err() {
                 return;
@@ -146,48 +145,17 @@ impl Session {
                 Ok(_) | Err(RecvTimeoutError::Timeout) => {}
             }
             while self.queue.try_recv().is_ok() {}
-            backoff = (backoff * 2).min(self.settings.reconnect_max);
+            backoff = (backoff * 2).min(self.who.settings.reconnect_max);
         }
     }
 
     fn session(&self) -> End {
-        let failed = |reason: String| End::Failed(reason, false);
-        let mut stream = match self.connect() {
-            Ok(stream) => stream,
-            Err(reason) => return failed(reason),
+        let registering = || {
+            let _ = self.report.send(LinkEvent::Registering);
         };
-        let greeting = match read_reply(&mut stream) {
-            Ok(reply) => reply,
-            Err(reason) => return failed(format!("no greeting: {reason}")),
-        };
-        let _ = self.report.send(LinkEvent::Registering);
-        let mut token = greeting.next_token.unwrap_or_default();
-        let mut registration = TeamRegistration {
-            team_name: self.team_name.clone(),
-            signature: None,
-            team: self.team.map(|t| t as i32),
-        };
-        if let Some(key) = &self.key {
-            if token.is_empty() {
-                return failed("the controller sent no token to sign with".to_owned());
-            }
-            key.sign(&mut registration, &token);
-        }
-        let reply = match send(&mut stream, &registration) {
-            Ok(reply) => reply,
-            Err(reason) => return failed(format!("registration: {reason}")),
-        };
-        if let Err(reason) = outcome(&reply) {
-            return failed(format!("registration refused: {reason}"));
-        }
-        token = reply.next_token.clone().unwrap_or_default();
-        let verification = match reply
-            .verification
-            .and_then(|v| controller_reply::Verification::try_from(v).ok())
-        {
-            Some(controller_reply::Verification::Verified) => TeamVerification::Verified,
-            Some(controller_reply::Verification::Unverified) => TeamVerification::Unverified,
-            _ => TeamVerification::Unknown,
+        let (mut stream, mut token, verification) = match self.who.register(registering) {
+            Ok(registered) => registered,
+            Err(reason) => return End::Failed(reason, false),
         };
         if self
             .report
@@ -197,7 +165,7 @@ impl Session {
             return End::Closed;
         }
         loop {
-            let request = match self.queue.recv_timeout(self.settings.ping_interval) {
+            let request = match self.queue.recv_timeout(self.who.settings.ping_interval) {
                 Ok(request) => Some(request),
                 Err(RecvTimeoutError::Timeout) => None,
                 Err(RecvTimeoutError::Disconnected) => return End::Closed,
@@ -220,7 +188,7 @@ impl Session {
                     None => team_to_controller::Msg::Ping(true),
                 }),
             };
-            if let Some(key) = &self.key {
+            if let Some(key) = &self.who.key {
                 key.sign(&mut message, &token);
             }
             let reply = match send(&mut stream, &message) {
@@ -244,6 +212,57 @@ impl Session {
                 }
             }
         }
+    }
+}
+
+/// Who registers where: enough to open a connection and register once.
+#[derive(Clone)]
+pub struct Registration {
+    /// Where, and how patiently.
+    pub settings: ConnectionSettings,
+    /// Our name, exactly as the controller publishes it.
+    pub team_name: String,
+    /// The colour to claim when both teams have our name.
+    pub team: Option<Team>,
+    /// Our key, to sign with.
+    pub key: Option<TeamKey>,
+}
+
+impl Registration {
+    /// Connects and registers: the stream, the token for the next message, and
+    /// whether the controller verifies us; `registering` is called once connected.
+    pub fn register(
+        &self,
+        registering: impl FnOnce(),
+    ) -> Result<(TcpStream, String, TeamVerification), String> {
+        let mut stream = self.connect()?;
+        let greeting =
+            read_reply(&mut stream).map_err(|reason| format!("no greeting: {reason}"))?;
+        registering();
+        let token = greeting.next_token.unwrap_or_default();
+        let mut registration = TeamRegistration {
+            team_name: self.team_name.clone(),
+            signature: None,
+            team: self.team.map(|t| t as i32),
+        };
+        if let Some(key) = &self.key {
+            if token.is_empty() {
+                return Err("the controller sent no token to sign with".to_owned());
+            }
+            key.sign(&mut registration, &token);
+        }
+        let reply =
+            send(&mut stream, &registration).map_err(|reason| format!("registration: {reason}"))?;
+        outcome(&reply).map_err(|reason| format!("registration refused: {reason}"))?;
+        let verification = match reply
+            .verification
+            .and_then(|v| controller_reply::Verification::try_from(v).ok())
+        {
+            Some(controller_reply::Verification::Verified) => TeamVerification::Verified,
+            Some(controller_reply::Verification::Unverified) => TeamVerification::Unverified,
+            _ => TeamVerification::Unknown,
+        };
+        Ok((stream, reply.next_token.unwrap_or_default(), verification))
     }
 
     fn connect(&self) -> Result<TcpStream, String> {

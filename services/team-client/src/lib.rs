@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 mod connection;
 
-pub use connection::{ConnectionSettings, LinkEvent, Request, TeamConnection};
+pub use connection::{ConnectionSettings, LinkEvent, Registration, Request, TeamConnection};
 
 /// The `[team_client]` section.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,6 +106,53 @@ impl stack::StageConfig for TeamClientConfig {
                 .map_err(|e| anyhow::anyhow!("private_key: {e}"))?;
         }
         Ok(())
+    }
+
+    /// Registers once with the game controller, as the match would, and leaves.
+    fn check_match(&self, config: &stack::MatchConfig) -> Vec<stack::config::MatchCheck> {
+        use stack::config::MatchCheck;
+        if !self.enabled {
+            return Vec::new();
+        }
+        let mut checks = Vec::new();
+        let key = match &self.private_key {
+            Some(path) => match ssl_proto::team::TeamKey::read(path) {
+                Ok(key) => {
+                    checks.push(MatchCheck::ok(
+                        "team key",
+                        format!("{} loaded: every message is signed", path.display()),
+                    ));
+                    Some(key)
+                }
+                Err(error) => {
+                    checks.push(MatchCheck::failed("team key", error.to_string()));
+                    return checks;
+                }
+            },
+            None => None,
+        };
+        let name = &config.game.team_name;
+        if config.game.world == stack::config::WorldSource::Sim {
+            checks.push(MatchCheck::ok(
+                format!("game controller {}", self.address),
+                "the built-in one, which answers once the match starts",
+            ));
+            return checks;
+        }
+        let registration = Registration {
+            settings: self.settings(),
+            team_name: name.clone(),
+            team: None,
+            key,
+        };
+        let what = format!("game controller {}", self.address);
+        checks.push(match registration.register(|| {}) {
+            Ok((_, _, verification)) => {
+                MatchCheck::ok(what, format!("registered as {name:?} ({verification})"))
+            }
+            Err(reason) => MatchCheck::failed(what, reason),
+        });
+        checks
     }
 }
 

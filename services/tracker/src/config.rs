@@ -79,6 +79,10 @@ impl stack::StageConfig for TrackerConfig {
     fn validate(&self) -> anyhow::Result<()> {
         Ok(Self::validate(self)?)
     }
+
+    fn check_match(&self, config: &stack::MatchConfig) -> Vec<stack::config::MatchCheck> {
+        crate::check::network_inputs(self, config)
+    }
 }
 
 /// The league's multicast streams the tracker listens to (`[tracker.network]`).
@@ -111,6 +115,15 @@ pub struct NetworkInputs {
 }
 
 impl NetworkInputs {
+    /// The port vision packets come to with `world`: `vision_port`, else 10020 (the
+    /// simulators') for the built-in world and 10006 (ssl-vision's) for an external one.
+    pub fn vision_port_for(&self, world: stack::config::WorldSource) -> u16 {
+        self.vision_port.unwrap_or(match world {
+            stack::config::WorldSource::Sim => 10020,
+            stack::config::WorldSource::External => 10006,
+        })
+    }
+
     /// Whether a vision packet from `from` is taken.
     pub fn takes_vision_from(&self, from: std::net::IpAddr) -> bool {
         self.vision_sources.is_empty() || self.vision_sources.contains(&from)

@@ -37,6 +37,7 @@
 #![forbid(unsafe_code)]
 
 mod ball_filter;
+pub mod check;
 mod config;
 mod detections;
 mod kalman;

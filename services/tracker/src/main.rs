@@ -289,10 +289,7 @@ fn main() -> ExitCode {
                     stage.wake_on(&topics::DETECTIONS)?,
                 ),
                 VisionSource::Network => {
-                    let port = network.vision_port.unwrap_or(match game.world {
-                        WorldSource::Sim => 10020,
-                        WorldSource::External => 10006,
-                    });
+                    let port = network.vision_port_for(game.world);
                     let group = network.vision_group;
                     let socket = udp::multicast_receiver(udp::MulticastAddress {
                         group,

@@ -35,6 +35,11 @@ pub struct StageArgs {
     /// status 0 if it is good, else 1 with the error naming the key.
     #[arg(long, value_name = "FILE", conflicts_with = "config")]
     pub check_config: Option<PathBuf>,
+    /// Check, live, what this stage would use in the match this configuration file
+    /// describes (addresses reachable, packets arriving), print one line a check, and
+    /// exit: status 0 if every check holds, else 1.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["config", "check_config"])]
+    pub check_match: Option<PathBuf>,
 }
 
 impl StageArgs {
@@ -44,6 +49,7 @@ impl StageArgs {
             prefix: prefix.as_str().to_owned(),
             config: None,
             check_config: None,
+            check_match: None,
         }
     }
 }
@@ -454,6 +460,9 @@ pub fn run_stage<C: StageConfig, H: Handler>(
     args: &StageArgs,
     setup: impl FnOnce(&mut Stage, C) -> Result<H>,
 ) -> std::process::ExitCode {
+    if let Some(path) = &args.check_match {
+        return check_match::<C>(path);
+    }
     run(
         id,
         args,
@@ -463,6 +472,34 @@ pub fn run_stage<C: StageConfig, H: Handler>(
             setup(stage, section)
         },
     )
+}
+
+/// `--check-match FILE`: the stage's live checks of that match, one line each.
+fn check_match<C: StageConfig>(path: &std::path::Path) -> std::process::ExitCode {
+    let checks = MatchConfig::load(path).and_then(|config| {
+        let section = config.stage::<C>()?;
+        let taken =
+            stack::config::MatchCheck::ok("configuration", format!("[{}] taken", C::SECTION));
+        Ok(std::iter::once(taken)
+            .chain(section.check_match(&config))
+            .collect::<Vec<_>>())
+    });
+    match checks {
+        Ok(checks) => {
+            for check in &checks {
+                println!("{check}");
+            }
+            if checks.iter().all(|c| c.outcome.is_ok()) {
+                std::process::ExitCode::SUCCESS
+            } else {
+                std::process::ExitCode::FAILURE
+            }
+        }
+        Err(error) => {
+            println!("FAIL  configuration: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
 
 /// [`run_stage`] for a binary with no section of its own (the benchmarks' relay, which

@@ -55,6 +55,51 @@ pub trait StageConfig: serde::de::DeserializeOwned {
     fn validate(&self) -> Result<()> {
         Ok(())
     }
+
+    /// Checks, live, what this stage would use in the match `config` describes (the
+    /// game controller reachable, packets arriving, an output open), for
+    /// `supervisor check` before kickoff. Nothing by default.
+    fn check_match(&self, _config: &MatchConfig) -> Vec<MatchCheck> {
+        Vec::new()
+    }
+}
+
+/// One thing a stage checked of the match it would play: what, and what it found
+/// (`Err` when it does not work).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MatchCheck {
+    /// What was checked, e.g. `game controller 127.0.0.1:10008`.
+    pub what: String,
+    /// What was found.
+    pub outcome: std::result::Result<String, String>,
+}
+
+impl MatchCheck {
+    /// A check that holds.
+    pub fn ok(what: impl Into<String>, found: impl Into<String>) -> Self {
+        Self {
+            what: what.into(),
+            outcome: Ok(found.into()),
+        }
+    }
+
+    /// A check that fails.
+    pub fn failed(what: impl Into<String>, why: impl Into<String>) -> Self {
+        Self {
+            what: what.into(),
+            outcome: Err(why.into()),
+        }
+    }
+}
+
+impl std::fmt::Display for MatchCheck {
+    /// `ok    what: found` or `FAIL  what: why`, one line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.outcome {
+            Ok(found) => write!(f, "ok    {}: {found}", self.what),
+            Err(why) => write!(f, "FAIL  {}: {why}", self.what),
+        }
+    }
 }
 
 /// The whole match configuration.
