@@ -70,26 +70,8 @@ impl Launcher {
     /// to be started with (`--check-config`, all at once); fails naming each stage that
     /// does not and what it said.
     pub fn check_config(&self, stages: &[StageId]) -> Result<()> {
-        let checks = stages
-            .iter()
-            .map(|&stage| {
-                let binary = self.binary(stage);
-                Command::new(&binary)
-                    .arg("--check-config")
-                    .arg(&self.config_path)
-                    .stdin(Stdio::null())
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::piped())
-                    .spawn()
-                    .with_context(|| format!("starting {} --check-config", binary.display()))
-                    .map(|child| (stage, child))
-            })
-            .collect::<Result<Vec<_>>>()?;
         let mut rejected = Vec::new();
-        for (stage, child) in checks {
-            let output = child
-                .wait_with_output()
-                .with_context(|| format!("checking the configuration with {stage}"))?;
+        for (stage, output) in self.run_each(stages, "--check-config")? {
             if !output.status.success() {
                 let said = String::from_utf8_lossy(&output.stderr);
                 let said = said.trim().trim_start_matches("error: ");
@@ -109,29 +91,45 @@ impl Launcher {
     /// Runs `--check-match` on every binary of `stages` at once; what each printed, and
     /// whether all its checks held.
     pub fn check_match(&self, stages: &[StageId]) -> Result<Vec<(StageId, bool, String)>> {
-        let checks = stages
+        Ok(self
+            .run_each(stages, "--check-match")?
+            .into_iter()
+            .map(|(stage, output)| {
+                let said = String::from_utf8_lossy(&output.stdout).into_owned();
+                (stage, output.status.success(), said)
+            })
+            .collect())
+    }
+
+    /// Runs `<binary> <flag> <configuration>` for every stage of `stages` at once, and
+    /// what each printed and how it exited.
+    fn run_each(
+        &self,
+        stages: &[StageId],
+        flag: &str,
+    ) -> Result<Vec<(StageId, std::process::Output)>> {
+        let children = stages
             .iter()
             .map(|&stage| {
                 let binary = self.binary(stage);
                 Command::new(&binary)
-                    .arg("--check-match")
+                    .arg(flag)
                     .arg(&self.config_path)
                     .stdin(Stdio::null())
                     .stdout(Stdio::piped())
-                    .stderr(Stdio::null())
+                    .stderr(Stdio::piped())
                     .spawn()
-                    .with_context(|| format!("starting {} --check-match", binary.display()))
+                    .with_context(|| format!("starting {} {flag}", binary.display()))
                     .map(|child| (stage, child))
             })
             .collect::<Result<Vec<_>>>()?;
-        checks
+        children
             .into_iter()
             .map(|(stage, child)| {
                 let output = child
                     .wait_with_output()
-                    .with_context(|| format!("checking the match with {stage}"))?;
-                let said = String::from_utf8_lossy(&output.stdout).into_owned();
-                Ok((stage, output.status.success(), said))
+                    .with_context(|| format!("{stage} {flag}"))?;
+                Ok((stage, output))
             })
             .collect()
     }
