@@ -11,7 +11,7 @@ use std::time::Duration;
 use common::{Observer, Stack, Wakeups, supervisor};
 use ipc_types::{
     RadioFrame, RefereeCommand, RefereeFrame, StageId, TeamColor, TeamLinkFrame, TeamLinkState,
-    WorldFrame,
+    TruthFrame, WorldFrame,
 };
 use runtime::{Input, topics};
 
@@ -25,6 +25,7 @@ struct Watch {
     link: Input<TeamLinkFrame>,
     world: Input<WorldFrame>,
     radio: Input<RadioFrame>,
+    truth: Input<TruthFrame>,
     wakeups: Wakeups,
     _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
 }
@@ -36,6 +37,7 @@ struct Seen {
     link: Option<TeamLinkFrame>,
     world: Option<WorldFrame>,
     radio: Option<RadioFrame>,
+    truth: Option<TruthFrame>,
 }
 
 impl Watch {
@@ -50,6 +52,7 @@ impl Watch {
             link: Input::open(&node, &topics::TEAM_LINK).expect("team link"),
             world: Input::open(&node, &topics::WORLD).expect("world"),
             radio: Input::open(&node, &topics::RADIO).expect("radio"),
+            truth: Input::open(&node, &topics::TRUTH).expect("truth"),
             wakeups,
             _node: node,
         }
@@ -63,11 +66,12 @@ impl Watch {
         mut done: impl FnMut(&Seen) -> bool,
     ) -> Seen {
         let mut seen = None;
-        let (referee, link, world, radio) = (
+        let (referee, link, world, radio, truth) = (
             &mut self.referee,
             &mut self.link,
             &mut self.world,
             &mut self.radio,
+            &mut self.truth,
         );
         self.wakeups.until(what, timeout, || {
             let now = Seen {
@@ -75,6 +79,7 @@ impl Watch {
                 link: link.latest().expect("link").copied(),
                 world: world.latest().expect("world").copied(),
                 radio: radio.latest().expect("radio").copied(),
+                truth: truth.latest().expect("truth").copied(),
             };
             let holds = done(&now);
             seen = Some(now);
@@ -106,7 +111,7 @@ fn pipeline_match_day_against_the_built_in_game_controller() {
     // Our configured colour is yellow, but the controller names us blue: we play blue.
     let config = format!(
         "{}\n[match]\nteam_name = \"RoboFEI\"\nteam_color = \"yellow\"\n\n\
-         [sim.referee]\nyellow_name = \"Basic team\"\nblue_name = \"RoboFEI\"\n\n\
+         [sim.referee]\nyellow_name = \"Basic team\"\nblue_name = \"RoboFEI\"\nbot_substitution_s = 3.0\n\n\
          [sim.team_server]\naddress = \"127.0.0.1:{port}\"\n\n\
          [team_client]\naddress = \"127.0.0.1:{port}\"\ndesired_keeper = 2\nreconnect_min_ms = 50\nreconnect_max_ms = 200\nkeeper_retry_ms = 500\n",
         common::TEST_CONFIG,
@@ -179,6 +184,28 @@ fn pipeline_match_day_against_the_built_in_game_controller() {
     let status = stack.status();
     assert_eq!(status["team_link"]["state"], "registered", "{status}");
     assert_eq!(status["team_link"]["desired_keeper"], asked, "{status}");
+
+    // A substitution: asked while the game runs, granted as a HALT at the next
+    // stoppage, in which our robot 4 leaves and its replacement enters behind our goal
+    // line; then the game goes on.
+    let output = supervisor(&["substitute", "4", "--prefix", stack.prefix.as_str()]);
+    assert!(output.status.success(), "{output:?}");
+    let seen = watch.until("the HALT for our substitution", STOPPAGE, |s| {
+        ours(s).is_some_and(|t| t.bot_substitution_allowed != 0)
+    });
+    assert_eq!(
+        seen.referee.and_then(|r| r.command()),
+        Some(RefereeCommand::Halt)
+    );
+    assert_eq!(ours(&seen).map(|t| t.bot_substitutions_left), Some(4));
+    let seen = watch.until("robot 4 at the substitution spot", START, |s| {
+        s.truth.is_some_and(|t| t.blue[4].position[0].abs() > 4.5)
+    });
+    assert!(ours(&seen).is_some_and(|t| t.bot_substitution_allowed != 0));
+    watch.until("the game on after the substitution", START, |s| {
+        ours(s).is_some_and(|t| t.bot_substitution_allowed == 0)
+            && s.referee.and_then(|r| r.command()) != Some(RefereeCommand::Halt)
+    });
 
     // The controller goes away mid-match (its simulator restarted): the client
     // reconnects, no other stage restarts, and the granted keeper survives.

@@ -17,6 +17,9 @@ pub enum ControlCommand {
     Release = 3,
     /// Asks the game controller for another goalkeeper (`argument`: the robot id).
     Keeper = 4,
+    /// Asks the game controller to substitute a robot at the next stoppage
+    /// (`argument`: the robot id).
+    Substitute = 5,
 }
 
 /// A request to the running supervisor.
@@ -138,6 +141,10 @@ pub struct OperatorFrame {
     pub stop: u32,
     /// The goalkeeper the operator wants, or [`crate::NO_KEEPER`].
     pub desired_keeper: u32,
+    /// Counts the operator's substitution requests; a change is a new one.
+    pub substitutions: u32,
+    /// The robot the newest substitution request takes off.
+    pub substituted_robot: u32,
 }
-assert_size!(OperatorFrame, 40);
+assert_size!(OperatorFrame, 48);
 impl_frame!(OperatorFrame);

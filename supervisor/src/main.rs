@@ -75,6 +75,15 @@ enum Command {
         #[command(flatten)]
         prefix: PrefixArg,
     },
+    /// Asks the game controller to substitute one of our robots at the next stoppage;
+    /// in the built-in world the simulator takes it off and brings it back in through
+    /// the substitution area while the game is halted for it.
+    Substitute {
+        /// The robot id.
+        id: u32,
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
     /// Plays a log back into the topics of a stack: the stages downstream of the
     /// replayed topics run on recorded data (`logger inspect` shows what a log holds).
     /// Runs `logger replay` with these arguments.
@@ -195,6 +204,17 @@ fn run(cli: Cli) -> Result<()> {
             keeper.argument = id;
             control::ask(&prefix, keeper)?;
             println!("asking the game controller for keeper {id}");
+            Ok(())
+        }
+        Command::Substitute { id, prefix } => {
+            if id as usize >= ipc_types::MAX_ROBOTS {
+                bail!("robot {id} is not a robot id (0..=15)");
+            }
+            let prefix = Prefix::new(&prefix.prefix)?;
+            let mut substitute = request(ControlCommand::Substitute, 0);
+            substitute.argument = id;
+            control::ask(&prefix, substitute)?;
+            println!("asking the game controller to substitute robot {id}");
             Ok(())
         }
         Command::Replay {

@@ -99,6 +99,8 @@ pub struct Supervisor {
     operator_stop: bool,
     /// The goalkeeper the operator asked for, or `NO_KEEPER`.
     desired_keeper: u32,
+    /// The operator's substitution requests so far, and the robot of the newest.
+    substitutions: (u32, u32),
     operator: Output<OperatorFrame>,
     /// The team client's connection, and its last word on it.
     team_link: Input<TeamLinkFrame>,
@@ -192,6 +194,7 @@ impl Supervisor {
             stats,
             operator_stop: false,
             desired_keeper: NO_KEEPER,
+            substitutions: (0, 0),
             operator,
             team_link,
             last_team_link: bytemuck::Zeroable::zeroed(),
@@ -406,6 +409,7 @@ impl Supervisor {
                 (Some(ControlCommand::Halt), _) => self.set_operator_stop(true),
                 (Some(ControlCommand::Release), _) => self.set_operator_stop(false),
                 (Some(ControlCommand::Keeper), _) => self.set_desired_keeper(request.argument),
+                (Some(ControlCommand::Substitute), _) => self.substitute(request.argument),
                 (None, _) => ControlOutcome::UnknownCommand,
             };
             if let Err(error) = request.send_copy(self.status(outcome)) {
@@ -437,11 +441,26 @@ impl Supervisor {
         self.publish_operator()
     }
 
+    /// Asks the team client to substitute robot `id` at the next stoppage.
+    fn substitute(&mut self, id: u32) -> ControlOutcome {
+        if id as usize >= ipc_types::MAX_ROBOTS {
+            return ControlOutcome::Failed;
+        }
+        self.event(format!(
+            "substitution of robot {id} asked of the game controller"
+        ));
+        self.substitutions = (self.substitutions.0 + 1, id);
+        self.publish_operator()
+    }
+
     fn publish_operator(&mut self) -> ControlOutcome {
         let (stop, keeper) = (ipc_types::flag(self.operator_stop), self.desired_keeper);
+        let (substitutions, robot) = self.substitutions;
         match self.operator.send(FrameHeader::default(), |frame| {
             frame.stop = stop;
             frame.desired_keeper = keeper;
+            frame.substitutions = substitutions;
+            frame.substituted_robot = robot;
         }) {
             Ok(()) => ControlOutcome::Ok,
             Err(error) => {

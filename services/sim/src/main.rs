@@ -15,8 +15,8 @@ use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 use field::camera::CameraModel;
 use ipc_types::{
-    CameraFrame, FrameHeader, GeometryFrame, RadioFrame, RefereeFrame, SimSnapshot, StageId,
-    TeamColor, TruthFrame,
+    CameraFrame, FrameHeader, GeometryFrame, OperatorFrame, RadioFrame, RefereeFrame, SimSnapshot,
+    StageId, TeamColor, TruthFrame,
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -179,6 +179,29 @@ impl League {
     }
 }
 
+impl SimStage {
+    /// While the game is halted for our substitution, the operator's hands: the robot
+    /// the operator named leaves, and its replacement enters at the substitution spot.
+    fn substitute(&mut self) -> Result<()> {
+        let Some(operator) = self.operator.latest()? else {
+            return Ok(());
+        };
+        let ours = self.simulation.setup().our_color;
+        if operator.substitutions != self.substitutions_done
+            && self.simulation.referee().substituting(ours)
+        {
+            self.substitutions_done = operator.substitutions;
+            let robot = operator.substituted_robot;
+            if self.simulation.substitute(ours, robot) {
+                tracing::info!("robot {robot} substituted");
+            } else {
+                tracing::warn!("robot {robot} is not on the field: nothing to substitute");
+            }
+        }
+        Ok(())
+    }
+}
+
 struct SimStage {
     simulation: Simulation,
     league: Option<League>,
@@ -194,10 +217,18 @@ struct SimStage {
     geometry: Output<GeometryFrame>,
     /// The game controller's team port.
     team_server: Option<TeamServer>,
+    /// The operator's substitution requests, and how many were carried out.
+    operator: Input<OperatorFrame>,
+    substitutions_done: u32,
 }
 
 impl Handler for SimStage {
     fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
+        if let Some(server) = &self.team_server {
+            let referee = self.simulation.referee_mut();
+            server.serve(|team, request| referee.request(team, request));
+        }
+        self.substitute()?;
         // Only a radio frame not applied before is a new command, and only one the radio
         // meant for this simulator (not one it sent to grSim or real robots).
         let radio = self
@@ -208,10 +239,6 @@ impl Handler for SimStage {
         self.last_radio = radio.map(|r| r.header.publish_time_ns).or(self.last_radio);
         if let Some(league) = &mut self.league {
             league.receive(ctx, &mut self.simulation)?;
-        }
-        if let Some(server) = &self.team_server {
-            let referee = self.simulation.referee_mut();
-            server.serve(|team, request| referee.request(team, request));
         }
         let frame_id = self.simulation.step(radio);
         // The image shows the world as this step left it: that is its capture; rendering
@@ -337,6 +364,9 @@ fn run(args: &Args) -> ExitCode {
             .then(|| stage.publish(&topics::REFEREE))
             .transpose()?;
         let team_server = open_team_server(&simulation);
+        let mut operator: Input<OperatorFrame> = stage.subscribe(&topics::OPERATOR)?;
+        // A restarted simulator does not carry out its predecessor's substitutions again.
+        let substitutions_done = operator.latest()?.map_or(0, |o| o.substitutions);
         Ok(SimStage {
             simulation,
             league,
@@ -351,6 +381,8 @@ fn run(args: &Args) -> ExitCode {
             referee,
             geometry,
             team_server,
+            operator,
+            substitutions_done,
         })
     })
 }

@@ -236,6 +236,38 @@ impl Simulation {
         Side::defended_by(self.setup.our_color, self.referee.blue_on_positive_half())
     }
 
+    /// Where `team` substitutes robots: behind its own goal line, beside the goal
+    /// (the game controller does not count robots in the strip there).
+    pub fn substitution_spot(&self, team: TeamColor) -> Point2<f64> {
+        let field = &self.setup.field;
+        let side = Side::defended_by(team, self.referee.blue_on_positive_half());
+        Point2::new(
+            side.sign() * (field.half_length() + SUBSTITUTION_STRIP_M / 2.0),
+            -(f64::from(field.size.goal_width) / 2.0 + 0.5),
+        )
+    }
+
+    /// Substitutes robot `id` of `team`: it leaves, and its replacement enters at rest
+    /// at the substitution spot. False if no such robot plays.
+    pub fn substitute(&mut self, team: TeamColor, id: u32) -> bool {
+        let spot = self.substitution_spot(team);
+        let Some(robot) = self
+            .physics
+            .robots
+            .iter_mut()
+            .find(|r| r.team == team && r.id == id)
+        else {
+            return false;
+        };
+        let heading = if spot.x > 0.0 {
+            std::f64::consts::PI
+        } else {
+            0.0
+        };
+        *robot = Robot::new(team, id, spot, heading);
+        true
+    }
+
     /// Advances one camera period. `ours` is the newest radio frame, if one arrived
     /// since the last step. Returns the id of this step's camera frame.
     pub fn step(&mut self, ours: Option<&RadioFrame>) -> u64 {
@@ -501,6 +533,10 @@ impl Simulation {
         );
     }
 }
+
+/// Depth of the substitution strip behind each goal line, m (the game controller's
+/// `goalSubstitutionAreaWidth` default).
+pub const SUBSTITUTION_STRIP_M: f64 = 0.3;
 
 /// Writes the `WorldFrame` of `physics` in the frame of `our_color` defending
 /// `our_side` at `time_s`, from the truth plus `noise`: what a perfect tracker with

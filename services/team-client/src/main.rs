@@ -41,6 +41,8 @@ struct TeamClientStage {
     /// A keeper request in flight, or when (and at which command) the last was refused.
     keeper_pending: bool,
     keeper_refused: Option<(Instant, u32)>,
+    /// The operator's substitution requests passed on.
+    substitutions_asked: u32,
     last_published: Option<Instant>,
     world: Input<WorldFrame>,
     referee: Input<RefereeFrame>,
@@ -117,6 +119,12 @@ impl TeamClientStage {
             .latest()?
             .map(|o| o.desired_keeper)
             .filter(|&k| k != NO_KEEPER);
+        if let Some(operator) = self.operator.latest()?
+            && operator.substitutions != self.substitutions_asked
+        {
+            self.substitutions_asked = operator.substitutions;
+            self.connection.send(Request::SubstituteBot(true));
+        }
         let desired = operator_keeper.or(self.settings.desired_keeper);
         self.link.desired_keeper = desired.unwrap_or(NO_KEEPER);
         let referee = self.referee.latest()?.copied();
@@ -193,6 +201,9 @@ fn main() -> ExitCode {
             link.desired_keeper = settings.desired_keeper.unwrap_or(NO_KEEPER);
             let connection =
                 TeamConnection::spawn(settings.settings(), game.team_name.clone(), team, key)?;
+            let mut operator: Input<OperatorFrame> = stage.subscribe(&topics::OPERATOR)?;
+            // A restarted client does not ask again for what its predecessor asked.
+            let substitutions_asked = operator.latest()?.map_or(0, |o| o.substitutions);
             stage.wake_on(&topics::WORLD)?;
             stage.wake_every(PERIOD);
             Ok(TeamClientStage {
@@ -204,10 +215,11 @@ fn main() -> ExitCode {
                 advantage_sent: None,
                 keeper_pending: false,
                 keeper_refused: None,
+                substitutions_asked,
                 last_published: None,
                 world: stage.subscribe(&topics::WORLD)?,
                 referee,
-                operator: stage.subscribe(&topics::OPERATOR)?,
+                operator,
                 out: stage.publish(&topics::TEAM_LINK)?,
             })
         },
