@@ -1,8 +1,8 @@
 //! Match day against the built-in game controller, as whole matches: the team client
 //! registers on the controller's team port, the keeper we ask for is granted when the
 //! game allows and refused while it runs, our colour is the one the controller names
-//! us, and a controller that goes away mid-match is reconnected to without any stage
-//! stalling. One at a time with the other whole-pipeline tests (nextest group).
+//! us, a substitution is carried out, a robot whose feedback stops is reported, and a
+//! controller that goes away mid-match is reconnected to without any stage stalling. One at a time with the other whole-pipeline tests (nextest group).
 
 mod common;
 
@@ -112,6 +112,7 @@ fn pipeline_match_day_against_the_built_in_game_controller() {
     let config = format!(
         "{}\n[match]\nteam_name = \"RoboFEI\"\nteam_color = \"yellow\"\n\n\
          [sim.referee]\nyellow_name = \"Basic team\"\nblue_name = \"RoboFEI\"\nbot_substitution_s = 3.0\n\n\
+         [sim.feedback]\nsilent_robots = [5]\nsilent_from_s = 2.0\n\n\
          [sim.team_server]\naddress = \"127.0.0.1:{port}\"\n\n\
          [team_client]\naddress = \"127.0.0.1:{port}\"\ndesired_keeper = 2\nreconnect_min_ms = 50\nreconnect_max_ms = 200\nkeeper_retry_ms = 500\n",
         common::TEST_CONFIG,
@@ -141,6 +142,12 @@ fn pipeline_match_day_against_the_built_in_game_controller() {
         seen.radio.map(|r| r.team_color),
         Some(TeamColor::Blue as u32)
     );
+
+    // Robot 5's feedback stops (at 2 s): the radio reports it, and only it.
+    let seen = watch.until("robot 5 reported silent", START, |s| {
+        s.radio.is_some_and(|r| r.silent_robots != 0)
+    });
+    assert_eq!(seen.radio.map(|r| r.silent_robots), Some(1 << 5));
 
     // While the game runs, a keeper change is refused with the controller's reason...
     let mut asked = 3;

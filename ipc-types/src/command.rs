@@ -75,6 +75,9 @@ pub mod radio_flags {
     pub const OPERATOR_STOP: u32 = 1 << 2;
 }
 
+/// A robot that answered and then says nothing for this long is reported silent, ns.
+pub const FEEDBACK_TIMEOUT_NS: u64 = 500_000_000;
+
 /// What the radio actually sent, after its safety limits, in our frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, ZeroCopySend)]
@@ -87,8 +90,9 @@ pub struct RadioFrame {
     pub output: u32,
     /// Bits from [`radio_flags`].
     pub flags: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// Robots commanded that stopped answering (bit `id`): no feedback for
+    /// [`FEEDBACK_TIMEOUT_NS`] after they had answered.
+    pub silent_robots: u32,
     /// Commands sent, indexed by our robot id.
     pub robots: [RobotCommand; MAX_ROBOTS],
 }

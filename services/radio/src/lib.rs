@@ -7,13 +7,16 @@
 //! referee halts the game, an operator stop holds (`supervisor halt`), or the
 //! [`Watchdog`] sees no commands arriving. Then [`RadioLink`] encodes the frame for the
 //! configured output (`ssl_proto::robot_commands` for grSim and the simulation
-//! protocol, [`base_station`] for real robots) and sends it.
+//! protocol, [`base_station`] for real robots) and sends it. [`FeedbackWatch`] reports
+//! the robots that stopped answering.
 
 pub mod base_station;
 pub mod config;
+pub mod feedback;
 pub mod link;
 pub mod safety;
 
 pub use config::{BaseStationConfig, ConfigError, OutputKind, RadioConfig};
+pub use feedback::FeedbackWatch;
 pub use link::{LinkError, RadioLink};
 pub use safety::{STOP, SafetyLimits, StopReasons, Watchdog, outgoing};

@@ -9,9 +9,9 @@ use anyhow::{Context as _, Result};
 use clap::Parser;
 use ipc_types::{
     CommandFrame, FrameHeader, MAX_ROBOTS, OperatorFrame, RadioFrame, RefereeCommand, RefereeFrame,
-    RobotCommand, StageId, TeamColor,
+    RobotCommand, RobotFeedbackFrame, StageId, TeamColor,
 };
-use radio::{RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
+use radio::{FeedbackWatch, RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use stack::clock::{monotonic_ns, unix_us};
 use stack::config::GameConfig;
@@ -42,6 +42,10 @@ struct RadioStage {
     referee: Input<RefereeFrame>,
     operator: Input<OperatorFrame>,
     radio: Output<RadioFrame>,
+    /// Our robots' feedback, and which of them answer.
+    feedback: Input<RobotFeedbackFrame>,
+    feedback_watch: FeedbackWatch,
+    silent: u32,
 }
 
 impl RadioStage {
@@ -57,6 +61,24 @@ impl RadioStage {
             operator_stop,
             watchdog: false,
         })
+    }
+
+    /// The robots commanded in `robots` that stopped answering; a change is logged.
+    fn silent_robots(&mut self, robots: &[RobotCommand; MAX_ROBOTS]) -> Result<u32> {
+        let now = monotonic_ns();
+        let watch = &mut self.feedback_watch;
+        self.feedback.drain(|feedback| watch.heard(feedback, now))?;
+        let silent = watch.silent(robots, now);
+        let changed = silent ^ self.silent;
+        for id in (0..MAX_ROBOTS).filter(|&id| changed & 1 << id != 0) {
+            if silent & 1 << id != 0 {
+                tracing::warn!("robot {id} stopped answering");
+            } else {
+                tracing::info!("robot {id} answers again");
+            }
+        }
+        self.silent = silent;
+        Ok(silent)
     }
 
     /// Sends `robots` on the link, then publishes what was sent: derived from the frame
@@ -75,8 +97,10 @@ impl RadioStage {
             self.team_color = color;
         }
         let sent = self.link.send(robots, unix_us() as f64 / 1e6);
+        let silent = self.silent_robots(robots)?;
         let (team_color, output) = (self.team_color as u32, self.link.output() as u32);
         let fill = |frame: &mut RadioFrame| {
+            frame.silent_robots = silent;
             frame.team_color = team_color;
             frame.output = output;
             frame.flags = reasons.flags();
@@ -149,6 +173,9 @@ fn main() -> ExitCode {
             referee,
             operator: stage.subscribe(&topics::OPERATOR)?,
             radio: stage.publish(&topics::RADIO)?,
+            feedback: stage.subscribe(&topics::FEEDBACK)?,
+            feedback_watch: FeedbackWatch::default(),
+            silent: 0,
         })
     })
 }

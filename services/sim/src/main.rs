@@ -15,8 +15,8 @@ use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 use field::camera::CameraModel;
 use ipc_types::{
-    CameraFrame, FrameHeader, GeometryFrame, OperatorFrame, RadioFrame, RefereeFrame, SimSnapshot,
-    StageId, TeamColor, TruthFrame,
+    CameraFrame, FrameHeader, GeometryFrame, OperatorFrame, RadioFrame, RefereeFrame,
+    RobotFeedbackFrame, SimSnapshot, StageId, TeamColor, TruthFrame,
 };
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -217,6 +217,8 @@ struct SimStage {
     geometry: Output<GeometryFrame>,
     /// The game controller's team port.
     team_server: Option<TeamServer>,
+    /// What our robots report of themselves.
+    feedback: Output<RobotFeedbackFrame>,
     /// The operator's substitution requests, and how many were carried out.
     operator: Input<OperatorFrame>,
     substitutions_done: u32,
@@ -257,6 +259,8 @@ impl Handler for SimStage {
         }
         self.truth
             .publish(ctx, |truth| self.simulation.write_truth(truth))?;
+        self.feedback
+            .publish(ctx, |feedback| self.simulation.write_feedback(feedback))?;
         if let Some(referee) = &mut self.referee {
             referee.publish(ctx, |referee| self.simulation.write_referee(referee))?;
         }
@@ -381,6 +385,7 @@ fn run(args: &Args) -> ExitCode {
             referee,
             geometry,
             team_server,
+            feedback: stage.publish(&topics::FEEDBACK)?,
             operator,
             substitutions_done,
         })

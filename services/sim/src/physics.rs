@@ -102,6 +102,11 @@ pub struct Robot {
 }
 
 impl Robot {
+    /// True when the kicker has recharged since its last kick.
+    pub fn kicker_charged(&self) -> bool {
+        self.kick_cooldown_s <= 0.0
+    }
+
     /// A robot standing still at `position` facing `heading`.
     pub fn new(team: TeamColor, id: u32, position: Point2<f64>, heading: f64) -> Self {
         Self {
@@ -271,6 +276,15 @@ impl Physics {
         self.robots
             .iter_mut()
             .find(|robot| robot.team == team && robot.id == id)
+    }
+
+    /// True while the ball breaks the beam of robot `index`'s kicker: on its dribbler,
+    /// or touching its front (where the kicker fires).
+    pub fn ball_contact(&self, index: usize) -> bool {
+        self.robots.get(index).is_some_and(|robot| {
+            self.ball.motion == BallMotion::Held { robot: index }
+                || ball_at_front(robot, &self.model, self.ball.position, self.ball_radius())
+        })
     }
 
     /// Puts the ball at rest at `at` and forgets who touched it.

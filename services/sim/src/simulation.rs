@@ -41,6 +41,59 @@ pub struct SimConfig {
     pub camera: sim_camera::RenderSettings,
     /// The built-in game controller's team port.
     pub team_server: crate::team_server::TeamServerConfig,
+    /// What our robots report of themselves.
+    pub feedback: FeedbackConfig,
+}
+
+/// Our robots' feedback in the built-in world (`[sim.feedback]`): ball contact and the
+/// kicker from the physics, a battery that drains at a constant rate, and robots that
+/// fall silent for tests of the radio's watch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeedbackConfig {
+    /// Battery charge lost a minute of play, 0..=1.
+    pub battery_drain_per_min: f64,
+    /// Robots (our ids) that stop answering at `silent_from_s`.
+    pub silent_robots: Vec<u32>,
+    /// When they stop, simulated s.
+    pub silent_from_s: f64,
+}
+
+impl FeedbackConfig {
+    fn validate(&self) -> Result<(), String> {
+        let drain = self.battery_drain_per_min;
+        if !(drain.is_finite() && (0.0..=1.0).contains(&drain)) {
+            return Err(format!(
+                "feedback.battery_drain_per_min = {drain} is outside 0..=1"
+            ));
+        }
+        if let Some(id) = self
+            .silent_robots
+            .iter()
+            .find(|&&id| id as usize >= MAX_ROBOTS)
+        {
+            return Err(format!(
+                "feedback.silent_robots: {id} is not a robot id (0..=15)"
+            ));
+        }
+        if !(self.silent_from_s.is_finite() && self.silent_from_s >= 0.0) {
+            return Err(format!(
+                "feedback.silent_from_s = {} is not a time from the start",
+                self.silent_from_s
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Default for FeedbackConfig {
+    fn default() -> Self {
+        Self {
+            battery_drain_per_min: 0.02,
+            silent_robots: Vec::new(),
+            silent_from_s: 0.0,
+        }
+    }
 }
 
 impl stack::StageConfig for SimConfig {
@@ -52,6 +105,7 @@ impl stack::StageConfig for SimConfig {
             .map_err(|e| anyhow::anyhow!("camera: {e}"))?;
         field::validate_ball_model(&self.ball.motion, "sim.ball.motion")
             .and_then(|()| self.league.quirks.validate())
+            .and_then(|()| self.feedback.validate())
             .map_err(anyhow::Error::msg)
     }
 }
@@ -234,6 +288,37 @@ impl Simulation {
     /// The half we defend now.
     pub fn our_side(&self) -> Side {
         Side::defended_by(self.setup.our_color, self.referee.blue_on_positive_half())
+    }
+
+    /// Writes what our robots report of themselves, by our id.
+    pub fn write_feedback(&self, feedback: &mut ipc_types::RobotFeedbackFrame) {
+        let config = &self.setup.config.feedback;
+        let battery = (1.0 - config.battery_drain_per_min * self.time_s / 60.0).clamp(0.0, 1.0);
+        for (index, robot) in self.physics.robots.iter().enumerate() {
+            if robot.team != self.setup.our_color {
+                continue;
+            }
+            let silent =
+                config.silent_robots.contains(&robot.id) && self.time_s >= config.silent_from_s;
+            let Some(slot) = feedback.robots.get_mut(robot.id as usize) else {
+                continue;
+            };
+            if silent {
+                continue;
+            }
+            *slot = ipc_types::RobotFeedback {
+                answered: 1,
+                ball_contact: flag(self.physics.ball_contact(index)),
+                kicker_charged: flag(robot.kicker_charged()),
+                battery: battery as f32,
+                errors: if battery < 0.2 {
+                    ipc_types::feedback_errors::BATTERY_LOW
+                } else {
+                    0
+                },
+                reserved: 0,
+            };
+        }
     }
 
     /// Where `team` substitutes robots: behind its own goal line, beside the goal
@@ -719,6 +804,53 @@ mod tests {
                     + simulation.referee().score(TeamColor::Blue)
                     > 0
         );
+    }
+
+    #[test]
+    fn feedback_reports_ball_contact_as_the_truth_has_it() {
+        let mut config = setup(7);
+        config.config.feedback.silent_robots = vec![3];
+        config.config.feedback.silent_from_s = 5.0;
+        let mut simulation = Simulation::new(config, 1_000_000);
+        let (mut contacts, mut silent_seen) = (0, false);
+        for _ in 0..1800 {
+            let radio = simulation.basic_team_radio();
+            simulation.step(Some(&radio));
+            let mut truth = TruthFrame::zeroed();
+            let mut feedback = ipc_types::RobotFeedbackFrame::zeroed();
+            simulation.write_truth(&mut truth);
+            simulation.write_feedback(&mut feedback);
+            let ours = match simulation.setup().our_color {
+                TeamColor::Yellow => &truth.yellow,
+                TeamColor::Blue => &truth.blue,
+            };
+            for (id, (seen, said)) in ours.iter().zip(&feedback.robots).enumerate() {
+                if said.answered == 0 {
+                    assert!(seen.present == 0 || (id == 3 && simulation.time_s() >= 5.0));
+                    silent_seen |= id == 3;
+                    continue;
+                }
+                // In contact: the ball within a few centimetres of its front, or held.
+                if said.ball_contact != 0 {
+                    let (dx, dy) = (
+                        f64::from(truth.ball.position[0] - seen.position[0]),
+                        f64::from(truth.ball.position[1] - seen.position[1]),
+                    );
+                    let ahead =
+                        dx * f64::from(seen.heading).cos() + dy * f64::from(seen.heading).sin();
+                    assert!(dx.hypot(dy) < 0.14 && ahead > 0.05, "robot {id}: {dx} {dy}");
+                    contacts += 1;
+                } else {
+                    assert_eq!(
+                        seen.holds_ball, 0,
+                        "robot {id} holds the ball without contact"
+                    );
+                }
+                assert!(said.battery > 0.9 && said.battery <= 1.0);
+            }
+        }
+        assert!(contacts > 0, "no robot ever had the ball");
+        assert!(silent_seen, "robot 3 kept answering");
     }
 
     #[test]

@@ -9,7 +9,8 @@ use std::marker::PhantomData;
 
 use ipc_types::{
     CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, GeometryFrame, OperatorFrame,
-    RadioFrame, RefereeFrame, StatsFrame, TaskFrame, TeamLinkFrame, TruthFrame, WorldFrame,
+    RadioFrame, RefereeFrame, RobotFeedbackFrame, StatsFrame, TaskFrame, TeamLinkFrame, TruthFrame,
+    WorldFrame,
 };
 
 /// A named stream of frames of one type, with its sizing.
@@ -151,6 +152,9 @@ pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
 
 /// What the radio sent; the built-in simulator obeys it.
 pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
+
+/// Our robots' feedback: the radio, the strategy, the viewer and spare readers.
+pub const FEEDBACK: Topic<RobotFeedbackFrame> = Topic::new("feedback").history(1).subscribers(5);
 
 /// The operator's stop from the supervisor; a restarted radio gets the last one.
 pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
