@@ -63,6 +63,8 @@ pub struct Scene<'a> {
     pub referee: Option<&'a RefereeFrame>,
     /// The team client's connection to the game controller.
     pub team_link: Option<&'a ipc_types::TeamLinkFrame>,
+    /// Our robots' feedback.
+    pub feedback: Option<&'a ipc_types::RobotFeedbackFrame>,
     /// Include the search tree.
     pub tree: bool,
     /// Now, CLOCK_MONOTONIC ns (for the age shown).
@@ -253,6 +255,27 @@ pub fn world(out: &mut String, scene: &Scene<'_>) {
         }
         None => out.push_str("null"),
     }
+    // Per answering robot: id, battery %, kicker charged, ball contact, error bits.
+    out.push_str(",\"feedback\":[");
+    if let Some(feedback) = scene.feedback {
+        let answering = feedback
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.answered != 0);
+        for (i, (id, robot)) in answering.enumerate() {
+            let _ = write!(
+                out,
+                "{}[{id},{},{},{},{}]",
+                if i == 0 { "" } else { "," },
+                (robot.battery * 100.0).round() as i64,
+                robot.kicker_charged != 0,
+                robot.ball_contact != 0,
+                robot.errors
+            );
+        }
+    }
+    out.push(']');
     out.push_str(",\"team_link\":");
     match scene
         .team_link
@@ -429,6 +452,7 @@ mod tests {
                 debug: Some(&debug),
                 referee: None,
                 team_link: None,
+                feedback: None,
                 tree: true,
                 now_ns: 0,
             },
@@ -457,6 +481,15 @@ mod tests {
         link.state = ipc_types::TeamLinkState::Backoff as u32;
         ipc_types::write_text(&mut link.controller, "127.0.0.1:10008");
         ipc_types::write_text(&mut link.last_error, "connection refused");
+        let mut feedback = ipc_types::RobotFeedbackFrame::zeroed();
+        feedback.robots[2] = ipc_types::RobotFeedback {
+            answered: 1,
+            ball_contact: 1,
+            kicker_charged: 1,
+            battery: 0.874,
+            errors: 0,
+            reserved: 0,
+        };
         let mut out = String::new();
         world(
             &mut out,
@@ -466,6 +499,7 @@ mod tests {
                 debug: None,
                 referee: Some(&referee),
                 team_link: Some(&link),
+                feedback: Some(&feedback),
                 tree: false,
                 now_ns: 0,
             },
@@ -476,6 +510,7 @@ mod tests {
         assert_eq!(shown["status_message"], "keep 0.5 m");
         assert_eq!(shown["teams"]["blue"]["name"], "Robo\"FEI\"");
         assert_eq!(shown["teams"]["blue"]["goalkeeper"], 3);
+        assert_eq!(value["feedback"], json!([[2, 87, true, true, 0]]));
         assert_eq!(value["team_link"]["state"], "backoff");
         assert_eq!(value["team_link"]["last_error"], "connection refused");
     }

@@ -8,8 +8,8 @@ use std::time::Duration;
 use anyhow::Result;
 use clap::Parser;
 use ipc_types::{
-    DebugFrame, GeometryFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, TeamLinkFrame,
-    WorldFrame,
+    DebugFrame, GeometryFrame, RefereeFrame, RobotFeedbackFrame, StageId, StatsFrame, TaskFrame,
+    TeamLinkFrame, WorldFrame,
 };
 use runtime::{Context, Handler, Input, StageArgs, Wake, topics};
 use stack::clock::monotonic_ns;
@@ -44,6 +44,7 @@ struct ViewerStage {
     debug: Input<DebugFrame>,
     referee: Input<RefereeFrame>,
     team_link: Input<TeamLinkFrame>,
+    feedback: Input<RobotFeedbackFrame>,
     geometry: Input<GeometryFrame>,
     stats: Input<StatsFrame>,
     board: LatencyBoard,
@@ -73,6 +74,7 @@ impl ViewerStage {
         let tasks = self.tasks.latest()?.copied();
         let referee = self.referee.latest()?.copied();
         let team_link = self.team_link.latest()?.copied();
+        let feedback = self.feedback.latest()?.copied();
         let debug = self.debug.latest()?;
         encode::world(
             &mut self.buffer,
@@ -82,6 +84,7 @@ impl ViewerStage {
                 debug,
                 referee: referee.as_ref(),
                 team_link: team_link.as_ref(),
+                feedback: feedback.as_ref(),
                 tree,
                 now_ns: now,
             },
@@ -159,6 +162,7 @@ fn main() -> ExitCode {
                 debug: stage.subscribe(&topics::DEBUG)?,
                 referee: stage.subscribe(&topics::REFEREE)?,
                 team_link: stage.subscribe(&topics::TEAM_LINK)?,
+                feedback: stage.subscribe(&topics::FEEDBACK)?,
                 geometry: stage.subscribe(&topics::GEOMETRY)?,
                 stats: stage.subscribe(&topics::STATS)?,
                 board,

@@ -258,6 +258,9 @@
       $('score').innerHTML = `<span style="color:${COLORS.yellow}">yellow ${r.yellow}</span> : <span style="color:${COLORS.blue}">${r.blue} blue</span>`;
     }
     $('frame').textContent = `frame ${w.frame} · age ${(w.age_us / 1000).toFixed(1)} ms · we are ${w.our_color}`;
+    $('feedback').textContent = (w.feedback || [])
+      .map(([id, battery, charged, contact]) => `${id}: ${battery}%${charged ? ' ⚡' : ''}${contact ? ' ●' : ''}`)
+      .join('  ');
     const link = w.team_link;
     $('team-link').textContent = link
       ? `game controller ${link.controller}: ${link.state}${link.last_error ? ` · ${link.last_error}` : ''}`
