@@ -10,8 +10,8 @@ use anyhow::{Context as _, Result, bail};
 use clap::{Parser, Subcommand};
 use ipc_types::{
     CameraFrame, CommandFrame, DebugFrame, DetectionFrame, Frame, FrameHeader, GeometryFrame,
-    OperatorFrame, RadioFrame, RefereeFrame, StageId, StatsFrame, TaskFrame, TruthFrame,
-    WorldFrame,
+    OperatorFrame, RadioFrame, RefereeFrame, RobotFeedbackFrame, StageId, StatsFrame, TaskFrame,
+    TeamLinkFrame, TruthFrame, WorldFrame,
 };
 use logger::payload::decode_into;
 use logger::recorder::{LoggerConfig, Recorder, choose_file};
@@ -178,6 +178,8 @@ impl Publishers {
                 TopicId::Operator => publishers.output::<OperatorFrame>(&topics::OPERATOR)?,
                 TopicId::Debug => publishers.output::<DebugFrame>(&topics::DEBUG)?,
                 TopicId::Stats => publishers.output::<StatsFrame>(&topics::STATS)?,
+                TopicId::TeamLink => publishers.output::<TeamLinkFrame>(&topics::TEAM_LINK)?,
+                TopicId::Feedback => publishers.output::<RobotFeedbackFrame>(&topics::FEEDBACK)?,
                 TopicId::Event => bail!("logger events are not a topic to replay"),
             };
             publishers.outputs.push((id, output));
@@ -329,6 +331,8 @@ fn run_stage(args: &StageArgs) -> ExitCode {
             tap(stage, &topics::OPERATOR, TopicId::Operator, no_key)?,
             tap(stage, &topics::DEBUG, TopicId::Debug, no_key)?,
             tap(stage, &topics::STATS, TopicId::Stats, |s| s.stage)?,
+            tap(stage, &topics::TEAM_LINK, TopicId::TeamLink, no_key)?,
+            tap(stage, &topics::FEEDBACK, TopicId::Feedback, no_key)?,
         ];
         stage.wake_every(std::time::Duration::from_millis(config.flush_interval_ms));
         Ok(LoggerStage { taps, recorder })

@@ -42,6 +42,10 @@ pub enum TopicId {
     Debug = 11,
     /// `StatsFrame`s.
     Stats = 12,
+    /// `TeamLinkFrame`s.
+    TeamLink = 13,
+    /// `RobotFeedbackFrame`s.
+    Feedback = 14,
 }
 
 impl TopicId {
@@ -68,6 +72,8 @@ impl TopicId {
             Self::Operator => "operator",
             Self::Debug => "debug",
             Self::Stats => "stats",
+            Self::TeamLink => "team_link",
+            Self::Feedback => "feedback",
         }
     }
 
@@ -93,6 +99,8 @@ impl TopicId {
             Self::Operator => size_of::<OperatorFrame>(),
             Self::Debug => size_of::<DebugFrame>(),
             Self::Stats => size_of::<StatsFrame>(),
+            Self::TeamLink => size_of::<ipc_types::TeamLinkFrame>(),
+            Self::Feedback => size_of::<ipc_types::RobotFeedbackFrame>(),
         }
     }
 }

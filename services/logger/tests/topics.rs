@@ -20,6 +20,8 @@ fn topic_names_are_the_stacks() {
         (TopicId::Operator, topics::OPERATOR.name),
         (TopicId::Debug, topics::DEBUG.name),
         (TopicId::Stats, topics::STATS.name),
+        (TopicId::TeamLink, topics::TEAM_LINK.name),
+        (TopicId::Feedback, topics::FEEDBACK.name),
     ];
     assert_eq!(
         pairs.len(),
