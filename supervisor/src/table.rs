@@ -107,7 +107,15 @@ mod tests {
             &["00:00:03 vision restarted".into()],
         );
         for name in [
-            "sim", "vision", "tracker", "strategy", "planner", "radio", "logger", "viewer",
+            "sim",
+            "vision",
+            "tracker",
+            "strategy",
+            "planner",
+            "radio",
+            "logger",
+            "viewer",
+            "team-client",
         ] {
             assert!(
                 table.lines().any(|l| l.starts_with(name)),
@@ -117,5 +125,28 @@ mod tests {
         assert!(table.contains("1.500"), "{table}");
         assert!(table.contains("of 600 frames"), "{table}");
         assert!(table.contains("vision restarted"), "{table}");
+        // No team client talking: no line about the game controller.
+        assert!(!table.contains("game controller"), "{table}");
+    }
+
+    #[test]
+    fn the_game_controller_link_gets_a_line() {
+        let mut status = ControlResponse::zeroed();
+        let link = &mut status.team_link;
+        link.state = ipc_types::TeamLinkState::Backoff as u32;
+        link.registrations = 1;
+        link.rejections = 2;
+        ipc_types::write_text(&mut link.controller, "10.0.0.2:10008");
+        ipc_types::write_text(&mut link.last_error, "10.0.0.2:10008: Connection refused");
+        let table = render(&status, "ssl", 16.667, &[]);
+        assert!(
+            table.contains(
+                "game controller 10.0.0.2:10008  backoff  registrations 1  rejections 2  last: 10.0.0.2:10008: Connection refused"
+            ),
+            "{table}"
+        );
+        let json = crate::control::to_json(&status);
+        assert_eq!(json["team_link"]["state"], "backoff");
+        assert_eq!(json["team_link"]["rejections"], 2);
     }
 }
