@@ -42,20 +42,35 @@ struct Seen {
 
 impl Watch {
     fn new(stack: &Stack) -> Self {
-        let node = stack.prefix.node("team-watch").expect("node");
-        let wakeups = Wakeups::default()
-            .on(&node, &topics::REFEREE)
-            .on(&node, &topics::TEAM_LINK)
-            .on(&node, &topics::WORLD);
-        Self {
-            referee: Input::open(&node, &topics::REFEREE).expect("referee"),
-            link: Input::open(&node, &topics::TEAM_LINK).expect("team link"),
-            world: Input::open(&node, &topics::WORLD).expect("world"),
-            radio: Input::open(&node, &topics::RADIO).expect("radio"),
-            truth: Input::open(&node, &topics::TRUTH).expect("truth"),
-            wakeups,
-            _node: node,
+        // The supervisor creates these topics as it starts; opening one at that very
+        // moment can fail, so the watch waits until all open.
+        let deadline = std::time::Instant::now() + START;
+        loop {
+            match Self::open(stack) {
+                Ok(watch) => return watch,
+                Err(error) if std::time::Instant::now() < deadline => {
+                    eprintln!("opening the watch again: {error:#}");
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                Err(error) => panic!("opening the watch: {error:#}"),
+            }
         }
+    }
+
+    fn open(stack: &Stack) -> anyhow::Result<Self> {
+        let node = stack.prefix.node("team-watch")?;
+        Ok(Self {
+            referee: Input::open(&node, &topics::REFEREE)?,
+            link: Input::open(&node, &topics::TEAM_LINK)?,
+            world: Input::open(&node, &topics::WORLD)?,
+            radio: Input::open(&node, &topics::RADIO)?,
+            truth: Input::open(&node, &topics::TRUTH)?,
+            wakeups: Wakeups::default()
+                .try_on(&node, &topics::REFEREE)?
+                .try_on(&node, &topics::TEAM_LINK)?
+                .try_on(&node, &topics::WORLD)?,
+            _node: node,
+        })
     }
 
     /// Waits until `done` holds of what is seen; returns that.

@@ -353,10 +353,18 @@ pub struct Wakeups {
 
 impl Wakeups {
     /// Also wakes when `topic` has a new frame.
-    pub fn on<T: Frame>(mut self, node: &Node<ipc::Service>, topic: &Topic<T>) -> Self {
-        self.listeners
-            .push(runtime::open_listener(node, topic).expect("listen"));
-        self
+    pub fn on<T: Frame>(self, node: &Node<ipc::Service>, topic: &Topic<T>) -> Self {
+        self.try_on(node, topic).expect("listen")
+    }
+
+    /// [`Wakeups::on`], or why the topic's events could not be opened.
+    pub fn try_on<T: Frame>(
+        mut self,
+        node: &Node<ipc::Service>,
+        topic: &Topic<T>,
+    ) -> anyhow::Result<Self> {
+        self.listeners.push(runtime::open_listener(node, topic)?);
+        Ok(self)
     }
 
     /// Calls `done` whenever one of the topics has news (and at least every 200 ms)
