@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use std::net::{IpAddr, SocketAddr};
 use std::time::{Duration, Instant};
 
-use ssl_proto::decode::{RefereeDecoder, TrackedDecoder, VisionDecoder};
+use ssl_proto::decode::{PacketError, RefereeDecoder, TrackedDecoder, VisionDecoder};
 use ssl_proto::udp::{self, MulticastAddress};
 use stack::MatchConfig;
 use stack::config::{MatchCheck, RefereeInput, VisionSource};
@@ -26,93 +26,81 @@ pub fn network_inputs(settings: &TrackerConfig, config: &MatchConfig) -> Vec<Mat
         port,
         interface,
     };
+    let (vision_group, vision_port) = match config.game.vision {
+        VisionSource::Tracked => (network.tracked_group, network.tracked_port),
+        _ => (
+            network.vision_group,
+            network.vision_port_for(config.game.world),
+        ),
+    };
+    let named = |what: &str, address: &MulticastAddress| {
+        format!("{what} {}:{} on {interface}", address.group, address.port)
+    };
     std::thread::scope(|scope| {
-        let vision = match config.game.vision {
-            VisionSource::Camera => None,
+        let mut listening = Vec::new();
+        let vision = at(vision_group, vision_port);
+        match config.game.vision {
+            VisionSource::Camera => {}
             VisionSource::Network => {
-                let address = at(
-                    network.vision_group,
-                    network.vision_port_for(config.game.world),
-                );
                 let field = field.clone();
-                Some(scope.spawn(move || {
-                    let mut decoder = VisionDecoder::new(&field);
-                    let mut cameras = BTreeSet::new();
-                    listen("vision", address, |bytes, _| {
-                        let packet = decoder.decode(bytes, stack::clock::monotonic_ns());
-                        if let Ok(Some(detections)) = packet.as_ref().map(|p| p.detections.as_ref())
-                        {
-                            cameras.insert(detections.camera_id);
-                        }
-                        packet.map(drop).map_err(|e| e.to_string())
-                    })
-                    .and_then(|heard| {
-                        let cameras: Vec<String> = cameras.iter().map(u32::to_string).collect();
-                        match cameras.is_empty() {
-                            true => Err(format!("{heard}, but no detections")),
-                            false => Ok(format!("{heard}; cameras {}", cameras.join(", "))),
-                        }
-                    })
-                }))
+                listening.push((
+                    named("vision", &vision),
+                    scope.spawn(move || {
+                        let mut decoder = VisionDecoder::new(&field);
+                        let mut cameras = BTreeSet::new();
+                        listen("vision", vision, |bytes, _| {
+                            let packet = decoder.decode(bytes, stack::clock::monotonic_ns())?;
+                            if let Some(detections) = &packet.detections {
+                                cameras.insert(detections.camera_id);
+                            }
+                            Ok(())
+                        })
+                        .and_then(|heard| {
+                            let cameras: Vec<String> = cameras.iter().map(u32::to_string).collect();
+                            match cameras.is_empty() {
+                                true => Err(format!("{heard}, but no detections")),
+                                false => Ok(format!("{heard}; cameras {}", cameras.join(", "))),
+                            }
+                        })
+                    }),
+                ));
             }
             VisionSource::Tracked => {
-                let address = at(network.tracked_group, network.tracked_port);
                 let (field, uuid) = (field.clone(), network.tracked_uuid.clone());
-                Some(scope.spawn(move || {
-                    let mut decoder = TrackedDecoder::new(&field, uuid);
-                    listen("tracked vision", address, |bytes, _| {
-                        decoder
-                            .decode(bytes, stack::clock::monotonic_ns())
-                            .map(drop)
-                            .map_err(|e| e.to_string())
-                    })
-                }))
+                listening.push((
+                    named("tracked vision", &vision),
+                    scope.spawn(move || {
+                        let mut decoder = TrackedDecoder::new(&field, uuid);
+                        listen("tracked vision", vision, |bytes, _| {
+                            decoder
+                                .decode(bytes, stack::clock::monotonic_ns())
+                                .map(drop)
+                        })
+                    }),
+                ));
             }
-        };
-        let referee = (config.game.referee == RefereeInput::Network).then(|| {
-            let address = at(network.referee_group, network.referee_port);
+        }
+        if config.game.referee == RefereeInput::Network {
+            let referee = at(network.referee_group, network.referee_port);
             let field = field.clone();
-            scope.spawn(move || {
-                let mut decoder = RefereeDecoder::new(&field);
-                listen("referee", address, |bytes, from| {
-                    decoder
-                        .decode_from(bytes, from.ip())
-                        .map(drop)
-                        .map_err(|e| e.to_string())
-                })
-            })
-        });
-        let mut checks = Vec::new();
-        for (what, address, handle) in [
-            (
-                match config.game.vision {
-                    VisionSource::Tracked => "tracked vision",
-                    _ => "vision",
-                },
-                match config.game.vision {
-                    VisionSource::Tracked => (network.tracked_group, network.tracked_port),
-                    _ => (
-                        network.vision_group,
-                        network.vision_port_for(config.game.world),
-                    ),
-                },
-                vision,
-            ),
-            (
-                "referee",
-                (network.referee_group, network.referee_port),
-                referee,
-            ),
-        ] {
-            let Some(handle) = handle else { continue };
-            let what = format!("{what} {}:{} on {interface}", address.0, address.1);
-            checks.push(match handle.join() {
+            listening.push((
+                named("referee", &referee),
+                scope.spawn(move || {
+                    let mut decoder = RefereeDecoder::new(&field);
+                    listen("referee", referee, |bytes, from| {
+                        decoder.decode_from(bytes, from.ip()).map(drop)
+                    })
+                }),
+            ));
+        }
+        listening
+            .into_iter()
+            .map(|(what, handle)| match handle.join() {
                 Ok(Ok(found)) => MatchCheck::ok(what, found),
                 Ok(Err(why)) => MatchCheck::failed(what, why),
                 Err(_) => MatchCheck::failed(what, "the check itself failed"),
-            });
-        }
-        checks
+            })
+            .collect()
     })
 }
 
@@ -121,7 +109,7 @@ pub fn network_inputs(settings: &TrackerConfig, config: &MatchConfig) -> Vec<Mat
 fn listen(
     what: &str,
     address: MulticastAddress,
-    mut take: impl FnMut(&[u8], SocketAddr) -> Result<(), String>,
+    mut take: impl FnMut(&[u8], SocketAddr) -> Result<(), PacketError>,
 ) -> Result<String, String> {
     let socket = udp::multicast_receiver(address).map_err(|e| format!("cannot listen: {e}"))?;
     socket
@@ -141,7 +129,7 @@ fn listen(
                     Ok(()) => taken += 1,
                     Err(why) => {
                         refused += 1;
-                        first_refusal.get_or_insert(why);
+                        first_refusal.get_or_insert(why.to_string());
                     }
                 }
             }

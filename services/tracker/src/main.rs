@@ -3,7 +3,7 @@
 //! controller on the network it also publishes its referee state, and with an external
 //! world the geometry it receives.
 
-use std::net::UdpSocket;
+use std::net::{IpAddr, UdpSocket};
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
@@ -12,7 +12,7 @@ use ipc_types::{
     DetectionFrame, FrameHeader, GeometryFrame, RefereeFrame, StageId, TeamColor, WorldFrame,
 };
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
-use ssl_proto::decode::{RefereeDecoder, TrackedDecoder, VisionDecoder};
+use ssl_proto::decode::{PacketError, RefereeDecoder, TrackedDecoder, VisionDecoder};
 use ssl_proto::udp;
 use stack::config::{GameConfig, RefereeInput, VisionSource, WorldSource};
 use tracker::{Detections, NetworkInputs, Tracker, TrackerConfig};
@@ -125,16 +125,16 @@ impl TrackerStage {
             }
             VisionInput::Network { socket, decoder } => {
                 let received_ns = stack::clock::monotonic_ns();
-                let mut packets = Vec::new();
-                udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
-                    packets.push(if network.takes_vision_from(from.ip()) {
-                        decoder.decode(datagram, received_ns).map_err(anyhow::Error::from)
-                    } else {
-                        Err(anyhow::anyhow!(
-                            "vision packet from {from}, not a configured source (tracker.network.vision_sources)"
-                        ))
-                    });
-                })?;
+                let packets = receive(
+                    socket,
+                    buffer,
+                    ("vision", "vision_sources"),
+                    |datagram, from| {
+                        network
+                            .takes_vision_from(from)
+                            .then(|| decoder.decode(datagram, received_ns))
+                    },
+                )?;
                 for packet in packets {
                     let packet = match packet {
                         Ok(packet) => packet,
@@ -166,18 +166,16 @@ impl TrackerStage {
             }
             VisionInput::Tracked { socket, decoder } => {
                 let received_ns = stack::clock::monotonic_ns();
-                let mut packets = Vec::new();
-                udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
-                    packets.push(if network.takes_vision_from(from.ip()) {
-                        decoder
-                            .decode(datagram, received_ns)
-                            .map_err(anyhow::Error::from)
-                    } else {
-                        Err(anyhow::anyhow!(
-                            "tracked packet from {from}, not a configured source (tracker.network.vision_sources)"
-                        ))
-                    });
-                })?;
+                let packets = receive(
+                    socket,
+                    buffer,
+                    ("tracked", "vision_sources"),
+                    |datagram, from| {
+                        network
+                            .takes_vision_from(from)
+                            .then(|| decoder.decode(datagram, received_ns))
+                    },
+                )?;
                 for packet in packets {
                     let tracked = match packet {
                         Ok(tracked) => tracked,
@@ -218,21 +216,14 @@ impl TrackerStage {
             return Ok(());
         };
         let network = &self.network;
-        let mut frames = Vec::new();
-        udp::drain(
+        let frames = receive(
             socket,
             &mut self.buffer,
-            udp::DATAGRAMS_PER_WAKE,
+            ("referee", "referee_sources"),
             |datagram, from| {
-                frames.push(if network.takes_referee_from(from.ip()) {
-                decoder
-                    .decode_from(datagram, from.ip())
-                    .map_err(anyhow::Error::from)
-            } else {
-                Err(anyhow::anyhow!(
-                    "referee packet from {from}, not a configured source (tracker.network.referee_sources)"
-                ))
-            });
+                network
+                    .takes_referee_from(from)
+                    .then(|| decoder.decode_from(datagram, from))
             },
         )?;
         for frame in frames {
@@ -246,6 +237,27 @@ impl TrackerStage {
         }
         Ok(())
     }
+}
+
+/// The datagrams waiting at `socket` (at most a wake-up's worth), each decoded by
+/// `decode`, which returns `None` for a sender `[tracker.network]` does not take; such
+/// a `what` packet is an error naming the sender and the `sources` setting.
+fn receive<T>(
+    socket: &UdpSocket,
+    buffer: &mut [u8],
+    (what, sources): (&str, &str),
+    mut decode: impl FnMut(&[u8], IpAddr) -> Option<Result<T, PacketError>>,
+) -> Result<Vec<Result<T>>> {
+    let mut packets = Vec::new();
+    udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
+        packets.push(match decode(datagram, from.ip()) {
+            Some(packet) => packet.map_err(anyhow::Error::from),
+            None => Err(anyhow::anyhow!(
+                "{what} packet from {from}, not a configured source (tracker.network.{sources})"
+            )),
+        });
+    })?;
+    Ok(packets)
 }
 
 impl Handler for TrackerStage {
