@@ -196,24 +196,12 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Keeper { id, prefix } => {
-            if id as usize >= ipc_types::MAX_ROBOTS {
-                bail!("keeper {id} is not a robot id (0..=15)");
-            }
-            let prefix = Prefix::new(&prefix.prefix)?;
-            let mut keeper = request(ControlCommand::Keeper, 0);
-            keeper.argument = id;
-            control::ask(&prefix, keeper)?;
+            ask_about_robot(ControlCommand::Keeper, "keeper", id, &prefix)?;
             println!("asking the game controller for keeper {id}");
             Ok(())
         }
         Command::Substitute { id, prefix } => {
-            if id as usize >= ipc_types::MAX_ROBOTS {
-                bail!("robot {id} is not a robot id (0..=15)");
-            }
-            let prefix = Prefix::new(&prefix.prefix)?;
-            let mut substitute = request(ControlCommand::Substitute, 0);
-            substitute.argument = id;
-            control::ask(&prefix, substitute)?;
+            ask_about_robot(ControlCommand::Substitute, "robot", id, &prefix)?;
             println!("asking the game controller to substitute robot {id}");
             Ok(())
         }
@@ -255,6 +243,19 @@ fn bin_dir_or_own(dir: Option<PathBuf>) -> Result<PathBuf> {
             .map(PathBuf::from)
             .context("the supervisor binary has no directory"),
     }
+}
+
+/// Asks the running supervisor `command` about our robot `id` (`what` names it in the
+/// error when it is no robot id).
+fn ask_about_robot(command: ControlCommand, what: &str, id: u32, prefix: &PrefixArg) -> Result<()> {
+    if id as usize >= ipc_types::MAX_ROBOTS {
+        bail!("{what} {id} is not a robot id (0..=15)");
+    }
+    let prefix = Prefix::new(&prefix.prefix)?;
+    let mut asked = request(command, 0);
+    asked.argument = id;
+    control::ask(&prefix, asked)?;
+    Ok(())
 }
 
 fn request(command: ControlCommand, stage: u32) -> ControlRequest {
