@@ -20,6 +20,9 @@ pub enum ControlCommand {
     /// Asks the game controller to substitute a robot at the next stoppage
     /// (`argument`: the robot id).
     Substitute = 5,
+    /// The referee's desk of the built-in game controller: a yellow card for a team
+    /// (`argument`: the [`crate::TeamColor`]).
+    YellowCard = 6,
 }
 
 /// A request to the running supervisor.
@@ -145,6 +148,9 @@ pub struct OperatorFrame {
     pub substitutions: u32,
     /// The robot the newest substitution request takes off.
     pub substituted_robot: u32,
+    /// Counts the yellow cards the referee's desk gave (yellow, blue); the built-in
+    /// game controller gives one for each new one.
+    pub yellow_cards: [u32; 2],
 }
-assert_size!(OperatorFrame, 48);
+assert_size!(OperatorFrame, 56);
 impl_frame!(OperatorFrame);

@@ -48,7 +48,7 @@ pub use truth::*;
 pub use world::*;
 
 /// Version of the frame layouts; part of every service name.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// Robots a team can field at most (SSL robot ids are 0..=15).
 pub const MAX_ROBOTS: usize = 16;

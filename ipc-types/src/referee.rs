@@ -97,9 +97,22 @@ pub struct TeamInfo {
     pub bot_substitutions_left: u32,
     /// Time left for the substitution under way, microseconds.
     pub bot_substitution_time_left_us: u32,
+    /// Time left of each active yellow card, microseconds, the soonest first; zero
+    /// past the last (the league's `yellow_card_times`, cut at [`YELLOW_CARD_SLOTS`]).
+    pub yellow_card_times_us: [u32; YELLOW_CARD_SLOTS],
     /// The team's name, as the game controller spells it ([`crate::read_text`]).
     pub name: [u8; TEAM_NAME_BYTES],
 }
+
+/// Active yellow cards a frame carries per team (the league's rules give a team a red
+/// card long before it holds more at once).
+pub const YELLOW_CARD_SLOTS: usize = 4;
+
+/// Game events a frame carries as lines.
+pub const GAME_EVENT_SLOTS: usize = 4;
+
+/// Bytes a game event's line may take in a frame.
+pub const GAME_EVENT_BYTES: usize = 64;
 
 /// Bytes a team's name may take in a frame.
 pub const TEAM_NAME_BYTES: usize = 32;
@@ -146,16 +159,21 @@ pub struct RefereeFrame {
     pub blue_team_on_positive_half: u32,
     /// A [`RefereeSource`].
     pub source: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// Game events since the game last ran (the league's `game_events`); the newest
+    /// are in `game_events`.
+    pub game_event_count: u32,
     /// The yellow team.
     pub yellow: TeamInfo,
     /// The blue team.
     pub blue: TeamInfo,
     /// A message for the teams from the game controller ([`crate::read_text`]).
     pub status_message: [u8; STATUS_MESSAGE_BYTES],
+    /// The game events since the game last ran, as readable lines
+    /// ([`crate::read_text`]): the newest `min(game_event_count, GAME_EVENT_SLOTS)`,
+    /// oldest first, then empty slots.
+    pub game_events: [[u8; GAME_EVENT_BYTES]; GAME_EVENT_SLOTS],
 }
-assert_size!(RefereeFrame, 376);
+assert_size!(RefereeFrame, 664);
 impl_frame!(RefereeFrame);
 
 impl RefereeFrame {
@@ -185,6 +203,24 @@ impl RefereeFrame {
         match color {
             crate::TeamColor::Yellow => &self.yellow,
             crate::TeamColor::Blue => &self.blue,
+        }
+    }
+
+    /// The lines of the game events the frame carries, oldest first.
+    pub fn game_event_lines(&self) -> impl Iterator<Item = &str> {
+        let carried = (self.game_event_count as usize).min(GAME_EVENT_SLOTS);
+        self.game_events[..carried].iter().map(|line| crate::read_text(line))
+    }
+
+    /// Sets the game events to `lines` (all since the game last ran, oldest first);
+    /// the newest [`GAME_EVENT_SLOTS`] are kept.
+    pub fn set_game_events<'a>(&mut self, lines: impl ExactSizeIterator<Item = &'a str>) {
+        let count = lines.len();
+        self.game_event_count = u32::try_from(count).unwrap_or(u32::MAX);
+        self.game_events = [[0; GAME_EVENT_BYTES]; GAME_EVENT_SLOTS];
+        let skip = count.saturating_sub(GAME_EVENT_SLOTS);
+        for (slot, line) in self.game_events.iter_mut().zip(lines.skip(skip)) {
+            crate::write_text(slot, line);
         }
     }
 

@@ -74,7 +74,7 @@ pub struct SimSnapshot {
     /// The last referee state published.
     pub referee: crate::RefereeFrame,
 }
-assert_size!(SimSnapshot, 2_000);
+assert_size!(SimSnapshot, 2_288);
 
 /// Why bytes are not a simulator snapshot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,7 +143,7 @@ mod tests {
         assert_eq!(read.truth.header.camera_frame_id, 41);
         assert_eq!(
             SimSnapshot::from_bytes(&bytes[1..]).map(|_| ()),
-            Err(SnapshotError::WrongSize { len: 1_999 })
+            Err(SnapshotError::WrongSize { len: 2_287 })
         );
         let mut other = snapshot;
         other.layout_version = 0;

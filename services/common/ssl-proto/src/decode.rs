@@ -513,8 +513,20 @@ fn team_info(
         bot_substitution_allowed: flag(team.bot_substitution_allowed.unwrap_or(false)),
         bot_substitutions_left: team.bot_substitutions_left.unwrap_or(0),
         bot_substitution_time_left_us: team.bot_substitution_time_left.unwrap_or(0),
+        yellow_card_times_us: card_times(&team.yellow_card_times),
         name: text(&team.name),
     })
+}
+
+/// The soonest-ending active cards of `times`, in the frame's slots.
+fn card_times(times: &[u32]) -> [u32; ipc_types::YELLOW_CARD_SLOTS] {
+    let mut active: Vec<u32> = times.iter().copied().filter(|&t| t > 0).collect();
+    active.sort_unstable();
+    let mut slots = [0; ipc_types::YELLOW_CARD_SLOTS];
+    for (slot, time) in slots.iter_mut().zip(active) {
+        *slot = time;
+    }
+    slots
 }
 
 /// A value checked to be finite and in `range`; `field` names it if not.

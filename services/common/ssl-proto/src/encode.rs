@@ -193,7 +193,12 @@ pub fn referee_message(frame: &RefereeFrame) -> Referee {
         name: info.name().to_owned(),
         score: info.score,
         red_cards: info.red_cards,
-        yellow_card_times: Vec::new(),
+        yellow_card_times: info
+            .yellow_card_times_us
+            .iter()
+            .copied()
+            .filter(|&t| t > 0)
+            .collect(),
         yellow_cards: info.yellow_cards,
         timeouts: info.timeouts,
         timeout_time: info.timeout_time_us,

@@ -185,6 +185,16 @@ fn check_referee(name: &str, bytes: &[u8], want: &Value) {
         if let Some(bots) = want["max_allowed_bots"].as_u64() {
             assert_eq!(u64::from(got.max_allowed_bots), bots, "{name}");
         }
+        let cards: Vec<u64> = want["yellow_card_times"]
+            .as_array()
+            .map_or_else(Vec::new, |t| t.iter().filter_map(Value::as_u64).collect());
+        let got_cards: Vec<u64> = got
+            .yellow_card_times_us
+            .iter()
+            .filter(|&&t| t > 0)
+            .map(|&t| u64::from(t))
+            .collect();
+        assert_eq!(got_cards, cards, "{name}: {team} yellow card times");
     }
     if let Some(point) = want.get("designated_position").filter(|p| !p.is_null()) {
         assert_eq!(frame.has_designated_position, 1, "{name}");
