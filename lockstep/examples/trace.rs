@@ -36,9 +36,9 @@ fn main() {
     let mut shot: Option<(f64, f64)> = None;
     let mut shot_aim = String::new();
     let mut shots: BTreeMap<String, u32> = BTreeMap::new();
-    let result = play_match_observed(seed, &options, |step: &MatchStep| {
+    let result = play_match_observed(seed, &options, |step: &mut MatchStep| {
         frame += 1;
-        let simulation = step.simulation;
+        let simulation = &*step.simulation;
         let t = simulation.time_s();
         let ball = &simulation.physics().ball;
         let speed = ball.velocity.xy().norm();

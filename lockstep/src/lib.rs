@@ -171,8 +171,9 @@ pub fn match_setup(seed: u64, options: &MatchOptions) -> Setup {
 
 /// What an observer of a match sees after each step.
 pub struct MatchStep<'a> {
-    /// The simulator, just stepped.
-    pub simulation: &'a Simulation,
+    /// The simulator, just stepped (an observer may act on it: the referee's desk, a
+    /// robot handler).
+    pub simulation: &'a mut Simulation,
     /// The world our strategy saw.
     pub world: &'a WorldFrame,
     /// Our strategy, after its tick.
@@ -187,11 +188,12 @@ pub fn play_match(seed: u64, options: &MatchOptions) -> MatchResult {
     play_match_observed(seed, options, |_| {})
 }
 
-/// [`play_match`], showing `observe` every step (the same match, bit for bit).
+/// [`play_match`], showing `observe` every step (the same match, bit for bit, while
+/// `observe` only looks).
 pub fn play_match_observed(
     seed: u64,
     options: &MatchOptions,
-    mut observe: impl FnMut(&MatchStep),
+    mut observe: impl FnMut(&mut MatchStep),
 ) -> MatchResult {
     let started = Instant::now();
     let setup = match_setup(seed, options);
@@ -236,8 +238,8 @@ pub fn play_match_observed(
         radio.team_color = TeamColor::Yellow as u32;
         radio.robots = commands.robots;
         simulation.step(Some(&radio));
-        observe(&MatchStep {
-            simulation: &simulation,
+        observe(&mut MatchStep {
+            simulation: &mut simulation,
             world: &world,
             strategy: &strategy,
             tasks: &tasks,

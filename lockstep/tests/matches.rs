@@ -59,23 +59,24 @@ fn table2_trials_run() {
 }
 
 /// Our ball placement in play (four matches of two 60 s halves): whenever the referee
-/// asks us to place the ball, we carry it to the designated point before the
-/// simulator's timeout would do it for us.
+/// asks us to place the ball, the ball lies within 0.15 m of the designated point in
+/// under 30 s with every robot of ours 0.05 m from it, and the game controller calls
+/// the placement a success (not a failure that the simulator mends).
 #[test]
 fn we_place_the_ball_when_the_referee_asks() {
-    use ipc_types::{RefereeCommand, RefereeFrame};
+    use ipc_types::{RefereeCommand, RefereeFrame, TeamColor};
     let options = MatchOptions {
         half_duration_s: 60.0,
         we_place_ball: true,
         ..MatchOptions::default()
     };
-    let timeout_s = sim::referee::RefereeConfig::default().placement_timeout_s;
+    let hull = robot_model::RobotModel::default().hull_radius;
     let mut started: Option<(f64, [f32; 2], ipc_types::RefereeStage)> = None;
-    let (mut asked, mut placed, mut late) = (0, 0, Vec::new());
+    let (mut asked, mut placed, mut failed) = (0, 0, Vec::new());
     let mut frame = bytemuck::Zeroable::zeroed();
     for seed in 1..=4 {
         lockstep::play_match_observed(seed, &options, |step| {
-            let simulation = step.simulation;
+            let simulation = &*step.simulation;
             let placing = simulation.referee().command() == RefereeCommand::BallPlacementYellow;
             match (placing, started) {
                 (true, _) => {
@@ -92,16 +93,29 @@ fn we_place_the_ball_when_the_referee_asks() {
                     started = Some((since, frame.designated_position, stage));
                 }
                 (false, Some((since, target, stage))) => {
-                    let ball = simulation.physics().ball.position;
-                    let off = (ball.x - f64::from(target[0])).hypot(ball.y - f64::from(target[1]));
+                    let ball = simulation.physics().ball.position.xy();
+                    let target = nalgebra::Point2::new(f64::from(target[0]), f64::from(target[1]));
+                    let off = (ball - target).norm();
+                    let clear = simulation
+                        .physics()
+                        .robots
+                        .iter()
+                        .filter(|r| r.team == TeamColor::Yellow)
+                        .map(|r| (r.position - ball).norm() - hull)
+                        .fold(f64::INFINITY, f64::min);
                     let took = simulation.time_s() - since;
+                    let succeeded = simulation
+                        .referee()
+                        .game_events()
+                        .iter()
+                        .any(|e| e.starts_with("Placement succeeded by yellow"));
                     if simulation.referee().stage() != stage {
                         // The half ended first: nothing to judge.
                         asked -= 1;
-                    } else if took < timeout_s - 0.1 && off < 0.15 {
+                    } else if succeeded && took < 30.0 && off <= 0.15 && clear >= 0.05 {
                         placed += 1;
                     } else {
-                        late.push((took, off));
+                        failed.push((took, off, clear, simulation.referee().game_events().to_vec()));
                     }
                     started = None;
                 }
@@ -109,7 +123,123 @@ fn we_place_the_ball_when_the_referee_asks() {
             }
         });
     }
-    println!("asked {asked}, placed {placed}, not placed {late:?}");
+    println!("asked {asked}, placed {placed}, not placed {failed:?}");
     assert!(asked > 0, "no placement in the match");
-    assert!(late.is_empty(), "placed {placed} of {asked}, not: {late:?}");
+    assert!(failed.is_empty(), "placed {placed} of {asked}, not: {failed:?}");
+}
+
+/// Gives `team` a yellow card once the ball has been in play for 5 s, and reports each
+/// frame after it: our robots on the field and the game events of the moment.
+fn play_with_a_card(
+    seed: u64,
+    team: ipc_types::TeamColor,
+    advantage: ipc_types::AdvantageChoice,
+    mut after: impl FnMut(&sim::Simulation),
+) {
+    use sim::team_server::TeamRequest;
+    let options = MatchOptions {
+        half_duration_s: 60.0,
+        ..MatchOptions::default()
+    };
+    let (mut in_play_s, mut carded) = (0.0, false);
+    lockstep::play_match_observed(seed, &options, |step| {
+        let simulation = &mut *step.simulation;
+        if !carded {
+            if simulation.referee().in_play() {
+                in_play_s += lockstep::TICK_S;
+            }
+            if in_play_s >= 5.0 {
+                let referee = simulation.referee_mut();
+                referee
+                    .request(ipc_types::TeamColor::Yellow, TeamRequest::Advantage(advantage))
+                    .expect("an advantage choice is always taken");
+                referee.yellow_card(team);
+                carded = true;
+            }
+            return;
+        }
+        after(simulation);
+    });
+    assert!(carded, "seed {seed}: the ball was never in play for 5 s");
+}
+
+/// A yellow card for us (two seeded matches of two 60 s halves): exactly one robot
+/// leaves (by the halfway line, where the robot handler takes it), never our
+/// goalkeeper, in time, so the game controller never calls TOO_MANY_ROBOTS on us.
+#[test]
+fn a_yellow_card_takes_exactly_one_robot_off() {
+    use ipc_types::{AdvantageChoice, TeamColor};
+    for seed in [3, 4] {
+        let (mut fewest, mut most_after_off) = (usize::MAX, 0);
+        let mut off_at: Option<f64> = None;
+        let mut fouls = Vec::new();
+        let mut keeper_missing = false;
+        play_with_a_card(seed, TeamColor::Yellow, AdvantageChoice::Stop, |simulation| {
+            let referee = simulation.referee();
+            if referee.max_allowed_bots(TeamColor::Yellow) == 6 {
+                return; // the card is over
+            }
+            let ours: Vec<u32> = simulation
+                .physics()
+                .robots
+                .iter()
+                .filter(|r| r.team == TeamColor::Yellow)
+                .map(|r| r.id)
+                .collect();
+            fewest = fewest.min(ours.len());
+            if ours.len() < 6 {
+                off_at.get_or_insert(simulation.time_s());
+            }
+            if off_at.is_some() {
+                most_after_off = most_after_off.max(ours.len());
+            }
+            keeper_missing |= !ours.contains(&referee.goalkeeper(TeamColor::Yellow));
+            fouls.extend(
+                referee
+                    .game_events()
+                    .iter()
+                    .filter(|e| e.starts_with("Too many robots: yellow"))
+                    .cloned(),
+            );
+        });
+        assert!(off_at.is_some(), "seed {seed}: no robot left the field");
+        assert_eq!((fewest, most_after_off), (5, 5), "seed {seed}");
+        assert!(!keeper_missing, "seed {seed}: the goalkeeper left");
+        assert!(fouls.is_empty(), "seed {seed}: {fouls:?}");
+    }
+}
+
+/// Our advantage choice is carried out: a yellow card for the basic team, which keeps
+/// all its robots on the field, is a TOO_MANY_ROBOTS foul 10 s of running game later
+/// (a free kick for us) when we choose to stop, and no foul while we choose to play on.
+#[test]
+fn an_advantage_choice_is_carried_out() {
+    use ipc_types::{AdvantageChoice, RefereeCommand, TeamColor};
+    for choice in [AdvantageChoice::Stop, AdvantageChoice::Continue] {
+        let (mut fouled, mut free_kick) = (false, false);
+        play_with_a_card(5, TeamColor::Blue, choice, |simulation| {
+            let referee = simulation.referee();
+            if referee.max_allowed_bots(TeamColor::Blue) == 6 {
+                return;
+            }
+            let foul = referee
+                .game_events()
+                .iter()
+                .any(|e| e.starts_with("Too many robots: blue"));
+            if foul && !fouled {
+                fouled = true;
+                free_kick = referee.command() == RefereeCommand::Stop;
+            }
+            if fouled && referee.command() == RefereeCommand::DirectFreeYellow {
+                free_kick = true;
+            }
+        });
+        match choice {
+            AdvantageChoice::Stop => {
+                assert!(fouled, "no TOO_MANY_ROBOTS for the basic team");
+                assert!(free_kick, "no free kick for us after the foul");
+            }
+            AdvantageChoice::Continue => assert!(!fouled, "the game stopped though we play on"),
+        }
+    }
 }

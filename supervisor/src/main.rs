@@ -84,6 +84,15 @@ enum Command {
         #[command(flatten)]
         prefix: PrefixArg,
     },
+    /// The referee's desk of the built-in game controller: a yellow card for a team (the
+    /// team must take a robot off within 10 s of running game, for two minutes of it).
+    /// A game controller on the network gives its own cards.
+    YellowCard {
+        /// The team: yellow or blue.
+        team: String,
+        #[command(flatten)]
+        prefix: PrefixArg,
+    },
     /// Plays a log back into the topics of a stack: the stages downstream of the
     /// replayed topics run on recorded data (`logger inspect` shows what a log holds).
     /// Runs `logger replay` with these arguments.
@@ -203,6 +212,19 @@ fn run(cli: Cli) -> Result<()> {
         Command::Substitute { id, prefix } => {
             ask_about_robot(ControlCommand::Substitute, "robot", id, &prefix)?;
             println!("asking the game controller to substitute robot {id}");
+            Ok(())
+        }
+        Command::YellowCard { team, prefix } => {
+            let color: ipc_types::TeamColor = match team.to_ascii_lowercase().as_str() {
+                "yellow" => ipc_types::TeamColor::Yellow,
+                "blue" => ipc_types::TeamColor::Blue,
+                other => bail!("team {other:?} is not a colour: expected yellow or blue"),
+            };
+            let prefix = Prefix::new(&prefix.prefix)?;
+            let mut asked = request(ControlCommand::YellowCard, 0);
+            asked.argument = color as u32;
+            control::ask(&prefix, asked)?;
+            println!("yellow card for {}", team.to_ascii_lowercase());
             Ok(())
         }
         Command::Replay {

@@ -101,6 +101,8 @@ pub struct Supervisor {
     desired_keeper: u32,
     /// The operator's substitution requests so far, and the robot of the newest.
     substitutions: (u32, u32),
+    /// The referee desk's yellow cards so far (yellow, blue).
+    yellow_cards: [u32; 2],
     operator: Output<OperatorFrame>,
     /// The team client's connection, and its last word on it.
     team_link: Input<TeamLinkFrame>,
@@ -195,6 +197,7 @@ impl Supervisor {
             operator_stop: false,
             desired_keeper: NO_KEEPER,
             substitutions: (0, 0),
+            yellow_cards: [0; 2],
             operator,
             team_link,
             last_team_link: bytemuck::Zeroable::zeroed(),
@@ -410,6 +413,7 @@ impl Supervisor {
                 (Some(ControlCommand::Release), _) => self.set_operator_stop(false),
                 (Some(ControlCommand::Keeper), _) => self.set_desired_keeper(request.argument),
                 (Some(ControlCommand::Substitute), _) => self.substitute(request.argument),
+                (Some(ControlCommand::YellowCard), _) => self.yellow_card(request.argument),
                 (None, _) => ControlOutcome::UnknownCommand,
             };
             if let Err(error) = request.send_copy(self.status(outcome)) {
@@ -453,14 +457,36 @@ impl Supervisor {
         self.publish_operator()
     }
 
+    /// The referee's desk: a yellow card for `team` from the built-in game controller.
+    fn yellow_card(&mut self, team: u32) -> ControlOutcome {
+        let Some(team) = ipc_types::TeamColor::from_repr(team) else {
+            return ControlOutcome::Failed;
+        };
+        let network = self
+            .last_referee
+            .as_ref()
+            .is_some_and(|r| r.source == ipc_types::RefereeSource::Network as u32);
+        if network {
+            self.event(format!(
+                "no yellow card for {team:?}: the referee comes from the network, whose game controller gives the cards"
+            ));
+            return ControlOutcome::Failed;
+        }
+        self.event(format!("yellow card for {team:?} from the referee's desk"));
+        self.yellow_cards[team as usize] += 1;
+        self.publish_operator()
+    }
+
     fn publish_operator(&mut self) -> ControlOutcome {
         let (stop, keeper) = (ipc_types::flag(self.operator_stop), self.desired_keeper);
         let (substitutions, robot) = self.substitutions;
+        let yellow_cards = self.yellow_cards;
         match self.operator.send(FrameHeader::default(), |frame| {
             frame.stop = stop;
             frame.desired_keeper = keeper;
             frame.substitutions = substitutions;
             frame.substituted_robot = robot;
+            frame.yellow_cards = yellow_cards;
         }) {
             Ok(()) => ControlOutcome::Ok,
             Err(error) => {

@@ -180,12 +180,24 @@ impl League {
 }
 
 impl SimStage {
-    /// While the game is halted for our substitution, the operator's hands: the robot
-    /// the operator named leaves, and its replacement enters at the substitution spot.
-    fn substitute(&mut self) -> Result<()> {
+    /// The operator's hands and the referee's desk: while the game is halted for our
+    /// substitution, the robot the operator named leaves and its replacement enters at
+    /// the substitution spot; each new yellow card from the desk goes to the built-in
+    /// game controller.
+    fn operator_desk(&mut self) -> Result<()> {
         let Some(operator) = self.operator.latest()? else {
             return Ok(());
         };
+        for (team, (&given, done)) in [TeamColor::Yellow, TeamColor::Blue]
+            .into_iter()
+            .zip(operator.yellow_cards.iter().zip(&mut self.cards_done))
+        {
+            for _ in *done..given {
+                self.simulation.referee_mut().yellow_card(team);
+                tracing::info!("yellow card for {team:?} from the referee's desk");
+            }
+            *done = given;
+        }
         let ours = self.simulation.setup().our_color;
         if operator.substitutions != self.substitutions_done
             && self.simulation.referee().substituting(ours)
@@ -222,6 +234,8 @@ struct SimStage {
     /// The operator's substitution requests, and how many were carried out.
     operator: Input<OperatorFrame>,
     substitutions_done: u32,
+    /// The referee desk's yellow cards carried out (yellow, blue).
+    cards_done: [u32; 2],
 }
 
 impl Handler for SimStage {
@@ -230,7 +244,7 @@ impl Handler for SimStage {
             let referee = self.simulation.referee_mut();
             server.serve(|team, request| referee.request(team, request));
         }
-        self.substitute()?;
+        self.operator_desk()?;
         // Only a radio frame not applied before is a new command, and only one the radio
         // meant for this simulator (not one it sent to grSim or real robots).
         let radio = self
@@ -370,7 +384,9 @@ fn run(args: &Args) -> ExitCode {
         let team_server = open_team_server(&simulation);
         let mut operator: Input<OperatorFrame> = stage.subscribe(&topics::OPERATOR)?;
         // A restarted simulator does not carry out its predecessor's substitutions again.
-        let substitutions_done = operator.latest()?.map_or(0, |o| o.substitutions);
+        let (substitutions_done, cards_done) = operator
+            .latest()?
+            .map_or((0, [0; 2]), |o| (o.substitutions, o.yellow_cards));
         Ok(SimStage {
             simulation,
             league,
@@ -388,6 +404,7 @@ fn run(args: &Args) -> ExitCode {
             feedback: stage.publish(&topics::FEEDBACK)?,
             operator,
             substitutions_done,
+            cards_done,
         })
     })
 }

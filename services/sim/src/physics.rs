@@ -278,6 +278,36 @@ impl Physics {
             .find(|robot| robot.team == team && robot.id == id)
     }
 
+    /// Takes the robot of `team` with `id` off the field (a robot handler lifting it);
+    /// a ball it held rolls free. `None` if no such robot plays.
+    pub fn lift_robot(&mut self, team: TeamColor, id: u32) -> Option<Robot> {
+        let index = self
+            .robots
+            .iter()
+            .position(|robot| robot.team == team && robot.id == id)?;
+        if let BallMotion::Held { robot } = self.ball.motion {
+            self.ball.motion = match robot.cmp(&index) {
+                std::cmp::Ordering::Equal => BallMotion::Rolling,
+                std::cmp::Ordering::Greater => BallMotion::Held { robot: robot - 1 },
+                std::cmp::Ordering::Less => BallMotion::Held { robot },
+            };
+        }
+        Some(self.robots.remove(index))
+    }
+
+    /// Puts `robot` on the field, in the robots' order (by team, then id).
+    pub fn put_robot(&mut self, robot: Robot) {
+        let index = self
+            .robots
+            .partition_point(|r| (r.team as u32, r.id) < (robot.team as u32, robot.id));
+        if let BallMotion::Held { robot: held } = self.ball.motion
+            && held >= index
+        {
+            self.ball.motion = BallMotion::Held { robot: held + 1 };
+        }
+        self.robots.insert(index, robot);
+    }
+
     /// True while the ball breaks the beam of robot `index`'s kicker: on its dribbler,
     /// or touching its front (where the kicker fires).
     pub fn ball_contact(&self, index: usize) -> bool {

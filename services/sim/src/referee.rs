@@ -5,6 +5,16 @@
 //! FORCE_START when a restart is not taken in time, halves of configurable length with
 //! the sides swapped, and HALT after the match.
 //!
+//! Cards and the number of robots are handled as the ssl-game-controller handles them
+//! (`internal/app/engine/process_botremoved.go`, `process_tick.go`): a yellow card
+//! lowers the team's `max_allowed_bots` for 120 s of running game; a team keeps a
+//! robot too many for 10 s after a card, after which TOO_MANY_ROBOTS is a foul (a STOP
+//! and a free kick for the other team) unless the other team's advantage choice is to
+//! continue; every third foul is a yellow card. Robots in the substitution area behind
+//! a team's own goal line do not count. Ball placement succeeds as in
+//! `process_ballplacement.go`: the ball within 0.15 m of the point and steady, the
+//! placing team 0.05 m from it, within 30 s.
+//!
 //! Its whole state is what a `RefereeFrame` carries (the pending restart is the
 //! `next_command`), so a restarted simulator resumes the game from its last frame.
 
@@ -54,6 +64,12 @@ pub struct RefereeConfig {
     pub bot_substitutions: u32,
     /// How long a substitution holds the game in HALT, s.
     pub bot_substitution_s: f64,
+    /// Running-game time a yellow card lasts, s.
+    pub yellow_card_s: f64,
+    /// Running-game time a team has to take a robot off after a yellow card, s.
+    pub yellow_card_removal_s: f64,
+    /// Every this many fouls of a team is a yellow card.
+    pub fouls_per_card: u32,
 }
 
 /// The basic team's name in the built-in game controller.
@@ -72,12 +88,15 @@ impl Default for RefereeConfig {
             yellow_goalkeeper: 0,
             blue_goalkeeper: 0,
             placing_teams: Vec::new(),
-            placement_timeout_s: 15.0,
+            placement_timeout_s: 30.0,
             no_progress_s: 10.0,
             yellow_name: String::new(),
             blue_name: String::new(),
             bot_substitutions: 5,
             bot_substitution_s: 20.0,
+            yellow_card_s: 120.0,
+            yellow_card_removal_s: 10.0,
+            fouls_per_card: 3,
         }
     }
 }
@@ -88,6 +107,20 @@ const RESTART_MARGIN: f64 = 0.2;
 const TAKEN_DISTANCE: f64 = 0.05;
 /// How close a placed ball must be to its target, m.
 const PLACED_DISTANCE: f64 = 0.15;
+/// A ball slower than this is steady, m/s (the game controller's threshold).
+const BALL_STEADY_M_S: f64 = 0.2;
+/// How far the placing team's robots keep from a placed ball, m (the rules' 0.05 m).
+const PLACEMENT_ROBOT_DISTANCE: f64 = 0.05;
+/// Distance from the ball the rules ask in STOP, m.
+const STOP_DISTANCE: f64 = 0.5;
+/// The game controller's robot radius and measuring margin, added to the distances
+/// robots keep from the ball, m.
+const ROBOT_RADIUS_AND_MARGIN: f64 = 0.09 + 0.05;
+/// How long the other team may stand too close to a placed ball, s (the autorefs'
+/// BOT_INTERFERED_PLACEMENT time).
+const INTERFERENCE_S: f64 = 2.0;
+/// Running time before the number of robots is checked, s (the game controller's).
+const ROBOT_COUNT_GRACE_S: f64 = 2.0;
 /// HALT at the very start, s.
 const OPENING_HALT_S: f64 = 0.5;
 
@@ -114,6 +147,39 @@ pub struct GameController {
     epoch_us: u64,
     /// Per team (yellow, blue): what the team protocol changes.
     teams: [TeamDesk; 2],
+    /// The game events since the game last ran, as lines.
+    events: Vec<String>,
+    /// The game ran since the last event: the next one starts a new list.
+    events_stale: bool,
+    /// Since when the game runs, if it does.
+    running_since_us: Option<u64>,
+    /// Since when a placement is done but for the other team's distance.
+    placed_since_us: Option<u64>,
+}
+
+/// What the controller sees of the field at an update, as its tracker would.
+#[derive(Clone, Copy, Debug)]
+pub struct Sight<'a> {
+    /// Where the ball is.
+    pub ball: Point2<f64>,
+    /// How fast it rolls, m/s.
+    pub ball_speed: f64,
+    /// The team that touched it last.
+    pub last_touch: Option<TeamColor>,
+    /// The robots on the field, both teams.
+    pub robots: &'a [crate::physics::Robot],
+}
+
+impl<'a> Sight<'a> {
+    /// The ball lying still at `ball`, no robots.
+    pub fn ball_at(ball: Point2<f64>) -> Self {
+        Self {
+            ball,
+            ball_speed: 0.0,
+            last_touch: None,
+            robots: &[],
+        }
+    }
 }
 
 /// What a team asked through the team protocol, and what it was granted.
@@ -125,6 +191,11 @@ struct TeamDesk {
     /// Time left of the substitution under way, if one is, µs.
     substitution_left_us: Option<u64>,
     substitutions_left: u32,
+    /// Running-game time left of each yellow card, µs (zero: over).
+    cards_us: Vec<u64>,
+    yellow_cards: u32,
+    fouls: u32,
+    placement_failures: u32,
 }
 
 /// Simulated seconds as whole microseconds, the referee's clock (exact across resumes).
@@ -134,6 +205,23 @@ fn micros(seconds: f64) -> u64 {
 
 fn team_index(team: TeamColor) -> usize {
     team as usize
+}
+
+/// True for the commands in which the game runs (the game controller's `IsRunning`).
+fn is_running(command: Command) -> bool {
+    use Command::*;
+    matches!(
+        command,
+        NormalStart | ForceStart | DirectFreeYellow | DirectFreeBlue | IndirectFreeYellow
+            | IndirectFreeBlue
+    )
+}
+
+fn color_name(team: TeamColor) -> &'static str {
+    match team {
+        TeamColor::Yellow => "yellow",
+        TeamColor::Blue => "blue",
+    }
 }
 
 fn kickoff(team: TeamColor) -> Command {
@@ -183,6 +271,10 @@ impl GameController {
             blue_on_positive_half: config.blue_on_positive_half,
             stage_time_left_us: micros(config.half_duration_s) as i64,
             next_command: Some(kickoff(config.first_kickoff)),
+            events: Vec::new(),
+            events_stale: false,
+            running_since_us: None,
+            placed_since_us: None,
             config,
             field,
             stage: Stage::NormalFirstHalfPre,
@@ -221,6 +313,15 @@ impl GameController {
                 .then_some(u64::from(team.bot_substitution_time_left_us)),
             substitutions_left: team.bot_substitutions_left,
             advantage: AdvantageChoice::Stop,
+            cards_us: team
+                .yellow_card_times_us
+                .iter()
+                .filter(|&&t| t > 0)
+                .map(|&t| u64::from(t))
+                .collect(),
+            yellow_cards: team.yellow_cards,
+            fouls: team.foul_counter,
+            placement_failures: team.ball_placement_failures,
         };
         Self {
             teams: [desk(&frame.yellow), desk(&frame.blue)],
@@ -245,6 +346,10 @@ impl GameController {
                 _ => false,
             },
             progress: (Point2::origin(), now_us),
+            events: frame.game_event_lines().map(str::to_owned).collect(),
+            events_stale: is_running(command),
+            running_since_us: is_running(command).then_some(now_us),
+            placed_since_us: None,
             now_us,
             epoch_us: frame.packet_timestamp_us.saturating_sub(now_us),
         }
@@ -288,6 +393,82 @@ impl GameController {
     /// The advantage choice `team` made last (STOP unless connected and said).
     pub fn advantage(&self, team: TeamColor) -> AdvantageChoice {
         self.teams[team_index(team)].advantage
+    }
+
+    /// Robots `team` may have on the field now: the field's number less its active
+    /// yellow cards.
+    pub fn max_allowed_bots(&self, team: TeamColor) -> u32 {
+        let cards = self.teams[team_index(team)]
+            .cards_us
+            .iter()
+            .filter(|&&t| t > 0)
+            .count() as u32;
+        self.robots_per_team.saturating_sub(cards)
+    }
+
+    /// Yellow cards `team` received in the match.
+    pub fn yellow_cards(&self, team: TeamColor) -> u32 {
+        self.teams[team_index(team)].yellow_cards
+    }
+
+    /// Fouls of `team` in the match.
+    pub fn fouls(&self, team: TeamColor) -> u32 {
+        self.teams[team_index(team)].fouls
+    }
+
+    /// The game events since the game last ran, as lines, oldest first.
+    pub fn game_events(&self) -> &[String] {
+        &self.events
+    }
+
+    /// True when `at` is in `team`'s substitution area: behind its own goal line,
+    /// where robots do not count as on the field.
+    pub fn in_substitution_area(&self, team: TeamColor, at: Point2<f64>) -> bool {
+        let own = Side::defended_by(team, self.blue_on_positive_half);
+        at.x * own.sign() > self.field.half_length()
+    }
+
+    /// Robots of `team` among `robots` that count as on the field.
+    fn robots_on_field(&self, team: TeamColor, robots: &[crate::physics::Robot]) -> u32 {
+        robots
+            .iter()
+            .filter(|r| r.team == team && !self.in_substitution_area(team, r.position))
+            .count() as u32
+    }
+
+    /// A yellow card for `team` (the referee's desk; the controller gives its own for
+    /// every third foul).
+    pub fn yellow_card(&mut self, team: TeamColor) {
+        self.card(team, format!("Yellow card for {}", color_name(team)));
+    }
+
+    fn card(&mut self, team: TeamColor, line: String) {
+        let duration = micros(self.config.yellow_card_s).max(1);
+        let desk = &mut self.teams[team_index(team)];
+        desk.cards_us.retain(|&t| t > 0);
+        desk.cards_us.push(duration);
+        desk.yellow_cards += 1;
+        self.event(line);
+    }
+
+    /// A foul of `team`; every `fouls_per_card`-th is a yellow card.
+    fn foul(&mut self, team: TeamColor) {
+        let desk = &mut self.teams[team_index(team)];
+        desk.fouls += 1;
+        let per_card = self.config.fouls_per_card;
+        if per_card > 0 && desk.fouls.is_multiple_of(per_card) {
+            self.card(
+                team,
+                format!("Multiple fouls: yellow card for {}", color_name(team)),
+            );
+        }
+    }
+
+    fn event(&mut self, line: String) {
+        if std::mem::take(&mut self.events_stale) {
+            self.events.clear();
+        }
+        self.events.push(line);
     }
 
     /// True while `team` may substitute robots (the game is halted for it).
@@ -354,7 +535,8 @@ impl GameController {
         let stoppage =
             matches!(self.command, Command::Stop | Command::Halt) && self.stage != Stage::PostGame;
         let mut holding = false;
-        for desk in &mut self.teams {
+        let mut granted = Vec::new();
+        for (desk, team) in self.teams.iter_mut().zip([TeamColor::Yellow, TeamColor::Blue]) {
             match desk.substitution_left_us {
                 Some(left) => {
                     let left = left.saturating_sub(dt_us);
@@ -370,9 +552,13 @@ impl GameController {
                     desk.substitutions_left -= 1;
                     desk.substitution_left_us = Some(micros(self.config.bot_substitution_s));
                     holding = true;
+                    granted.push(team);
                 }
                 None => {}
             }
+        }
+        for team in granted {
+            self.event(format!("Bot substitution by {}", color_name(team)));
         }
         if holding && self.command != Command::Halt {
             let next = self.next_command;
@@ -386,6 +572,12 @@ impl GameController {
         self.next_command = next;
         self.counter += 1;
         self.command_us = self.now_us;
+        if is_running(command) {
+            self.events_stale = true;
+            self.running_since_us.get_or_insert(self.now_us);
+        } else {
+            self.running_since_us = None;
+        }
     }
 
     fn since_command(&self) -> f64 {
@@ -420,19 +612,27 @@ impl GameController {
         spot
     }
 
-    /// Advances the game to simulated time `now_s`. `ball` is where the ball is,
-    /// `last_touch` the team that touched it last, `events` what happened since the
-    /// last update. Returns where the simulator must place the ball, if it must.
+    /// Advances the game to simulated time `now_s`. `sight` is the field as it is now,
+    /// `events` what happened since the last update. Returns where the simulator must
+    /// place the ball, if it must.
     pub fn update(
         &mut self,
         now_s: f64,
-        ball: Point2<f64>,
-        last_touch: Option<TeamColor>,
+        sight: &Sight,
         events: &[Event],
     ) -> Option<Point2<f64>> {
+        let ball = sight.ball;
+        let last_touch = sight.last_touch;
         let now_us = micros(now_s);
         let dt_us = now_us.saturating_sub(self.now_us);
         self.now_us = now_us;
+        if is_running(self.command) {
+            for desk in &mut self.teams {
+                for card in &mut desk.cards_us {
+                    *card = card.saturating_sub(dt_us);
+                }
+            }
+        }
         if matches!(
             self.stage,
             Stage::NormalFirstHalf | Stage::NormalSecondHalf | Stage::NormalHalfTime
@@ -448,6 +648,7 @@ impl GameController {
                 Event::Goal { side } => {
                     let conceding = self.defender_of(side);
                     self.score[team_index(conceding.opponent())] += 1;
+                    self.event(format!("Goal for {}", color_name(conceding.opponent())));
                     self.designated = Some(Point2::origin());
                     self.issue(Command::Stop, Some(kickoff(conceding)));
                 }
@@ -460,6 +661,18 @@ impl GameController {
                             Side::Negative
                         }),
                     };
+                    let line = if at.x.abs() > self.field.half_length() {
+                        "goal"
+                    } else {
+                        "touch"
+                    };
+                    self.event(match last_touch {
+                        Some(by) => format!(
+                            "Ball left the field over the {line} line, last touched by {}",
+                            color_name(by)
+                        ),
+                        None => format!("Ball left the field over the {line} line"),
+                    });
                     // Kept as the frame stores it, so a resumed game places it alike.
                     let spot = self.free_kick_spot(at).map(|c| f64::from(c as f32));
                     self.designated = Some(spot);
@@ -470,13 +683,101 @@ impl GameController {
         if self.in_play {
             self.check_progress(ball);
         }
+        self.check_robot_count(sight);
         if self.stage_time_left_us <= 0 {
             return self.end_of_stage();
         }
         if self.substitutions(dt_us) {
             return None;
         }
-        self.advance(ball)
+        self.advance(sight)
+    }
+
+    /// TOO_MANY_ROBOTS, as the game controller checks it: after the game has run for
+    /// 2 s, a team with more robots on the field than it may have (a card younger than
+    /// the removal time still allows its robot) fouls, unless the other team chose to
+    /// play on.
+    fn check_robot_count(&mut self, sight: &Sight) {
+        let Some(since) = self.running_since_us else {
+            return;
+        };
+        if ((self.now_us - since) as f64) < ROBOT_COUNT_GRACE_S * 1e6 {
+            return;
+        }
+        let grace_us = micros(self.config.yellow_card_s - self.config.yellow_card_removal_s);
+        for team in [TeamColor::Yellow, TeamColor::Blue] {
+            let new_cards = self.teams[team_index(team)]
+                .cards_us
+                .iter()
+                .filter(|&&t| t > grace_us)
+                .count() as u32;
+            let allowed = self.max_allowed_bots(team) + new_cards;
+            let on_field = self.robots_on_field(team, sight.robots);
+            if on_field <= allowed
+                || self.teams[team_index(team.opponent())].advantage == AdvantageChoice::Continue
+            {
+                continue;
+            }
+            self.event(format!(
+                "Too many robots: {} has {on_field} on the field, {allowed} allowed",
+                color_name(team)
+            ));
+            self.foul(team);
+            self.in_play = false;
+            self.designated = Some(
+                self.free_kick_spot(sight.ball)
+                    .map(|c| f64::from(c as f32)),
+            );
+            self.issue(Command::Stop, Some(free_kick(team.opponent())));
+            return;
+        }
+    }
+
+    /// A ball placement is done, as the game controller decides (`process_ballplacement.go`):
+    /// the ball steady within 0.15 m of the point and the placing team's robots 0.05 m
+    /// from it. The other team's robots must keep the STOP distance too; the game
+    /// controller waits for them, and a placement they keep from finishing for 2 s
+    /// counts as done, with their foul (BOT_INTERFERED_PLACEMENT, as the autorefs call
+    /// it).
+    fn placement_done(
+        &mut self,
+        team: TeamColor,
+        spot: Point2<f64>,
+        sight: &Sight,
+    ) -> Option<bool> {
+        let near = |of: TeamColor, distance: f64| {
+            sight.robots.iter().any(|r| {
+                r.team == of && (r.position - sight.ball).norm() < distance + ROBOT_RADIUS_AND_MARGIN
+            })
+        };
+        let placed = (sight.ball - spot).norm() <= PLACED_DISTANCE
+            && sight.ball_speed < BALL_STEADY_M_S
+            && !near(team, PLACEMENT_ROBOT_DISTANCE);
+        let opponent_clear = !near(team.opponent(), STOP_DISTANCE);
+        let timed_out = self.since_command() >= self.config.placement_timeout_s;
+        if !placed || opponent_clear {
+            self.placed_since_us = None;
+        }
+        match (placed, opponent_clear, timed_out) {
+            (true, true, _) => Some(true),
+            (true, false, _) => {
+                let since = *self.placed_since_us.get_or_insert(self.now_us);
+                let waited = (self.now_us - since) as f64 / 1e6;
+                if waited < INTERFERENCE_S && !timed_out {
+                    return None;
+                }
+                self.placed_since_us = None;
+                let opponent = team.opponent();
+                self.event(format!(
+                    "Bot interfered placement: {} within 0.5 m of the ball",
+                    color_name(opponent)
+                ));
+                self.foul(opponent);
+                Some(true)
+            }
+            (false, _, true) => Some(false),
+            (false, _, false) => None,
+        }
     }
 
     /// A ball in play that lies still too long: STOP, then a free kick for the defenders
@@ -498,6 +799,10 @@ impl GameController {
             None => Command::ForceStart,
         };
         self.in_play = false;
+        self.event(format!(
+            "No progress in game at ({:.2}, {:.2})",
+            ball.x, ball.y
+        ));
         self.designated = Some(self.free_kick_spot(ball).map(|c| f64::from(c as f32)));
         self.issue(Command::Stop, Some(next));
     }
@@ -537,7 +842,8 @@ impl GameController {
         }
     }
 
-    fn advance(&mut self, ball: Point2<f64>) -> Option<Point2<f64>> {
+    fn advance(&mut self, sight: &Sight) -> Option<Point2<f64>> {
+        let ball = sight.ball;
         let since = self.since_command();
         match (self.stage, self.command) {
             (Stage::PostGame, _) => None,
@@ -564,17 +870,28 @@ impl GameController {
                 }
                 Some(spot)
             }
-            (_, Command::BallPlacementYellow | Command::BallPlacementBlue) => {
+            (_, c @ (Command::BallPlacementYellow | Command::BallPlacementBlue)) => {
+                let team = command_team(c).unwrap_or_default();
                 let spot = self.designated.unwrap_or_else(Point2::origin);
-                let placed = (ball - spot).norm() <= PLACED_DISTANCE;
-                if placed || since >= self.config.placement_timeout_s {
-                    let next = self.next_command.unwrap_or(Command::ForceStart);
-                    self.restart_ball = if placed { ball } else { spot };
-                    self.issue(next, None);
-                    self.designated = None;
-                    return (!placed).then_some(spot);
+                let placed = self.placement_done(team, spot, sight)?;
+                let off = (ball - spot).norm();
+                if placed {
+                    self.event(format!(
+                        "Placement succeeded by {} in {since:.1} s, {off:.2} m off",
+                        color_name(team)
+                    ));
+                } else {
+                    self.teams[team_index(team)].placement_failures += 1;
+                    self.event(format!(
+                        "Placement failed by {}, {off:.2} m to go",
+                        color_name(team)
+                    ));
                 }
-                None
+                let next = self.next_command.unwrap_or(Command::ForceStart);
+                self.restart_ball = if placed { ball } else { spot };
+                self.issue(next, None);
+                self.designated = None;
+                (!placed).then_some(spot)
             }
             (_, Command::PrepareKickoffYellow | Command::PrepareKickoffBlue)
                 if since >= self.config.prepare_kickoff_s =>
@@ -624,8 +941,17 @@ impl GameController {
             self.command,
             Command::NormalStart | Command::DirectFreeYellow | Command::DirectFreeBlue
         ) && !self.in_play;
+        let placing = matches!(
+            self.command,
+            Command::BallPlacementYellow | Command::BallPlacementBlue
+        );
+        let left = |limit_s: f64| {
+            (((limit_s - self.since_command()).max(0.0) * 1e6) as i64).max(1)
+        };
         frame.action_time_remaining_us = if waiting {
-            (((self.config.restart_timeout_s - self.since_command()).max(0.0) * 1e6) as i64).max(1)
+            left(self.config.restart_timeout_s)
+        } else if placing {
+            left(self.config.placement_timeout_s)
         } else {
             0
         };
@@ -647,28 +973,39 @@ impl GameController {
                 timeout_time_us: 300_000_000,
                 goalkeeper: desk.goalkeeper,
                 can_place_ball: flag(self.config.placing_teams.contains(&color)),
-                max_allowed_bots: self.robots_per_team,
                 bot_substitution_intent: flag(desk.substitution_intent),
                 bot_substitution_allowed: flag(desk.substitution_left_us.is_some()),
                 bot_substitutions_left: desk.substitutions_left,
                 bot_substitution_time_left_us: desk
                     .substitution_left_us
                     .map_or(0, |us| us.min(u64::from(u32::MAX)) as u32),
+                yellow_cards: desk.yellow_cards,
+                foul_counter: desk.fouls,
+                ball_placement_failures: desk.placement_failures,
                 ..TeamInfo::default()
             };
+            info.max_allowed_bots = self.max_allowed_bots(color);
+            let mut cards: Vec<u64> = desk.cards_us.iter().copied().filter(|&t| t > 0).collect();
+            cards.sort_unstable();
+            for (slot, card) in info.yellow_card_times_us.iter_mut().zip(cards) {
+                *slot = card.min(u64::from(u32::MAX)) as u32;
+            }
             ipc_types::write_text(&mut info.name, name);
             info
         };
         frame.yellow = team(TeamColor::Yellow, &self.config.yellow_name);
         frame.blue = team(TeamColor::Blue, &self.config.blue_name);
+        frame.set_game_events(self.events.iter().map(String::as_str));
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::Robot;
     use bytemuck::Zeroable;
     use field::FieldConfig;
+    use nalgebra::Vector2;
 
     const TICK: f64 = 1.0 / 60.0;
 
@@ -701,7 +1038,11 @@ mod tests {
 
         fn step(&mut self, events: &[Event], touch: Option<TeamColor>) {
             self.now += TICK;
-            if let Some(spot) = self.referee.update(self.now, self.ball, touch, events) {
+            let sight = Sight {
+                last_touch: touch,
+                ..Sight::ball_at(self.ball)
+            };
+            if let Some(spot) = self.referee.update(self.now, &sight, events) {
                 self.ball = spot;
             }
         }
@@ -823,6 +1164,186 @@ mod tests {
         assert_eq!(game.ball, Point2::new(0.0, f64::from(-2.8f32)));
     }
 
+    /// Six robots of `team` spread over its half, `off` of them in its substitution
+    /// area.
+    fn team_of_six(team: TeamColor, referee: &GameController, off: usize) -> Vec<Robot> {
+        let own = Side::defended_by(team, referee.blue_on_positive_half()).sign();
+        (0..6)
+            .map(|id| {
+                let x = if id < off { own * 4.65 } else { own * 2.0 };
+                Robot::new(team, id as u32, Point2::new(x, -2.0 + 0.6 * id as f64), 0.0)
+            })
+            .collect()
+    }
+
+    /// Runs for `seconds` with `robots` on the field and the ball rolling in circles
+    /// while in play (so the game keeps running).
+    fn run_with(game: &mut Game, robots: &[Robot], seconds: f64) {
+        let end = game.now + seconds;
+        while game.now < end {
+            game.now += TICK;
+            if game.referee.in_play() {
+                game.ball = Point2::new(1.0 + 0.5 * game.now.cos(), 0.5 * game.now.sin());
+            }
+            let sight = Sight {
+                robots,
+                ..Sight::ball_at(game.ball)
+            };
+            if let Some(spot) = game.referee.update(game.now, &sight, &[]) {
+                game.ball = spot;
+            }
+        }
+    }
+
+    #[test]
+    fn a_yellow_card_takes_a_robot_off_for_two_minutes_of_running_game() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.referee.yellow_card(TeamColor::Blue);
+        assert_eq!(game.referee.max_allowed_bots(TeamColor::Blue), 5);
+        assert_eq!(game.referee.max_allowed_bots(TeamColor::Yellow), 6);
+        // The card's time does not run before the game does.
+        assert!(game.until(Command::PrepareKickoffYellow, 5.0));
+        let mut frame = RefereeFrame::zeroed();
+        game.referee.write(&mut frame);
+        assert_eq!(frame.blue.yellow_card_times_us, [120_000_000, 0, 0, 0]);
+        assert_eq!((frame.blue.yellow_cards, frame.blue.max_allowed_bots), (1, 5));
+        assert_eq!(
+            frame.game_event_lines().collect::<Vec<_>>(),
+            ["Yellow card for blue"]
+        );
+        game.kick_off();
+        let robots = team_of_six(TeamColor::Blue, &game.referee, 1);
+        run_with(&mut game, &robots, 119.0);
+        assert_eq!(game.referee.max_allowed_bots(TeamColor::Blue), 5);
+        run_with(&mut game, &robots, 1.5);
+        assert_eq!(game.referee.max_allowed_bots(TeamColor::Blue), 6);
+        assert!(game.referee.in_play(), "one robot off: no foul");
+    }
+
+    #[test]
+    fn too_many_robots_is_a_foul_after_the_removal_time_unless_the_other_team_plays_on() {
+        use crate::team_server::TeamRequest;
+        for choice in [AdvantageChoice::Stop, AdvantageChoice::Continue] {
+            let mut game = Game::new(RefereeConfig::default());
+            game.referee
+                .request(TeamColor::Yellow, TeamRequest::Advantage(choice))
+                .expect("taken");
+            game.kick_off();
+            game.referee.yellow_card(TeamColor::Blue);
+            // Blue keeps all six on the field; the two robots in its substitution area
+            // would not count, so with them there it has four.
+            let inside = team_of_six(TeamColor::Blue, &game.referee, 0);
+            run_with(&mut game, &inside, 9.5);
+            assert!(game.referee.in_play(), "the removal time has not passed");
+            run_with(&mut game, &inside, 1.0);
+            match choice {
+                AdvantageChoice::Stop => {
+                    assert_eq!(game.referee.command(), Command::Stop);
+                    assert_eq!(game.referee.fouls(TeamColor::Blue), 1);
+                    let mut frame = RefereeFrame::zeroed();
+                    game.referee.write(&mut frame);
+                    assert_eq!(frame.next_command, Command::DirectFreeYellow as u32);
+                    assert_eq!(
+                        frame.game_event_lines().last(),
+                        Some("Too many robots: blue has 6 on the field, 5 allowed")
+                    );
+                }
+                AdvantageChoice::Continue => {
+                    assert!(game.referee.in_play(), "yellow plays on");
+                    assert_eq!(game.referee.fouls(TeamColor::Blue), 0);
+                }
+            }
+        }
+        // Robots behind the own goal line are off the field.
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        game.referee.yellow_card(TeamColor::Blue);
+        let one_off = team_of_six(TeamColor::Blue, &game.referee, 1);
+        run_with(&mut game, &one_off, 15.0);
+        assert!(game.referee.in_play());
+    }
+
+    #[test]
+    fn every_third_foul_is_a_yellow_card() {
+        let mut game = Game::new(RefereeConfig::default());
+        for foul in 1..=3 {
+            game.referee.foul(TeamColor::Yellow);
+            let cards = game.referee.yellow_cards(TeamColor::Yellow);
+            assert_eq!(cards, u32::from(foul == 3), "after foul {foul}");
+        }
+        assert_eq!(
+            game.referee.game_events().last().map(String::as_str),
+            Some("Multiple fouls: yellow card for yellow")
+        );
+    }
+
+    #[test]
+    fn a_placement_is_done_when_the_ball_is_steady_and_the_placing_team_keeps_clear() {
+        let mut game = Game::new(RefereeConfig {
+            placing_teams: vec![TeamColor::Yellow],
+            ..RefereeConfig::default()
+        });
+        game.kick_off();
+        game.step(
+            &[Event::BallOut {
+                at: Point2::new(0.0, -3.1),
+            }],
+            Some(TeamColor::Blue),
+        );
+        assert!(game.until(Command::BallPlacementYellow, 5.0));
+        let spot = Point2::new(0.0, f64::from(-2.8f32));
+        game.ball = spot + Vector2::new(0.1, 0.0);
+        let placer = |at: Point2<f64>| vec![Robot::new(TeamColor::Yellow, 1, at, 0.0)];
+        // The placer still at the ball: not done (0.05 m plus the controller's margins).
+        let close = placer(game.ball + Vector2::new(-0.18, 0.0));
+        run_with(&mut game, &close, 1.0);
+        assert_eq!(game.referee.command(), Command::BallPlacementYellow);
+        // Rolling: not done.
+        let far = placer(game.ball + Vector2::new(-0.3, 0.0));
+        game.now += TICK;
+        let rolling = Sight {
+            ball_speed: 0.5,
+            robots: &far,
+            ..Sight::ball_at(game.ball)
+        };
+        game.referee.update(game.now, &rolling, &[]);
+        assert_eq!(game.referee.command(), Command::BallPlacementYellow);
+        run_with(&mut game, &far, TICK);
+        assert_eq!(game.referee.command(), Command::DirectFreeYellow);
+        assert!(
+            game.referee.game_events().last().is_some_and(|e| e
+                .starts_with("Placement succeeded by yellow in")
+                && e.ends_with("0.10 m off")),
+            "{:?}",
+            game.referee.game_events()
+        );
+    }
+
+    #[test]
+    fn a_placement_not_done_in_30_s_fails_and_the_simulator_places_the_ball() {
+        let mut game = Game::new(RefereeConfig {
+            placing_teams: vec![TeamColor::Yellow],
+            ..RefereeConfig::default()
+        });
+        game.kick_off();
+        game.step(
+            &[Event::BallOut {
+                at: Point2::new(0.0, -3.1),
+            }],
+            Some(TeamColor::Blue),
+        );
+        assert!(game.until(Command::BallPlacementYellow, 5.0));
+        let started = game.now;
+        let mut frame = RefereeFrame::zeroed();
+        game.referee.write(&mut frame);
+        assert_eq!(frame.action_time_remaining_us, 30_000_000);
+        assert!(game.until(Command::DirectFreeYellow, 31.0));
+        assert!((game.now - started - 30.0).abs() < 2.0 * TICK);
+        game.referee.write(&mut frame);
+        assert_eq!(frame.yellow.ball_placement_failures, 1);
+        assert_eq!(game.ball, Point2::new(0.0, f64::from(-2.8f32)));
+    }
+
     #[test]
     fn halves_end_on_time_and_sides_swap() {
         let mut game = Game::new(RefereeConfig {
@@ -879,8 +1400,8 @@ mod tests {
         let mut original = game.referee.clone();
         for step in 1..200 {
             let now = game.now + f64::from(step) * TICK;
-            let a = original.update(now, game.ball, None, &[]);
-            let b = resumed.update(now, game.ball, None, &[]);
+            let a = original.update(now, &Sight::ball_at(game.ball), &[]);
+            let b = resumed.update(now, &Sight::ball_at(game.ball), &[]);
             assert_eq!(a, b);
             assert_eq!(original.command(), resumed.command());
         }

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::basic_team::{BasicTeam, SeenRobot, Situation};
 use crate::physics::{BallPhysics, Event, Kick, Physics, Robot};
-use crate::referee::{GameController, RefereeConfig};
+use crate::referee::{GameController, RefereeConfig, Sight};
 use ssl_proto::robot_commands::{Drive, NetworkCommand};
 
 /// Physics steps of at most this long, s.
@@ -158,7 +158,12 @@ pub struct Simulation {
     events: Vec<Event>,
     /// Until when each colour (yellow, blue) is driven from the network instead.
     network_until_s: [f64; 2],
+    /// Robots the robot handlers took off the field for a card, by team and id.
+    off_field: Vec<(TeamColor, u32)>,
 }
+
+/// How far from the halfway line a robot leaves and re-enters the field, m.
+pub const HALFWAY_EXIT_M: f64 = 1.0;
 
 impl Simulation {
     /// A new match: both teams in their kickoff formation, the ball at the centre, the
@@ -207,6 +212,7 @@ impl Simulation {
             time_s: 0.0,
             events: Vec::new(),
             network_until_s: [f64::NEG_INFINITY; 2],
+            off_field: Vec::new(),
         }
     }
 
@@ -240,6 +246,20 @@ impl Simulation {
                 robot.velocity = point(seen.velocity).coords;
                 robot.angular_velocity = f64::from(seen.angular_velocity);
                 simulation.physics.robots.push(robot);
+            }
+        }
+        // Robots missing from a team that plays were taken off for a card.
+        let count = setup.field.size.robots_per_team.min(MAX_ROBOTS as u32);
+        for (team, robots) in [
+            (TeamColor::Yellow, &truth.yellow),
+            (TeamColor::Blue, &truth.blue),
+        ] {
+            if robots.iter().any(|r| r.present != 0) {
+                simulation.off_field.extend(
+                    (0..count)
+                        .filter(|&id| robots[id as usize].present == 0)
+                        .map(|id| (team, id)),
+                );
             }
         }
         let ball = truth.ball;
@@ -366,18 +386,62 @@ impl Simulation {
             self.physics.step(dt, &mut self.events);
         }
         self.time_s += self.setup.tick_s;
-        let ball = self.physics.ball.position.xy();
-        let last_touch = self.physics.ball.last_touch.map(|(team, _)| team);
-        if let Some(spot) = self
-            .referee
-            .update(self.time_s, ball, last_touch, &self.events)
-        {
+        let ball = &self.physics.ball;
+        let sight = Sight {
+            ball: ball.position.xy(),
+            ball_speed: ball.velocity.xy().norm(),
+            last_touch: ball.last_touch.map(|(team, _)| team),
+            robots: &self.physics.robots,
+        };
+        if let Some(spot) = self.referee.update(self.time_s, &sight, &self.events) {
             self.physics.place_ball(spot);
         }
         self.events.clear();
+        self.handle_robots();
         let id = self.last_frame_id.map_or(0, |last| last + 1);
         self.last_frame_id = Some(id);
         id
+    }
+
+    /// The robot handlers: a team with more robots on the field than the referee allows
+    /// has one lifted off as soon as it stands outside the touch line within
+    /// [`HALFWAY_EXIT_M`] of the halfway line; a team that may field more again gets
+    /// one back there, at rest, while the game is stopped.
+    fn handle_robots(&mut self) {
+        let field = &self.setup.field;
+        let outside_touch_line = f64::from(field.size.boundary_width) / 2.0;
+        for team in [TeamColor::Yellow, TeamColor::Blue] {
+            let allowed = self.referee.max_allowed_bots(team);
+            let on_field = self
+                .physics
+                .robots
+                .iter()
+                .filter(|r| r.team == team && !self.referee.in_substitution_area(team, r.position))
+                .count() as u32;
+            if on_field > allowed {
+                let leaving = self.physics.robots.iter().find(|r| {
+                    r.team == team
+                        && r.position.x.abs() <= HALFWAY_EXIT_M
+                        && r.position.y.abs() >= field.half_width()
+                });
+                if let Some(id) = leaving.map(|r| r.id)
+                    && self.physics.lift_robot(team, id).is_some()
+                {
+                    self.off_field.push((team, id));
+                }
+            } else if on_field < allowed
+                && matches!(
+                    self.referee.command(),
+                    RefereeCommand::Stop | RefereeCommand::Halt
+                )
+                && let Some(k) = self.off_field.iter().position(|&(t, _)| t == team)
+            {
+                let (_, id) = self.off_field.remove(k);
+                let at = Point2::new(0.0, -(field.half_width() + outside_touch_line));
+                self.physics
+                    .put_robot(Robot::new(team, id, at, std::f64::consts::FRAC_PI_2));
+            }
+        }
     }
 
     fn obey(&mut self, radio: &RadioFrame) {
@@ -851,6 +915,59 @@ mod tests {
         }
         assert!(contacts > 0, "no robot ever had the ball");
         assert!(silent_seen, "robot 3 kept answering");
+    }
+
+    #[test]
+    fn robot_handlers_take_a_carded_robot_off_at_the_halfway_line_and_bring_it_back() {
+        let mut config = setup(4);
+        config.config.referee.yellow_card_s = 3.0;
+        let mut simulation = Simulation::new(config.clone(), 0);
+        simulation.referee_mut().yellow_card(TeamColor::Yellow);
+        let present = |simulation: &Simulation| {
+            let mut truth = TruthFrame::zeroed();
+            simulation.write_truth(&mut truth);
+            truth.yellow.iter().filter(|r| r.present != 0).count()
+        };
+        // Robot 3 stands beside the field, away from the halfway line: it stays.
+        fn place(simulation: &mut Simulation, at: Point2<f64>) {
+            if let Some(robot) = simulation.physics_mut().robot_mut(TeamColor::Yellow, 3) {
+                robot.position = at;
+            }
+        }
+        place(&mut simulation, Point2::new(2.0, -3.15));
+        simulation.step(None);
+        assert_eq!(present(&simulation), 6);
+        // Outside the touch line by the halfway line: lifted off, and a resumed
+        // simulator keeps it off.
+        place(&mut simulation, Point2::new(0.3, -3.15));
+        simulation.step(None);
+        assert_eq!(present(&simulation), 5);
+        let mut truth = TruthFrame::zeroed();
+        let mut referee = RefereeFrame::zeroed();
+        simulation.write_truth(&mut truth);
+        simulation.write_referee(&mut referee);
+        assert_eq!(referee.yellow.max_allowed_bots, 5);
+        let mut simulation = Simulation::resume(config, &truth, &referee);
+        // After three seconds of running game the card is over; at the next stoppage
+        // robot 3 is back beside the halfway line.
+        let mut back = None;
+        while simulation.time_s() < 200.0 && back.is_none() {
+            let radio = simulation.basic_team_radio();
+            simulation.step(Some(&radio));
+            back = simulation
+                .physics()
+                .robots
+                .iter()
+                .find(|r| r.team == TeamColor::Yellow && r.id == 3)
+                .map(|r| r.position);
+        }
+        let back = back.expect("robot 3 came back");
+        assert!(back.x.abs() < 1e-9 && back.y < -3.0, "{back}");
+        assert_eq!(simulation.referee().max_allowed_bots(TeamColor::Yellow), 6);
+        assert!(matches!(
+            simulation.referee().command(),
+            RefereeCommand::Stop | RefereeCommand::Halt
+        ));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use std::time::Duration;
 use field::{Division, Field};
 use ipc_types::{AdvantageChoice, RefereeCommand, TeamColor};
 use nalgebra::Point2;
-use sim::referee::{GameController, RefereeConfig};
+use sim::referee::{GameController, RefereeConfig, Sight};
 use sim::team_server::{TeamServer, TeamServerConfig};
 use ssl_proto::team::{
     self, ControllerReply, ControllerToTeam, Team, TeamKey, TeamRegistration, TeamToController,
@@ -79,7 +79,7 @@ impl Controller {
                 return;
             }
             *now += 1.0 / 60.0;
-            referee.update(*now, Point2::origin(), None, &[]);
+            referee.update(*now, &Sight::ball_at(Point2::origin()), &[]);
         }
         panic!("the game never got there: {:?}", referee.command());
     }

@@ -262,11 +262,7 @@ impl Strategy {
             let id = robot.id;
             let slot = self.assignment.slots[id];
             let action = match slot {
-                None => rules::bench(
-                    &s,
-                    robot,
-                    self.assignment.benched.iter().position(|&b| b == id),
-                ),
+                None => rules::bench(&s, self.assignment.benched.iter().position(|&b| b == id)),
                 Some(slot) => {
                     let play = self.play(&s, robot, slot, view.game);
                     rules::obey(&s, &view, robot, slot, play, &self.assignment)

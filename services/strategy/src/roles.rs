@@ -144,14 +144,25 @@ pub fn assign(
 ) -> Assignment {
     let mut out = Assignment::default();
     let seen: Vec<&RobotView> = s.scene.ours.iter().filter(|r| r.id < MAX_ROBOTS).collect();
-    // Who is fielded: the goalkeeper, then those fielded last frame, then by id.
+    // Who is fielded: the goalkeeper, then those fielded last frame, the one on the
+    // ball first; a robot too many is the one nearest the exit, and one on its way out
+    // stays on its way.
+    let exit = crate::rules::bench_spot(s, 0);
     let mut order: Vec<&RobotView> = seen.clone();
-    order.sort_by_key(|r| {
-        (
-            Some(r.id) != goalkeeper,
-            previous.slots[r.id].is_none(),
-            r.id,
-        )
+    order.sort_by(|a, b| {
+        let rank = |r: &RobotView| {
+            (
+                Some(r.id) != goalkeeper,
+                previous.benched.contains(&r.id),
+                previous.slots[r.id].is_none(),
+                !s.has_ball(r),
+            )
+        };
+        let to_exit = |r: &RobotView| (r.position - exit).norm();
+        rank(a)
+            .cmp(&rank(b))
+            .then_with(|| to_exit(b).total_cmp(&to_exit(a)))
+            .then(a.id.cmp(&b.id))
     });
     let max = max.min(MAX_ROBOTS);
     let (fielded, benched) = order.split_at(order.len().min(max));

@@ -20,6 +20,11 @@ use crate::skills::{self, Situation};
 
 /// A placed ball this close to its target is let go, m.
 const PLACED_M: f64 = 0.08;
+/// How far the placer's hull stands from a placed ball, m: the rules' 0.05 m, the game
+/// controller's 0.05 m measuring margin, and 0.05 m to spare.
+const PLACED_CLEARANCE_M: f64 = 0.15;
+/// A placer slower than this holds the ball still enough to let go, m/s.
+const PLACEMENT_STILL_M_S: f64 = 0.05;
 /// How far outside the field lines a target may lie, m.
 const OUTSIDE_LINES_M: f64 = 0.25;
 /// Distance kept behind the ball at a penalty beyond the rules' 1 m, m.
@@ -95,14 +100,18 @@ pub fn outside_circle(
     best.map_or(p, |(_, c)| c)
 }
 
-/// A robot over `max_allowed_bots`: it leaves the field to a place beside the touch
-/// line, `index` places from the halfway line.
-pub fn bench(s: &Situation, robot: &RobotView, index: Option<usize>) -> Action {
-    let k = index.unwrap_or(0) as f64;
+/// Where the `index`-th robot over `max_allowed_bots` leaves the field: outside our
+/// touch line by the halfway line, where the robot handler takes it off (0.3 m apart,
+/// all within 1 m of the halfway line).
+pub fn bench_spot(s: &Situation, index: usize) -> Point2<f64> {
     let boundary = f64::from(s.field.size.boundary_width);
     let y = -(s.field.half_width() + (boundary / 2.0).max(s.hull() + 0.02));
-    let target = Point2::new(-0.5 - 0.3 * k, y);
-    let _ = robot;
+    Point2::new(-0.2 - 0.3 * (index % 3) as f64, y)
+}
+
+/// A robot over `max_allowed_bots`: it leaves the field at its [`bench_spot`].
+pub fn bench(s: &Situation, index: Option<usize>) -> Action {
+    let target = bench_spot(s, index.unwrap_or(0));
     Action::move_to(target, std::f64::consts::FRAC_PI_2, s.max_speed().min(1.5))
         .avoid_ball(s.config.stop_ball_distance_m)
         .skill(Skill::MoveTo)
@@ -253,7 +262,10 @@ pub fn obey(
                 stop_distance,
                 goalkeeper,
             );
-            let mut a = Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo);
+            // Around the ball, not through it, on the way.
+            let mut a = Action::move_to(at, face_ball(at), s.max_speed())
+                .skill(Skill::MoveTo)
+                .avoid_ball(stop_distance - s.hull().min(stop_distance));
             if goalkeeper {
                 a = a.may_enter_own_defense_area();
             }
@@ -264,22 +276,31 @@ pub fn obey(
     constrain(s, view, action, goalkeeper).role(slot.role)
 }
 
-/// Our ball placement: catch the ball, carry it to `target`, let go.
+/// Our ball placement: catch the ball, carry it to `target` slowing down on the way,
+/// stop there, and let go only when robot and ball are still (a ball let go in motion
+/// rolls on past the point); then stand clear as the game controller asks.
 fn place_ball(s: &Situation, robot: &RobotView, target: Point2<f64>) -> Action {
     let Some(ball) = s.scene.ball else {
         return Action::stand(robot.position, robot.heading);
     };
-    if (ball.position - target).norm() < PLACED_M {
+    let to_go = (ball.position - target).norm();
+    let held = s.has_ball(robot);
+    if to_go < PLACED_M && (!held || robot.velocity.norm() < PLACEMENT_STILL_M_S) {
         // Let go and stand clear.
         let away = (robot.position - ball.position)
             .try_normalize(1e-9)
             .unwrap_or(Vector2::new(-1.0, 0.0));
-        let at = ball.position + away * (s.front() + 0.1);
+        let at = ball.position + away * (s.hull() + PLACED_CLEARANCE_M);
         return Action::move_to(at, angle_of(ball.position - at), 0.5)
             .dribbler(false)
-            .skill(Skill::MoveTo);
+            .skill(Skill::MoveTo)
+            .may_enter_own_defense_area();
     }
-    skills::dribble_to_position(s, robot, target).limit_speed(1.0)
+    // The defense area rules hold in running play only: a ball by our area is fetched
+    // from inside it.
+    skills::dribble_to_position(s, robot, target)
+        .limit_speed((0.2 + 1.5 * to_go).min(1.0))
+        .may_enter_own_defense_area()
 }
 
 /// `wanted` in our half (the whole robot) and outside the centre circle.

@@ -23,7 +23,7 @@ fn advance(referee: &Mutex<GameController>, done: impl Fn(&GameController) -> bo
     while !done(&referee) {
         now += 1.0 / 60.0;
         assert!(now < 3600.0, "never got there: {:?}", referee.command());
-        referee.update(now, Point2::origin(), None, &[]);
+        referee.update(now, &sim::referee::Sight::ball_at(Point2::origin()), &[]);
     }
 }
 
