@@ -209,7 +209,9 @@ impl RefereeFrame {
     /// The lines of the game events the frame carries, oldest first.
     pub fn game_event_lines(&self) -> impl Iterator<Item = &str> {
         let carried = (self.game_event_count as usize).min(GAME_EVENT_SLOTS);
-        self.game_events[..carried].iter().map(|line| crate::read_text(line))
+        self.game_events[..carried]
+            .iter()
+            .map(|line| crate::read_text(line))
     }
 
     /// Sets the game events to `lines` (all since the game last ran, oldest first);

@@ -115,7 +115,12 @@ fn we_place_the_ball_when_the_referee_asks() {
                     } else if succeeded && took < 30.0 && off <= 0.15 && clear >= 0.05 {
                         placed += 1;
                     } else {
-                        failed.push((took, off, clear, simulation.referee().game_events().to_vec()));
+                        failed.push((
+                            took,
+                            off,
+                            clear,
+                            simulation.referee().game_events().to_vec(),
+                        ));
                     }
                     started = None;
                 }
@@ -125,7 +130,10 @@ fn we_place_the_ball_when_the_referee_asks() {
     }
     println!("asked {asked}, placed {placed}, not placed {failed:?}");
     assert!(asked > 0, "no placement in the match");
-    assert!(failed.is_empty(), "placed {placed} of {asked}, not: {failed:?}");
+    assert!(
+        failed.is_empty(),
+        "placed {placed} of {asked}, not: {failed:?}"
+    );
 }
 
 /// Gives `team` a yellow card once the ball has been in play for 5 s, and reports each
@@ -151,7 +159,10 @@ fn play_with_a_card(
             if in_play_s >= 5.0 {
                 let referee = simulation.referee_mut();
                 referee
-                    .request(ipc_types::TeamColor::Yellow, TeamRequest::Advantage(advantage))
+                    .request(
+                        ipc_types::TeamColor::Yellow,
+                        TeamRequest::Advantage(advantage),
+                    )
                     .expect("an advantage choice is always taken");
                 referee.yellow_card(team);
                 carded = true;
@@ -163,45 +174,50 @@ fn play_with_a_card(
     assert!(carded, "seed {seed}: the ball was never in play for 5 s");
 }
 
-/// A yellow card for us (two seeded matches of two 60 s halves): exactly one robot
+/// A yellow card for us (four seeded matches of two 60 s halves): exactly one robot
 /// leaves (by the halfway line, where the robot handler takes it), never our
 /// goalkeeper, in time, so the game controller never calls TOO_MANY_ROBOTS on us.
 #[test]
 fn a_yellow_card_takes_exactly_one_robot_off() {
     use ipc_types::{AdvantageChoice, TeamColor};
-    for seed in [3, 4] {
+    for seed in 1..=4 {
         let (mut fewest, mut most_after_off) = (usize::MAX, 0);
         let mut off_at: Option<f64> = None;
         let mut fouls = Vec::new();
         let mut keeper_missing = false;
-        play_with_a_card(seed, TeamColor::Yellow, AdvantageChoice::Stop, |simulation| {
-            let referee = simulation.referee();
-            if referee.max_allowed_bots(TeamColor::Yellow) == 6 {
-                return; // the card is over
-            }
-            let ours: Vec<u32> = simulation
-                .physics()
-                .robots
-                .iter()
-                .filter(|r| r.team == TeamColor::Yellow)
-                .map(|r| r.id)
-                .collect();
-            fewest = fewest.min(ours.len());
-            if ours.len() < 6 {
-                off_at.get_or_insert(simulation.time_s());
-            }
-            if off_at.is_some() {
-                most_after_off = most_after_off.max(ours.len());
-            }
-            keeper_missing |= !ours.contains(&referee.goalkeeper(TeamColor::Yellow));
-            fouls.extend(
-                referee
-                    .game_events()
+        play_with_a_card(
+            seed,
+            TeamColor::Yellow,
+            AdvantageChoice::Stop,
+            |simulation| {
+                let referee = simulation.referee();
+                if referee.max_allowed_bots(TeamColor::Yellow) == 6 {
+                    return; // the card is over
+                }
+                let ours: Vec<u32> = simulation
+                    .physics()
+                    .robots
                     .iter()
-                    .filter(|e| e.starts_with("Too many robots: yellow"))
-                    .cloned(),
-            );
-        });
+                    .filter(|r| r.team == TeamColor::Yellow)
+                    .map(|r| r.id)
+                    .collect();
+                fewest = fewest.min(ours.len());
+                if ours.len() < 6 {
+                    off_at.get_or_insert(simulation.time_s());
+                }
+                if off_at.is_some() {
+                    most_after_off = most_after_off.max(ours.len());
+                }
+                keeper_missing |= !ours.contains(&referee.goalkeeper(TeamColor::Yellow));
+                fouls.extend(
+                    referee
+                        .game_events()
+                        .iter()
+                        .filter(|e| e.starts_with("Too many robots: yellow"))
+                        .cloned(),
+                );
+            },
+        );
         assert!(off_at.is_some(), "seed {seed}: no robot left the field");
         assert_eq!((fewest, most_after_off), (5, 5), "seed {seed}");
         assert!(!keeper_missing, "seed {seed}: the goalkeeper left");

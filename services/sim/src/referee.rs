@@ -212,7 +212,11 @@ fn is_running(command: Command) -> bool {
     use Command::*;
     matches!(
         command,
-        NormalStart | ForceStart | DirectFreeYellow | DirectFreeBlue | IndirectFreeYellow
+        NormalStart
+            | ForceStart
+            | DirectFreeYellow
+            | DirectFreeBlue
+            | IndirectFreeYellow
             | IndirectFreeBlue
     )
 }
@@ -421,11 +425,16 @@ impl GameController {
         &self.events
     }
 
-    /// True when `at` is in `team`'s substitution area: behind its own goal line,
-    /// where robots do not count as on the field.
+    /// True when a robot at `at` is in `team`'s substitution area: wholly behind its own
+    /// goal line and not in the goal, where robots do not count as on the field.
     pub fn in_substitution_area(&self, team: TeamColor, at: Point2<f64>) -> bool {
         let own = Side::defended_by(team, self.blue_on_positive_half);
-        at.x * own.sign() > self.field.half_length()
+        let behind = at.x * own.sign()
+            - self.field.half_length()
+            - f64::from(self.field.size.max_robot_radius);
+        let in_goal = at.y.abs() < self.field.half_goal_width() + Field::WALL_THICKNESS
+            && behind < f64::from(self.field.size.goal_depth);
+        behind > 0.0 && !in_goal
     }
 
     /// Robots of `team` among `robots` that count as on the field.
@@ -536,7 +545,11 @@ impl GameController {
             matches!(self.command, Command::Stop | Command::Halt) && self.stage != Stage::PostGame;
         let mut holding = false;
         let mut granted = Vec::new();
-        for (desk, team) in self.teams.iter_mut().zip([TeamColor::Yellow, TeamColor::Blue]) {
+        for (desk, team) in self
+            .teams
+            .iter_mut()
+            .zip([TeamColor::Yellow, TeamColor::Blue])
+        {
             match desk.substitution_left_us {
                 Some(left) => {
                     let left = left.saturating_sub(dt_us);
@@ -615,12 +628,7 @@ impl GameController {
     /// Advances the game to simulated time `now_s`. `sight` is the field as it is now,
     /// `events` what happened since the last update. Returns where the simulator must
     /// place the ball, if it must.
-    pub fn update(
-        &mut self,
-        now_s: f64,
-        sight: &Sight,
-        events: &[Event],
-    ) -> Option<Point2<f64>> {
+    pub fn update(&mut self, now_s: f64, sight: &Sight, events: &[Event]) -> Option<Point2<f64>> {
         let ball = sight.ball;
         let last_touch = sight.last_touch;
         let now_us = micros(now_s);
@@ -724,10 +732,7 @@ impl GameController {
             ));
             self.foul(team);
             self.in_play = false;
-            self.designated = Some(
-                self.free_kick_spot(sight.ball)
-                    .map(|c| f64::from(c as f32)),
-            );
+            self.designated = Some(self.free_kick_spot(sight.ball).map(|c| f64::from(c as f32)));
             self.issue(Command::Stop, Some(free_kick(team.opponent())));
             return;
         }
@@ -747,7 +752,8 @@ impl GameController {
     ) -> Option<bool> {
         let near = |of: TeamColor, distance: f64| {
             sight.robots.iter().any(|r| {
-                r.team == of && (r.position - sight.ball).norm() < distance + ROBOT_RADIUS_AND_MARGIN
+                r.team == of
+                    && (r.position - sight.ball).norm() < distance + ROBOT_RADIUS_AND_MARGIN
             })
         };
         let placed = (sight.ball - spot).norm() <= PLACED_DISTANCE
@@ -945,9 +951,7 @@ impl GameController {
             self.command,
             Command::BallPlacementYellow | Command::BallPlacementBlue
         );
-        let left = |limit_s: f64| {
-            (((limit_s - self.since_command()).max(0.0) * 1e6) as i64).max(1)
-        };
+        let left = |limit_s: f64| (((limit_s - self.since_command()).max(0.0) * 1e6) as i64).max(1);
         frame.action_time_remaining_us = if waiting {
             left(self.config.restart_timeout_s)
         } else if placing {
@@ -1206,7 +1210,10 @@ mod tests {
         let mut frame = RefereeFrame::zeroed();
         game.referee.write(&mut frame);
         assert_eq!(frame.blue.yellow_card_times_us, [120_000_000, 0, 0, 0]);
-        assert_eq!((frame.blue.yellow_cards, frame.blue.max_allowed_bots), (1, 5));
+        assert_eq!(
+            (frame.blue.yellow_cards, frame.blue.max_allowed_bots),
+            (1, 5)
+        );
         assert_eq!(
             frame.game_event_lines().collect::<Vec<_>>(),
             ["Yellow card for blue"]
@@ -1311,9 +1318,11 @@ mod tests {
         run_with(&mut game, &far, TICK);
         assert_eq!(game.referee.command(), Command::DirectFreeYellow);
         assert!(
-            game.referee.game_events().last().is_some_and(|e| e
-                .starts_with("Placement succeeded by yellow in")
-                && e.ends_with("0.10 m off")),
+            game.referee
+                .game_events()
+                .last()
+                .is_some_and(|e| e.starts_with("Placement succeeded by yellow in")
+                    && e.ends_with("0.10 m off")),
             "{:?}",
             game.referee.game_events()
         );

@@ -164,6 +164,8 @@ pub struct Simulation {
 
 /// How far from the halfway line a robot leaves and re-enters the field, m.
 pub const HALFWAY_EXIT_M: f64 = 1.0;
+/// A robot handler picks up a robot waiting at the exit, not one driving past, m/s.
+const HANDLER_PICKUP_M_S: f64 = 0.3;
 
 impl Simulation {
     /// A new match: both teams in their kickoff formation, the ball at the centre, the
@@ -404,9 +406,10 @@ impl Simulation {
     }
 
     /// The robot handlers: a team with more robots on the field than the referee allows
-    /// has one lifted off as soon as it stands outside the touch line within
-    /// [`HALFWAY_EXIT_M`] of the halfway line; a team that may field more again gets
-    /// one back there, at rest, while the game is stopped.
+    /// has one lifted off as soon as one waits outside the touch line within
+    /// [`HALFWAY_EXIT_M`] of the halfway line; a team with fewer robots than it may
+    /// field (wherever they stand) gets one back there, at rest, while the game is
+    /// stopped.
     fn handle_robots(&mut self) {
         let field = &self.setup.field;
         let outside_touch_line = f64::from(field.size.boundary_width) / 2.0;
@@ -423,13 +426,20 @@ impl Simulation {
                     r.team == team
                         && r.position.x.abs() <= HALFWAY_EXIT_M
                         && r.position.y.abs() >= field.half_width()
+                        && r.velocity.norm() < HANDLER_PICKUP_M_S
                 });
                 if let Some(id) = leaving.map(|r| r.id)
                     && self.physics.lift_robot(team, id).is_some()
                 {
                     self.off_field.push((team, id));
                 }
-            } else if on_field < allowed
+            } else if self
+                .physics
+                .robots
+                .iter()
+                .filter(|r| r.team == team)
+                .count()
+                < allowed as usize
                 && matches!(
                     self.referee.command(),
                     RefereeCommand::Stop | RefereeCommand::Halt
