@@ -236,6 +236,13 @@ pub fn world(out: &mut String, scene: &Scene<'_>) {
                     "name": t.name(),
                     "goalkeeper": t.goalkeeper,
                     "yellow_cards": t.yellow_cards,
+                    "card_times_s": t
+                        .yellow_card_times_us
+                        .iter()
+                        .filter(|&&us| us > 0)
+                        .map(|&us| us / 1_000_000)
+                        .collect::<Vec<_>>(),
+                    "fouls": t.foul_counter,
                     "max_allowed_bots": t.max_allowed_bots,
                     "substituting": t.bot_substitution_allowed != 0,
                 })
@@ -317,6 +324,8 @@ pub struct LatencyBoard {
     series: VecDeque<[f64; 3]>,
     events: VecDeque<(f64, String)>,
     refused: u64,
+    /// The referee's game events seen so far in its current list.
+    game_events_seen: u32,
 }
 
 impl LatencyBoard {
@@ -330,6 +339,7 @@ impl LatencyBoard {
             series: VecDeque::with_capacity(SERIES_POINTS),
             events: VecDeque::with_capacity(EVENTS_KEPT),
             refused: 0,
+            game_events_seen: 0,
         }
     }
 
@@ -369,6 +379,25 @@ impl LatencyBoard {
             ]);
         }
         Ok(())
+    }
+
+    /// Adds the game events of `referee` not seen before to the event list. The
+    /// referee's list grows during a stoppage and starts again after the game ran: a
+    /// shorter list is a new one.
+    pub fn referee(&mut self, referee: &RefereeFrame, now_ns: u64) {
+        let count = referee.game_event_count;
+        let seen = if count < self.game_events_seen {
+            0
+        } else {
+            self.game_events_seen
+        };
+        let lines: Vec<&str> = referee.game_event_lines().collect();
+        let new = ((count - seen) as usize).min(lines.len());
+        let t = self.seconds(now_ns);
+        for line in &lines[lines.len() - new..] {
+            self.event(t, format!("referee: {line}"));
+        }
+        self.game_events_seen = count;
     }
 
     fn event(&mut self, t: f64, message: String) {
@@ -513,6 +542,47 @@ mod tests {
         assert_eq!(value["feedback"], json!([[2, 87, true, true, 0]]));
         assert_eq!(value["team_link"]["state"], "backoff");
         assert_eq!(value["team_link"]["last_error"], "connection refused");
+    }
+
+    #[test]
+    fn game_events_join_the_event_list_once_each() {
+        let mut board = LatencyBoard::new(16_666_667, StageId::Sim, 0);
+        let mut referee = RefereeFrame::zeroed();
+        let lines = |board: &LatencyBoard| -> Vec<String> {
+            let message: serde_json::Value =
+                serde_json::from_str(&board.message(0, 0, 0)).expect("json");
+            message["events"]
+                .as_array()
+                .map(|events| {
+                    events
+                        .iter()
+                        .map(|e| e[1].as_str().unwrap_or("").to_owned())
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        referee.set_game_events(["Ball left field touch line (blue)"].into_iter());
+        board.referee(&referee, 1);
+        board.referee(&referee, 2);
+        referee.set_game_events(
+            ["Ball left field touch line (blue)", "Yellow card for blue"].into_iter(),
+        );
+        board.referee(&referee, 3);
+        assert_eq!(
+            lines(&board),
+            [
+                "referee: Ball left field touch line (blue)",
+                "referee: Yellow card for blue"
+            ]
+        );
+        // A shorter list is the next stoppage's.
+        referee.set_game_events(["Goal (yellow)"].into_iter());
+        board.referee(&referee, 4);
+        assert_eq!(
+            lines(&board).last().map(String::as_str),
+            Some("referee: Goal (yellow)")
+        );
+        assert_eq!(lines(&board).len(), 3);
     }
 
     #[test]

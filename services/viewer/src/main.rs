@@ -103,6 +103,9 @@ impl ViewerStage {
                 warn!("stats refused: {error:#}");
             }
         }
+        if let Some(referee) = self.referee.latest()? {
+            self.board.referee(referee, now);
+        }
         let geometry = self.geometry.latest()?.copied();
         if let Some(geometry) = geometry {
             let changed = self.geometry_sequence != Some(geometry.header.sequence);

@@ -255,7 +255,19 @@
       const next = r.next_command ? ` → ${r.next_command}` : '';
       const message = r.status_message ? ` · ${r.status_message}` : '';
       $('referee').textContent = `${r.stage} · ${r.command}${next} · ${clock}${message}`;
-      $('score').innerHTML = `<span style="color:${COLORS.yellow}">yellow ${r.yellow}</span> : <span style="color:${COLORS.blue}">${r.blue} blue</span>`;
+      const team = (color, t) => {
+        if (!t) return color;
+        const cards = t.card_times_s.length ? ` · cards ${t.card_times_s.map((s) => `${s} s`).join(', ')}` : '';
+        return `${t.name || color} (keeper ${t.goalkeeper}, ${t.max_allowed_bots} robots${cards})`;
+      };
+      const teams = r.teams || {};
+      // Names are the controller's text: set as text, never as markup.
+      $('score').replaceChildren(...[['yellow', `${team('yellow', teams.yellow)} ${r.yellow}`], ['', ' : '], ['blue', `${r.blue} ${team('blue', teams.blue)}`]].map(([color, text]) => {
+        const span = document.createElement('span');
+        if (color) span.style.color = COLORS[color];
+        span.textContent = text;
+        return span;
+      }));
     }
     $('frame').textContent = `frame ${w.frame} · age ${(w.age_us / 1000).toFixed(1)} ms · we are ${w.our_color}`;
     $('feedback').textContent = (w.feedback || [])

@@ -453,7 +453,66 @@ fn referee(bytes: &[u8], field: &Field) -> Result<(RefereeFrame, Option<String>)
     }
     frame.yellow = team_info(&referee.yellow, "yellow", field)?;
     frame.blue = team_info(&referee.blue, "blue", field)?;
+    let events: Vec<String> = referee
+        .game_events
+        .iter()
+        .map(|e| game_event_line(e))
+        .collect();
+    frame.set_game_events(events.iter().map(String::as_str));
     Ok((frame, referee.source_identifier))
+}
+
+/// Oneof fields of `GameEvent` whose message starts with `required Team by_team = 1`
+/// (ssl-game-controller `proto/state/ssl_gc_game_event.proto`): every event but the
+/// deprecated ones, `no_progress_in_game` (2) and `bot_crash_drawn` (21).
+const TEAM_EVENT_FIELDS: [u32; 35] = [
+    3, 5, 6, 7, 8, 11, 13, 14, 15, 17, 18, 19, 20, 22, 24, 26, 27, 28, 29, 31, 32, 34, 35, 36, 37,
+    38, 39, 43, 44, 45, 46, 47, 48, 51, 52,
+];
+
+/// A game event as a line: its type in words and the team it names, e.g. "Ball left
+/// field touch line (yellow)". An event this version cannot read is named by its bytes'
+/// length rather than dropped: the count stays right.
+fn game_event_line(bytes: &[u8]) -> String {
+    use crate::referee::{GameEvent, GameEventTeam, game_event::Type};
+    let Ok(event) = GameEvent::decode(bytes) else {
+        return format!("Unreadable game event ({} bytes)", bytes.len());
+    };
+    let name = match event.r#type.map(Type::try_from) {
+        Some(Ok(kind)) => {
+            let words = kind.as_str_name().to_ascii_lowercase().replace('_', " ");
+            let mut chars = words.chars();
+            chars.next().map_or_else(String::new, |first| {
+                first.to_ascii_uppercase().to_string() + chars.as_str()
+            })
+        }
+        Some(Err(_)) | None => format!("Game event {}", event.r#type.unwrap_or(0)),
+    };
+    let team = event_message(bytes, &TEAM_EVENT_FIELDS)
+        .and_then(|message| GameEventTeam::decode(message).ok())
+        .and_then(|team| match team.by_team {
+            Some(1) => Some("yellow"),
+            Some(2) => Some("blue"),
+            _ => None,
+        });
+    match team {
+        Some(team) => format!("{name} ({team})"),
+        None => name,
+    }
+}
+
+/// The bytes of the first length-delimited field of `message` numbered in `fields`.
+fn event_message<'a>(mut message: &'a [u8], fields: &[u32]) -> Option<&'a [u8]> {
+    use prost::encoding::{DecodeContext, WireType, decode_key, decode_varint, skip_field};
+    while !message.is_empty() {
+        let (number, wire) = decode_key(&mut message).ok()?;
+        if wire == WireType::LengthDelimited && fields.contains(&number) {
+            let len = usize::try_from(decode_varint(&mut message).ok()?).ok()?;
+            return message.get(..len);
+        }
+        skip_field(wire, number, &mut message, DecodeContext::default()).ok()?;
+    }
+    None
 }
 
 /// `text` in a fixed-size field, cut where it does not fit.

@@ -196,6 +196,27 @@ fn check_referee(name: &str, bytes: &[u8], want: &Value) {
             .collect();
         assert_eq!(got_cards, cards, "{name}: {team} yellow card times");
     }
+    // Game events as lines: the type in words and the team the event's message names.
+    let events = want["game_events"]
+        .as_array()
+        .map_or(&[][..], Vec::as_slice);
+    assert_eq!(frame.game_event_count as usize, events.len(), "{name}");
+    for (line, event) in frame.game_event_lines().zip(events) {
+        let kind = match event["type"].as_u64() {
+            Some(6) => "Ball left field touch line",
+            Some(7) => "Ball left field goal line",
+            other => panic!("{name}: no line is written down here for event type {other:?}"),
+        };
+        let team = event
+            .as_object()
+            .and_then(|fields| fields.values().find_map(|v| v.get("by_team")?.as_u64()));
+        let want = match team {
+            Some(1) => format!("{kind} (yellow)"),
+            Some(2) => format!("{kind} (blue)"),
+            _ => kind.to_owned(),
+        };
+        assert_eq!(line, want, "{name}");
+    }
     if let Some(point) = want.get("designated_position").filter(|p| !p.is_null()) {
         assert_eq!(frame.has_designated_position, 1, "{name}");
         assert!(close(

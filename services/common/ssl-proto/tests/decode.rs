@@ -5,6 +5,7 @@
 use field::{Division, Field};
 use ipc_types::{DetectionFrame, NO_COMMAND, RefereeCommand, RefereeSource, RefereeStage};
 use proptest::prelude::*;
+use prost::Message;
 use ssl_proto::decode::{
     PacketCounts, PacketError, RefereeDecoder, VisionDecoder, referee_packet, vision_packet,
 };
@@ -908,5 +909,50 @@ fn detections_are_taken_in_their_cameras_capture_order() {
     assert!(
         matches!(&nan, Err(PacketError::NotFinite { field }) if field == "detection.t_capture_camera"),
         "{nan:?}"
+    );
+}
+
+/// Game events come as lines: the type in words and the team of the event's message.
+/// The bytes follow ssl-game-controller's `proto/state/ssl_gc_game_event.proto`
+/// (commit 671c2937): `too_many_robots` is oneof field 38 with `by_team` (1) = BLUE
+/// (2), and `type` (40) = TOO_MANY_ROBOTS (38); `no_progress_in_game` (2) starts with
+/// a location, not a team; a type newer than this crate is named by its number; bytes
+/// that are no message are named as such, and the rest of the packet is kept.
+#[test]
+fn game_events_are_lines_naming_the_event_and_its_team() {
+    let too_many = vec![0xB2, 0x02, 0x02, 0x08, 0x02, 0xC0, 0x02, 0x26];
+    // location (1) = {x (1) = 1.0f}, then type (40) = NO_PROGRESS_IN_GAME (2).
+    let no_progress = vec![
+        0x12, 0x07, 0x0A, 0x05, 0x0D, 0x00, 0x00, 0x80, 0x3F, 0xC0, 0x02, 0x02,
+    ];
+    let newer = vec![0xC0, 0x02, 0x63];
+    let garbage = vec![0xFF];
+    let mut referee =
+        ssl_proto::referee::Referee::decode(join(REFEREE).as_slice()).expect("golden");
+    referee.game_events = vec![
+        too_many,
+        no_progress,
+        newer,
+        garbage,
+        vec![0xC0, 0x02, 0x08],
+    ];
+    let frame = referee_packet(&referee.encode_to_vec(), &field()).expect("kept");
+    assert_eq!(frame.game_event_count, 5);
+    // The newest four are carried.
+    let lines: Vec<&str> = frame.game_event_lines().collect();
+    assert_eq!(
+        lines,
+        [
+            "No progress in game",
+            "Game event 99",
+            "Unreadable game event (1 bytes)",
+            "Goal"
+        ]
+    );
+    referee.game_events.truncate(1);
+    let frame = referee_packet(&referee.encode_to_vec(), &field()).expect("kept");
+    assert_eq!(
+        frame.game_event_lines().collect::<Vec<_>>(),
+        ["Too many robots (blue)"]
     );
 }

@@ -64,7 +64,7 @@ fn wrapper_packet_decodes_field_by_field() {
 #[test]
 fn referee_decodes_field_by_field_and_skips_unknown_fields() {
     let mut chunks = REFEREE.to_vec();
-    // A game event (field 16) sits between fields 12 and 19 on the wire.
+    // A game event proposal (field 17) sits between fields 12 and 19 on the wire.
     chunks.insert(chunks.len() - 1, REFEREE_UNKNOWN_FIELD);
     let bytes = join(&chunks);
     let referee = Referee::decode(bytes.as_slice()).expect("decode");

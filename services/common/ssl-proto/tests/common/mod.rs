@@ -92,8 +92,8 @@ pub const REFEREE: &[&[u8]] = &[
     &[0x98, 0x01, 0x01], // match_type (19 -> tag 152, varint) = GROUP_PHASE
 ];
 
-/// A field 16 (game_events, not in this crate's schema) with 2 bytes.
-pub const REFEREE_UNKNOWN_FIELD: &[u8] = &[0x82, 0x01, 0x02, 0x08, 0x01];
+/// A field 17 (game_event_proposals, not in this crate's schema) with 2 bytes.
+pub const REFEREE_UNKNOWN_FIELD: &[u8] = &[0x8A, 0x01, 0x02, 0x08, 0x01];
 
 /// `RobotControl` with one local-velocity command.
 pub const ROBOT_CONTROL: &[&[u8]] = &[&[
