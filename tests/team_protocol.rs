@@ -1,8 +1,10 @@
 //! Match day against the built-in game controller, as whole matches: the team client
 //! registers on the controller's team port, the keeper we ask for is granted when the
 //! game allows and refused while it runs, our colour is the one the controller names
-//! us, a substitution is carried out, a robot whose feedback stops is reported, and a
-//! controller that goes away mid-match is reconnected to without any stage stalling. One at a time with the other whole-pipeline tests (nextest group).
+//! us, a substitution is carried out, a yellow card takes exactly one robot off, a robot
+//! whose feedback stops is reported, and a controller that goes away mid-match is
+//! reconnected to without any stage stalling. One at a time with the other
+//! whole-pipeline tests (nextest group).
 
 mod common;
 
@@ -228,6 +230,31 @@ fn pipeline_match_day_against_the_built_in_game_controller() {
         ours(s).is_some_and(|t| t.bot_substitution_allowed == 0)
             && s.referee.and_then(|r| r.command()) != Some(RefereeCommand::Halt)
     });
+
+    // A yellow card for us from the referee's desk: the controller allows one robot
+    // fewer, exactly one of ours leaves by the halfway line and is taken off, and the
+    // controller never calls TOO_MANY_ROBOTS on us.
+    let output = supervisor(&["yellow-card", "blue", "--prefix", stack.prefix.as_str()]);
+    assert!(output.status.success(), "{output:?}");
+    let blue_robots = |s: &Seen| {
+        s.truth
+            .map_or(0, |t| t.blue.iter().filter(|r| r.present != 0).count())
+    };
+    let seen = watch.until("one robot of ours taken off", STOPPAGE, |s| {
+        ours(s).is_some_and(|t| t.max_allowed_bots == 5) && blue_robots(s) == 5
+    });
+    assert_eq!(ours(&seen).map(|t| t.yellow_cards), Some(1));
+    let fouled = |s: &Seen| {
+        s.referee.is_some_and(|r| {
+            r.game_event_lines()
+                .any(|line| line.starts_with("Too many robots: blue"))
+        })
+    };
+    assert!(
+        !fouled(&seen),
+        "{:?}",
+        seen.referee.map(|r| r.game_event_count)
+    );
 
     // The controller goes away mid-match (its simulator restarted): the client
     // reconnects, no other stage restarts, and the granted keeper survives.
