@@ -120,7 +120,7 @@ fn robot_control_decodes_a_local_velocity_command() {
     assert_eq!(command.id, 3);
     assert_eq!(command.kick_speed, None);
     assert_eq!(command.kick_angle, None);
-    assert_eq!(command.kick_angle(), 45.0, "proto default");
+    assert_eq!(command.kick_angle(), 0.0, "the league's default: straight");
     assert_eq!(command.dribbler_speed, Some(1000.0));
     let Some(robot_move_command::Command::LocalVelocity(velocity)) =
         command.move_command.and_then(|m| m.command)

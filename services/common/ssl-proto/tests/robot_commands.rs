@@ -188,10 +188,10 @@ fn simulation_protocol_commands_decode_in_our_wheel_order() {
         (4.0, 0.5)
     );
     assert_eq!(commands[1].drive, Drive::Wheels([4.0, 3.0, 2.0, 1.0]));
-    // The default kick angle (45°) is a chip.
+    // An unset kick angle is the league's default, 0: a straight kick.
     assert_eq!(
         (commands[1].flat_kick_speed, commands[1].chip_kick_speed),
-        (0.0, 3.0)
+        (3.0, 0.0)
     );
 }
 
