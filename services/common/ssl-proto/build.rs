@@ -15,6 +15,8 @@ const PROTO_FILES: &[&str] = &[
     "ssl_gc_referee_message.proto",
     "grSim_Packet.proto",
     "ssl_simulation_robot_control.proto",
+    "ssl_simulation_robot_feedback.proto",
+    "grSim_Robotstatus.proto",
     "ssl_vision_tracked.proto",
     "ssl_gc_rcon_team.proto",
 ];

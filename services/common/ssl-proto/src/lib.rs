@@ -16,6 +16,8 @@
 //!   referee), every bad value rejected with an error that names it;
 //! - [`encode`]: the pipeline's frames to the league's messages;
 //! - [`robot_commands`]: robot commands to and from grSim and the simulation protocol;
+//! - [`robot_feedback`]: what grSim's robot status and the simulation protocol's
+//!   response say of the robots;
 //! - [`log_file`]: the league's `SSL_LOG_FILE`; [`udp`]: loopback-safe sockets.
 //!
 //! The `.proto` files in `proto/` are written from the league's
@@ -41,6 +43,7 @@ pub mod decode;
 pub mod encode;
 pub mod log_file;
 pub mod robot_commands;
+pub mod robot_feedback;
 pub mod team;
 pub mod udp;
 
@@ -78,7 +81,8 @@ pub mod rcon {
     include!(concat!(env!("OUT_DIR"), "/ssl.team.rs"));
 }
 
-/// grSim's own robot command and replacement packet (UDP port 20011).
+/// grSim's own robot command and replacement packet (UDP port 20011), and its robot
+/// status (sent to the team's status port, 30011 blue, 30012 yellow).
 /// Velocities m/s and rad/s; replacements metres and degrees.
 pub mod grsim {
     #![allow(missing_docs, clippy::all, clippy::pedantic)]
@@ -86,7 +90,8 @@ pub mod grsim {
 }
 
 /// The league's simulation protocol for robot control (ER-Force simulator,
-/// grSim): UDP 10301 for blue robots, 10302 for yellow robots.
+/// grSim): UDP 10301 for blue robots, 10302 for yellow robots; each `RobotControl`
+/// is answered with a `RobotControlResponse` on the same socket.
 pub mod simulation {
     #![allow(missing_docs, clippy::all, clippy::pedantic)]
     include!(concat!(env!("OUT_DIR"), "/ssl.simulation.rs"));
