@@ -154,9 +154,12 @@ fn start() -> (LoneStage, Bench) {
     grsim
         .set_read_timeout(Some(WAIT))
         .expect("grSim read timeout");
+    // grSim's status comes to a port of this test's own too.
     let config = format!(
         "[match]\nteam_color = \"yellow\"\n\n[radio]\noutput = \"grsim\"\n\
-         grsim_address = \"127.0.0.1:{port}\"\nwatchdog_ms = 50\n"
+         grsim_address = \"127.0.0.1:{port}\"\ngrsim_yellow_status_port = {}\n\
+         watchdog_ms = 50\n",
+        port + 1
     );
     let stage = LoneStage::start("radio", "radio", &config);
     let mut bench = Bench::new(&stage, grsim);

@@ -55,6 +55,11 @@ pub struct RadioConfig {
     pub watchdog_ms: u32,
     /// grSim's command address.
     pub grsim_address: SocketAddr,
+    /// Port grSim sends blue robots' status to (its `BlueStatusSendPort`), at the
+    /// address the commands come from.
+    pub grsim_blue_status_port: u16,
+    /// Port grSim sends yellow robots' status to (its `YellowStatusSendPort`).
+    pub grsim_yellow_status_port: u16,
     /// Address for blue robots' `RobotControl`.
     pub simulation_blue_address: SocketAddr,
     /// Address for yellow robots' `RobotControl`.
@@ -76,7 +81,14 @@ impl stack::StageConfig for RadioConfig {
         let color = config.game.team_color;
         let destination = match self.output {
             OutputKind::Simulator => "the built-in simulator (radio topic)".to_owned(),
-            OutputKind::Grsim => format!("grSim at {}", self.grsim_address),
+            OutputKind::Grsim => format!(
+                "grSim at {}, its robot status on port {}",
+                self.grsim_address,
+                match color {
+                    ipc_types::TeamColor::Blue => self.grsim_blue_status_port,
+                    ipc_types::TeamColor::Yellow => self.grsim_yellow_status_port,
+                }
+            ),
             OutputKind::Simulation => format!(
                 "simulation protocol at {}",
                 match color {
@@ -107,6 +119,8 @@ impl Default for RadioConfig {
             output: OutputKind::Simulator,
             watchdog_ms: 50,
             grsim_address: local(20_011),
+            grsim_blue_status_port: 30_011,
+            grsim_yellow_status_port: 30_012,
             simulation_blue_address: local(10_301),
             simulation_yellow_address: local(10_302),
             base_station: BaseStationConfig::default(),

@@ -1,6 +1,9 @@
 //! The radio stage: wakes on every command frame, sends it within the safety limits and
 //! marks the camera frame it derives from as having reached the robots (as commands or
-//! as stops); between frames it watches for commands that stopped coming.
+//! as stops); between frames it watches for commands that stopped coming. Every wake it
+//! also takes the replies waiting on the link; with an external output it publishes
+//! them as the `feedback` topic, one frame with each frame sent (the built-in simulator
+//! publishes its own, so the topic has one publisher either way).
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -11,7 +14,9 @@ use ipc_types::{
     CommandFrame, FrameHeader, MAX_ROBOTS, OperatorFrame, RadioFrame, RefereeCommand, RefereeFrame,
     RobotCommand, RobotFeedbackFrame, StageId, TeamColor,
 };
-use radio::{FeedbackWatch, RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing};
+use radio::{
+    FeedbackWatch, Gathered, RadioConfig, RadioLink, SafetyLimits, StopReasons, Watchdog, outgoing,
+};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use stack::clock::{monotonic_ns, unix_us};
 use stack::config::GameConfig;
@@ -43,9 +48,23 @@ struct RadioStage {
     operator: Input<OperatorFrame>,
     radio: Output<RadioFrame>,
     /// Our robots' feedback, and which of them answer.
-    feedback: Input<RobotFeedbackFrame>,
+    feedback: Feedback,
     feedback_watch: FeedbackWatch,
     silent: u32,
+}
+
+/// Where our robots' feedback comes from.
+enum Feedback {
+    /// The built-in simulator publishes it.
+    Topic(Input<RobotFeedbackFrame>),
+    /// The link's replies, which this stage publishes.
+    Replies(Box<Replies>),
+}
+
+/// The feedback this stage publishes, and what the link heard for the next frame.
+struct Replies {
+    output: Output<RobotFeedbackFrame>,
+    gathered: Gathered,
 }
 
 impl RadioStage {
@@ -63,12 +82,62 @@ impl RadioStage {
         })
     }
 
+    /// Takes the replies waiting on the link; bad ones and the simulator's errors are
+    /// counted as rejected and logged (at most once a second), and so is a failing
+    /// socket: the commands still go out.
+    fn receive_replies(&mut self, ctx: &mut Context) {
+        let Feedback::Replies(replies) = &mut self.feedback else {
+            return;
+        };
+        let gathered = &mut replies.gathered;
+        let received = self.link.receive(|reply| match reply {
+            Ok(reply) => {
+                for robot in &reply.robots {
+                    gathered.heard(robot);
+                }
+                for error in &reply.simulator_errors {
+                    ctx.reject(&anyhow::anyhow!("the simulator reports {error}"));
+                }
+            }
+            Err(bad) => ctx.reject(&bad.into()),
+        });
+        if let Err(error) = received {
+            ctx.reject(&error.into());
+        }
+    }
+
+    /// Publishes what the replies said since the last frame, derived from the frame
+    /// `ctx` handles (or from none), and hands it to the watch where the output answers
+    /// every command.
+    fn publish_feedback(&mut self, ctx: Option<&mut Context>, now: u64) -> Result<()> {
+        match &mut self.feedback {
+            Feedback::Topic(input) => {
+                let watch = &mut self.feedback_watch;
+                input.drain(|feedback| watch.heard(feedback, now))?;
+            }
+            Feedback::Replies(replies) => {
+                let Replies { output, gathered } = &mut **replies;
+                let mut sent = None;
+                let fill = |frame: &mut RobotFeedbackFrame| {
+                    gathered.write_frame(frame);
+                    sent = Some(*frame);
+                };
+                match ctx {
+                    Some(ctx) => output.publish(ctx, fill)?,
+                    None => output.send(FrameHeader::default(), fill)?,
+                }
+                if let Some(frame) = sent.filter(|_| self.link.answers_every_command()) {
+                    self.feedback_watch.heard(&frame, now);
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The robots commanded in `robots` that stopped answering; a change is logged.
     fn silent_robots(&mut self, robots: &[RobotCommand; MAX_ROBOTS]) -> Result<u32> {
         let now = monotonic_ns();
-        let watch = &mut self.feedback_watch;
-        self.feedback.drain(|feedback| watch.heard(feedback, now))?;
-        let silent = watch.silent(robots, now);
+        let silent = self.feedback_watch.silent(robots, now);
         let changed = silent ^ self.silent;
         for id in (0..MAX_ROBOTS).filter(|&id| changed & 1 << id != 0) {
             if silent & 1 << id != 0 {
@@ -97,6 +166,8 @@ impl RadioStage {
             self.team_color = color;
         }
         let sent = self.link.send(robots, unix_us() as f64 / 1e6);
+        let mut ctx = ctx;
+        self.publish_feedback(ctx.as_deref_mut(), monotonic_ns())?;
         let silent = self.silent_robots(robots)?;
         let (team_color, output) = (self.team_color as u32, self.link.output() as u32);
         let fill = |frame: &mut RadioFrame| {
@@ -116,6 +187,7 @@ impl RadioStage {
 
 impl Handler for RadioStage {
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
+        self.receive_replies(ctx);
         let reasons = self.standing_reasons()?;
         let now = monotonic_ns();
         match wake {
@@ -159,6 +231,16 @@ fn main() -> ExitCode {
         let team_color = game.our_color(referee.latest()?);
         let link = RadioLink::open(&config, team_color)
             .with_context(|| format!("opening the {:?} output", config.output))?;
+        // One publisher of feedback: this stage for an external output, else the
+        // built-in simulator.
+        let feedback = if link.has_replies() {
+            Feedback::Replies(Box::new(Replies {
+                output: stage.publish(&topics::FEEDBACK)?,
+                gathered: Gathered::default(),
+            }))
+        } else {
+            Feedback::Topic(stage.subscribe(&topics::FEEDBACK)?)
+        };
         stage.wake_on(&topics::COMMANDS)?;
         stage.wake_every(WATCH_PERIOD);
         Ok(RadioStage {
@@ -173,7 +255,7 @@ fn main() -> ExitCode {
             referee,
             operator: stage.subscribe(&topics::OPERATOR)?,
             radio: stage.publish(&topics::RADIO)?,
-            feedback: stage.subscribe(&topics::FEEDBACK)?,
+            feedback,
             feedback_watch: FeedbackWatch::default(),
             silent: 0,
         })

@@ -210,6 +210,8 @@ fn udp_outputs_reach_a_loopback_socket() {
     let grsim = RadioConfig {
         output: OutputKind::Grsim,
         grsim_address: address,
+        // grSim's status port: one the system picks, not grSim's 30011.
+        grsim_blue_status_port: 0,
         ..RadioConfig::default()
     };
     let mut link = RadioLink::open(&grsim, TeamColor::Blue).expect("grSim link");
