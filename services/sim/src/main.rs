@@ -63,6 +63,8 @@ struct League {
     /// The tracked packets' source id.
     uuid: String,
     grsim: UdpSocket,
+    /// What grSim's robot status last said of each robot.
+    status: network::StatusMemory,
     commands: [(TeamColor, UdpSocket); 2],
     rng: Pcg64Mcg,
     buffer: Vec<u8>,
@@ -98,6 +100,7 @@ impl League {
             // Stable across restarts of the simulator, as one source.
             uuid: format!("ssl-stack-simulator-{seed}"),
             grsim: listen(config.grsim_port)?,
+            status: network::StatusMemory::default(),
             commands: [
                 (TeamColor::Blue, listen(config.blue_port)?),
                 (TeamColor::Yellow, listen(config.yellow_port)?),
@@ -109,25 +112,62 @@ impl League {
         })
     }
 
-    /// Applies every command datagram that arrived; a bad one is rejected and counted.
+    /// Applies every command datagram that arrived and answers it as its producer's
+    /// simulator does: grSim's robot status to the sender's status ports, a
+    /// `RobotControlResponse` to the sender of a `RobotControl`. A bad datagram is
+    /// rejected, counted and not answered.
     fn receive(&mut self, ctx: &mut Context, simulation: &mut Simulation) -> Result<()> {
-        let mut received: Vec<Result<(TeamColor, Vec<NetworkCommand>), CommandError>> = Vec::new();
+        type Received<T> = (Result<T, CommandError>, SocketAddr);
+        let mut grsim: Vec<Received<(TeamColor, Vec<NetworkCommand>)>> = Vec::new();
+        let mut control: Vec<(usize, Received<Vec<NetworkCommand>>)> = Vec::new();
         let most = udp::DATAGRAMS_PER_WAKE;
-        udp::drain(&self.grsim, &mut self.buffer, most, |datagram, _| {
-            received.push(robot_commands::grsim_commands(datagram));
+        udp::drain(&self.grsim, &mut self.buffer, most, |datagram, from| {
+            grsim.push((robot_commands::grsim_commands(datagram), from));
         })?;
-        for (team, socket) in &self.commands {
-            udp::drain(socket, &mut self.buffer, most, |datagram, _| {
-                received.push(robot_commands::simulation_commands(datagram).map(|c| (*team, c)));
+        for (index, (_, socket)) in self.commands.iter().enumerate() {
+            udp::drain(socket, &mut self.buffer, most, |datagram, from| {
+                control.push((index, (robot_commands::simulation_commands(datagram), from)));
             })?;
         }
-        for packet in received {
+        for (packet, from) in grsim {
             match packet {
-                Ok((team, commands)) => simulation.obey_network(team, &commands),
+                Ok((team, commands)) => {
+                    simulation.obey_network(team, &commands);
+                    self.send_status(ctx, simulation, from);
+                }
+                Err(error) => ctx.reject(&error.into()),
+            }
+        }
+        for (index, (packet, from)) in control {
+            let (team, socket) = &self.commands[index];
+            match packet {
+                Ok(commands) => {
+                    simulation.obey_network(*team, &commands);
+                    let response = network::robot_control_response(
+                        simulation,
+                        *team,
+                        commands.iter().map(|c| c.id),
+                    );
+                    answer(ctx, socket, &response.encode_to_vec(), from);
+                }
                 Err(error) => ctx.reject(&error.into()),
             }
         }
         Ok(())
+    }
+
+    /// grSim's robot status of each team whose robots changed, to `from`'s address at
+    /// that team's status port.
+    fn send_status(&mut self, ctx: &mut Context, simulation: &Simulation, from: SocketAddr) {
+        for (team, port) in [
+            (TeamColor::Blue, self.config.grsim_blue_status_port),
+            (TeamColor::Yellow, self.config.grsim_yellow_status_port),
+        ] {
+            if let Some(status) = self.status.changes(simulation, team) {
+                let to = SocketAddr::new(from.ip(), port);
+                answer(ctx, &self.grsim, &status.encode_to_vec(), to);
+            }
+        }
     }
 
     /// Sends what the cameras see now and the referee's state, and now and then the
@@ -179,6 +219,30 @@ impl League {
     }
 }
 
+/// Sends an answer to `to`; nobody listening there is no error (a UDP answer may go
+/// unheard), any other failure is counted as rejected.
+fn answer(ctx: &mut Context, socket: &UdpSocket, bytes: &[u8], to: SocketAddr) {
+    match socket.send_to(bytes, to) {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => {}
+        Err(error) => {
+            ctx.reject(&anyhow::Error::new(error).context(format!("answering {to}")));
+        }
+    }
+}
+
+/// Whether the radio sends to this simulator through the `radio` topic (`[radio]
+/// output`, by default `simulator`). Only then does this stage publish our robots'
+/// feedback; with any other output the radio publishes what that output answers, and
+/// the topic takes one publisher.
+fn radio_is_built_in(config: &MatchConfig) -> bool {
+    config
+        .radio
+        .get("output")
+        .and_then(|output| output.as_str())
+        .is_none_or(|output| output == "simulator")
+}
+
 impl SimStage {
     /// While the game is halted for our substitution, the operator's hands: the robot
     /// the operator named leaves, and its replacement enters at the substitution spot.
@@ -217,8 +281,9 @@ struct SimStage {
     geometry: Output<GeometryFrame>,
     /// The game controller's team port.
     team_server: Option<TeamServer>,
-    /// What our robots report of themselves.
-    feedback: Output<RobotFeedbackFrame>,
+    /// What our robots report of themselves, unless the radio publishes what its output
+    /// answers.
+    feedback: Option<Output<RobotFeedbackFrame>>,
     /// The operator's substitution requests, and how many were carried out.
     operator: Input<OperatorFrame>,
     substitutions_done: u32,
@@ -259,8 +324,9 @@ impl Handler for SimStage {
         }
         self.truth
             .publish(ctx, |truth| self.simulation.write_truth(truth))?;
-        self.feedback
-            .publish(ctx, |feedback| self.simulation.write_feedback(feedback))?;
+        if let Some(output) = &mut self.feedback {
+            output.publish(ctx, |feedback| self.simulation.write_feedback(feedback))?;
+        }
         if let Some(referee) = &mut self.referee {
             referee.publish(ctx, |referee| self.simulation.write_referee(referee))?;
         }
@@ -385,7 +451,9 @@ fn run(args: &Args) -> ExitCode {
             referee,
             geometry,
             team_server,
-            feedback: stage.publish(&topics::FEEDBACK)?,
+            feedback: radio_is_built_in(&config)
+                .then(|| stage.publish(&topics::FEEDBACK))
+                .transpose()?,
             operator,
             substitutions_done,
         })

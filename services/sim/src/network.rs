@@ -1,8 +1,12 @@
 //! The simulator on the network, as grSim is (`[sim.league]`): detections and geometry
 //! made from the truth (with noise) as `SSL_WrapperPacket`s, and the referee state as
 //! the game controller's `Referee`. Robot commands come back as `RobotControl` and
-//! `grSim_Packet` datagrams, which `ssl_proto::robot_commands` decodes. This module only
-//! makes packets; the stage owns the sockets.
+//! `grSim_Packet` datagrams, which `ssl_proto::robot_commands` decodes, and are answered
+//! as the producers answer them: each `RobotControl` with a `RobotControlResponse`
+//! ([`robot_control_response`], as the ER-Force simulator and grSim do), each
+//! `grSim_Packet` with grSim's `Robots_Status` of the robots whose state changed
+//! ([`StatusMemory`]), ball contact from the physics. This module only makes packets;
+//! the stage owns the sockets.
 //!
 //! [`ProducerQuirks`] (`[sim.league.quirks]`) makes the packets as other producers
 //! legally write them (orientations in [0, 2π), no ball models, overlapping cameras, a
@@ -43,6 +47,11 @@ pub struct LeagueConfig {
     pub blue_port: u16,
     /// Port for the simulation protocol's yellow robot commands.
     pub yellow_port: u16,
+    /// Port blue robots' grSim status goes to, at a grSim packet's sender (grSim's
+    /// `BlueStatusSendPort`).
+    pub grsim_blue_status_port: u16,
+    /// Port yellow robots' grSim status goes to (grSim's `YellowStatusSendPort`).
+    pub grsim_yellow_status_port: u16,
     /// Standard deviation of the detections' positions, m.
     pub position_noise_m: f64,
     /// Geometry is sent with every this many detection packets.
@@ -113,6 +122,8 @@ impl Default for LeagueConfig {
             grsim_port: 20011,
             blue_port: 10301,
             yellow_port: 10302,
+            grsim_blue_status_port: 30011,
+            grsim_yellow_status_port: 30012,
             position_noise_m: 0.002,
             geometry_every: 60,
             tracked_port: 10010,
@@ -332,6 +343,87 @@ pub fn tracked_packet(
     }
 }
 
+/// Whether robot `id` of `team` has the ball at its kicker, if it is on the field and
+/// answers: our robots in `[sim.feedback] silent_robots` say nothing once silent.
+pub fn ball_contact(simulation: &Simulation, team: TeamColor, id: u32) -> Option<bool> {
+    let config = &simulation.setup().config.feedback;
+    let silent = team == simulation.setup().our_color
+        && config.silent_robots.contains(&id)
+        && simulation.time_s() >= config.silent_from_s;
+    if silent {
+        return None;
+    }
+    let physics = simulation.physics();
+    let index = physics
+        .robots
+        .iter()
+        .position(|r| r.team == team && r.id == id)?;
+    Some(physics.ball_contact(index))
+}
+
+/// The answer to a `RobotControl` for `team` that commanded the robots `ids`: one
+/// `RobotFeedback` with its ball contact for each that answers, as the ER-Force
+/// simulator and grSim (`SSLWorld::processRobotControl`) answer.
+pub fn robot_control_response(
+    simulation: &Simulation,
+    team: TeamColor,
+    ids: impl IntoIterator<Item = u32>,
+) -> ssl_proto::simulation::RobotControlResponse {
+    ssl_proto::simulation::RobotControlResponse {
+        errors: Vec::new(),
+        feedback: ids
+            .into_iter()
+            .filter_map(|id| {
+                ball_contact(simulation, team, id).map(|contact| {
+                    ssl_proto::simulation::RobotFeedback {
+                        id,
+                        dribbler_ball_contact: Some(contact),
+                        custom: None,
+                    }
+                })
+            })
+            .collect(),
+    }
+}
+
+/// What grSim last reported of each robot, for reporting only changes as grSim does
+/// (`SSLWorld::recvActions`: after each `grSim_Packet`, a `Robots_Status` per team of
+/// the robots whose infrared or kick state changed, none when nothing did).
+#[derive(Clone, Debug, Default)]
+pub struct StatusMemory {
+    /// Last reported infrared, by team then id; grSim starts with no contact.
+    infrared: [[bool; ipc_types::MAX_ROBOTS]; 2],
+}
+
+impl StatusMemory {
+    /// The status of `team`'s robots that changed since the last one, if any did.
+    /// The kick flags are always false: this simulator keeps no kick type after a
+    /// kick.
+    pub fn changes(
+        &mut self,
+        simulation: &Simulation,
+        team: TeamColor,
+    ) -> Option<ssl_proto::grsim::RobotsStatus> {
+        let last = &mut self.infrared[team as usize];
+        let robots_status: Vec<_> = (0..ipc_types::MAX_ROBOTS as u32)
+            .filter_map(|id| {
+                let contact = ball_contact(simulation, team, id)?;
+                let known = &mut last[id as usize];
+                (contact != *known).then(|| {
+                    *known = contact;
+                    ssl_proto::grsim::RobotStatus {
+                        robot_id: id as i32,
+                        infrared: contact,
+                        flat_kick: false,
+                        chip_kick: false,
+                    }
+                })
+            })
+            .collect();
+        (!robots_status.is_empty()).then_some(ssl_proto::grsim::RobotsStatus { robots_status })
+    }
+}
+
 /// The built-in referee's state as the game controller's `Referee` message.
 pub fn referee_packet(frame: &ipc_types::RefereeFrame) -> ssl_proto::referee::Referee {
     ssl_proto::referee::Referee {
@@ -483,5 +575,92 @@ mod tests {
         assert_eq!(packet.command_counter, frame.command_counter);
         let spot = packet.designated_position.expect("the kickoff spot");
         assert_eq!((spot.x, spot.y), (0.0, 0.0));
+    }
+
+    /// Puts the ball at the kicker of `team`'s robot `id`.
+    fn ball_at_kicker(simulation: &mut Simulation, team: TeamColor, id: u32) {
+        let radius = f64::from(simulation.setup().field.size.ball_radius);
+        let front = simulation.setup().robot.front_distance;
+        let robot = simulation
+            .physics()
+            .robots
+            .iter()
+            .find(|r| r.team == team && r.id == id)
+            .expect("that robot");
+        let spot = robot.position + robot.forward() * (front + radius + 0.003);
+        simulation.physics_mut().place_ball(spot);
+    }
+
+    #[test]
+    fn answers_carry_the_ball_contact_the_physics_has() {
+        let mut simulation = simulation();
+        ball_at_kicker(&mut simulation, TeamColor::Yellow, 2);
+        assert_eq!(ball_contact(&simulation, TeamColor::Yellow, 2), Some(true));
+        assert_eq!(ball_contact(&simulation, TeamColor::Yellow, 3), Some(false));
+        assert_eq!(ball_contact(&simulation, TeamColor::Yellow, 12), None);
+        let response = robot_control_response(&simulation, TeamColor::Yellow, [2, 3, 12]);
+        let bytes = response.encode_to_vec();
+        let decoded = ssl_proto::robot_feedback::robot_control_response(&bytes).expect("decodes");
+        let said: Vec<_> = decoded
+            .robots
+            .iter()
+            .map(|r| (r.id, r.ball_contact))
+            .collect();
+        assert_eq!(
+            said,
+            [(2, Some(true)), (3, Some(false))],
+            "robot 12 is not on the field"
+        );
+    }
+
+    #[test]
+    fn grsim_status_names_only_what_changed() {
+        let mut simulation = simulation();
+        let mut memory = StatusMemory::default();
+        assert!(
+            memory.changes(&simulation, TeamColor::Yellow).is_none(),
+            "no contact yet"
+        );
+        ball_at_kicker(&mut simulation, TeamColor::Yellow, 4);
+        let status = memory
+            .changes(&simulation, TeamColor::Yellow)
+            .expect("robot 4's contact");
+        let bytes = status.encode_to_vec();
+        let robots = ssl_proto::robot_feedback::grsim_status(&bytes).expect("decodes");
+        assert_eq!(robots.len(), 1);
+        assert_eq!((robots[0].id, robots[0].ball_contact), (4, Some(true)));
+        assert!(
+            memory.changes(&simulation, TeamColor::Yellow).is_none(),
+            "unchanged"
+        );
+        assert!(memory.changes(&simulation, TeamColor::Blue).is_none());
+        simulation
+            .physics_mut()
+            .place_ball(nalgebra::Point2::new(0.0, 0.0));
+        let status = memory
+            .changes(&simulation, TeamColor::Yellow)
+            .expect("lost it");
+        assert!(!status.robots_status[0].infrared);
+    }
+
+    #[test]
+    fn our_silent_robots_do_not_answer() {
+        let mut setup = Setup {
+            field: FieldConfig::default().field(),
+            robot: RobotModel::default(),
+            our_color: TeamColor::Yellow,
+            tick_s: 1.0 / 60.0,
+            config: SimConfig::default(),
+        };
+        setup.config.feedback.silent_robots = vec![1];
+        let simulation = Simulation::new(setup, 0);
+        assert_eq!(ball_contact(&simulation, TeamColor::Yellow, 1), None);
+        assert_eq!(
+            ball_contact(&simulation, TeamColor::Blue, 1),
+            Some(false),
+            "not ours"
+        );
+        let response = robot_control_response(&simulation, TeamColor::Yellow, [0, 1]);
+        assert_eq!(response.feedback.len(), 1);
     }
 }
