@@ -1,7 +1,10 @@
 //! Which robots stopped answering: a robot that has sent feedback and then says nothing
 //! for [`FEEDBACK_TIMEOUT_NS`] while it is commanded is silent (a flat battery, a
 //! robot out of radio range, a crashed firmware), until it answers again. A robot never
-//! heard from is not reported: not every output has feedback.
+//! heard from is not reported: not every output has feedback. The radio feeds it only
+//! from outputs that answer every command (the built-in simulator, the simulation
+//! protocol, the base station): grSim names only robots whose state changed, so its
+//! silence says nothing.
 
 use ipc_types::{FEEDBACK_TIMEOUT_NS, MAX_ROBOTS, RobotCommand, RobotFeedbackFrame};
 
