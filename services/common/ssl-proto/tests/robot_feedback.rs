@@ -85,7 +85,10 @@ fn grsim_status_with_a_bad_robot_id_names_it() {
     let mut packet = Vec::new();
     nested(&mut packet, 1, &robot);
     let error = grsim_status(&packet).expect_err("no robot -1");
-    assert!(matches!(error, FeedbackError::RobotId { id: -1, .. }), "{error}");
+    assert!(
+        matches!(error, FeedbackError::RobotId { id: -1, .. }),
+        "{error}"
+    );
     assert!(error.to_string().contains("robot id -1"), "{error}");
 
     let mut packet = Vec::new();
@@ -143,12 +146,16 @@ fn malformed_replies_are_errors_naming_the_message() {
     for bytes in [&[0xFFu8; 7][..], b"not a protobuf", &[0x12, 0x05, 0x08]] {
         let error = robot_control_response(bytes).expect_err("malformed");
         assert!(
-            error.to_string().starts_with("malformed RobotControlResponse"),
+            error
+                .to_string()
+                .starts_with("malformed RobotControlResponse"),
             "{error}"
         );
         let error = grsim_status(bytes).expect_err("malformed");
         assert!(
-            error.to_string().starts_with("malformed grSim Robots_Status"),
+            error
+                .to_string()
+                .starts_with("malformed grSim Robots_Status"),
             "{error}"
         );
     }
