@@ -257,8 +257,9 @@ mod tests {
 
     #[test]
     fn too_long_payloads_are_refused() {
-        let error = decode::<RefereeFrame>(TopicId::Referee, &[1; 500]).expect_err("long");
-        assert!(error.to_string().contains("500 bytes"), "{error}");
+        let long = std::mem::size_of::<RefereeFrame>() + 1;
+        let error = decode::<RefereeFrame>(TopicId::Referee, &vec![1; long]).expect_err("long");
+        assert!(error.to_string().contains(&format!("{long} bytes")), "{error}");
         assert!(decode::<RefereeFrame>(TopicId::World, &[]).is_err());
     }
 }
