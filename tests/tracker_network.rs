@@ -21,7 +21,7 @@ const WAIT: Duration = Duration::from_secs(20);
 
 fn config(port: u16) -> String {
     format!(
-        "[match]\nteam_color = \"blue\"\nworld = \"external\"\nvision = \"network\"\nreferee = \"network\"\n\n\
+        "[match]\nteam_name = \"RoboFEI\"\nteam_color = \"blue\"\nworld = \"external\"\nvision = \"network\"\nreferee = \"network\"\n\n\
          [tracker.network]\nvision_port = {port}\nreferee_port = {}\n",
         port + 1
     )
@@ -70,6 +70,11 @@ fn vision(frame_number: u32) -> Vec<u8> {
 }
 
 fn referee(blue_on_positive_half: bool, counter: u32) -> Vec<u8> {
+    named(blue_on_positive_half, counter, ["yellow", "blue"])
+}
+
+/// A referee packet naming the teams `[yellow, blue]`.
+fn named(blue_on_positive_half: bool, counter: u32, names: [&str; 2]) -> Vec<u8> {
     let team = |name: &str, goalkeeper: u32| TeamInfo {
         name: name.into(),
         goalkeeper,
@@ -82,8 +87,8 @@ fn referee(blue_on_positive_half: bool, counter: u32) -> Vec<u8> {
         command: ssl_proto::referee::Command::ForceStart as i32,
         command_counter: counter,
         command_timestamp: 1_700_000_000_000_000,
-        yellow: team("yellow", 1),
-        blue: team("blue", 2),
+        yellow: team(names[0], 1),
+        blue: team(names[1], 2),
         blue_team_on_positive_half: Some(blue_on_positive_half),
         ..Referee::default()
     }
@@ -223,4 +228,51 @@ fn network_vision_and_referee_become_world_and_referee_frames() {
             .flatten()
             .is_some_and(|world| world.header.camera_frame_id >= u64::from(before))
     });
+}
+
+/// Our colour is the one the controller names us, and a change mid-match (the teams
+/// swapped in the controller) is followed at the next packet, without a restart.
+#[test]
+fn our_colour_follows_the_controllers_names_mid_match() {
+    let port = own_ports(9);
+    let stage = LoneStage::start("tracker", "trkname", &config(port));
+    let mut watch = Watch::new(stage.prefix.node("watch").expect("node"));
+    watch.until("the tracker to be ready", |w| {
+        let mut ready = false;
+        let _ = w
+            .stats
+            .drain(|s| ready |= s.stage() == Some(StageId::Tracker));
+        ready
+    });
+    let (vision_socket, vision_to) = multicast_sender(MulticastAddress::loopback(
+        Ipv4Addr::new(224, 5, 23, 2),
+        port,
+    ))
+    .expect("vision sender");
+    let (referee_socket, referee_to) = multicast_sender(MulticastAddress::loopback(
+        Ipv4Addr::new(224, 5, 23, 1),
+        port + 1,
+    ))
+    .expect("referee sender");
+    let mut frame = 0;
+    for (counter, names, color, our_robot) in [
+        // Configured blue, but the controller names us yellow: we are yellow.
+        (1, ["RoboFEI", "ER-Force"], ipc_types::TeamColor::Yellow, 3),
+        // The controller swaps the names mid-match: we are blue from the next packet.
+        (2, ["ER-Force", "RoboFEI"], ipc_types::TeamColor::Blue, 2),
+    ] {
+        watch.until("our colour from the controller's names", |w| {
+            frame += 1;
+            referee_socket
+                .send_to(&named(false, counter, names), referee_to)
+                .expect("send referee");
+            vision_socket
+                .send_to(&vision(frame), vision_to)
+                .expect("send vision");
+            std::thread::sleep(Duration::from_millis(10));
+            w.world.latest().ok().flatten().is_some_and(|world| {
+                world.our_color == color as u32 && world.ours[our_robot].valid != 0
+            })
+        });
+    }
 }

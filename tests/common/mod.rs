@@ -472,7 +472,13 @@ impl Drop for LoneStage {
     }
 }
 
-/// Four UDP ports of this test process's own (from its process id and `slot`).
+/// Slots of four ports each a test process has.
+pub const PORT_SLOTS: u16 = 10;
+
+/// Four UDP ports of this test process's own (from its process id and `slot`, below
+/// [`PORT_SLOTS`]): each process has a range of its own, so no two processes' slots
+/// meet (they did when the range was narrower than the slots).
 pub fn own_ports(slot: u16) -> u16 {
-    20_000 + (std::process::id() % 4_000) as u16 * 10 + slot * 4
+    assert!(slot < PORT_SLOTS, "port slot {slot} of {PORT_SLOTS}");
+    20_000 + (std::process::id() % 1_000) as u16 * (4 * PORT_SLOTS) + slot * 4
 }

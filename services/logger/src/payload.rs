@@ -259,7 +259,10 @@ mod tests {
     fn too_long_payloads_are_refused() {
         let long = std::mem::size_of::<RefereeFrame>() + 1;
         let error = decode::<RefereeFrame>(TopicId::Referee, &vec![1; long]).expect_err("long");
-        assert!(error.to_string().contains(&format!("{long} bytes")), "{error}");
+        assert!(
+            error.to_string().contains(&format!("{long} bytes")),
+            "{error}"
+        );
         assert!(decode::<RefereeFrame>(TopicId::World, &[]).is_err());
     }
 }
