@@ -21,7 +21,7 @@ use bytemuck::Zeroable;
 use field::{Division, Field, FieldConfig, Side};
 use ipc_types::{
     BallModel, CommandFrame, DebugFrame, GeometryFrame, KickTrigger, RadioFrame, RefereeFrame,
-    RefereeStage, RobotCommand, TaskFrame, TeamColor, WorldFrame,
+    RefereeStage, RobotCommand, RobotFeedbackFrame, TaskFrame, TeamColor, WorldFrame,
 };
 use nalgebra::{Point2, Vector2};
 use planner::{PlannerConfig, TeamPlanner};
@@ -57,6 +57,9 @@ pub struct MatchOptions {
     /// Whether we place the ball ourselves when the referee asks (BALL_PLACEMENT);
     /// otherwise the simulator places it for us.
     pub we_place_ball: bool,
+    /// Whether our strategy hears our robots' feedback (ball contact), as the stages
+    /// do from the built-in world.
+    pub robot_feedback: bool,
 }
 
 impl Default for MatchOptions {
@@ -69,6 +72,7 @@ impl Default for MatchOptions {
             planner: lockstep_planner(),
             ball: BallModel::default(),
             we_place_ball: false,
+            robot_feedback: true,
         }
     }
 }
@@ -216,6 +220,7 @@ pub fn play_match_observed(
     let mut noise_rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_0f1d);
     let mut world;
     let mut referee = RefereeFrame::zeroed();
+    let mut feedback;
     let mut tasks = TaskFrame::zeroed();
     let mut commands = CommandFrame::zeroed();
     let mut debug = DebugFrame::zeroed();
@@ -229,8 +234,11 @@ pub fn play_match_observed(
         simulation.write_world(&options.noise, &mut noise_rng, &mut world);
         simulation.write_referee(&mut referee);
         let frame_id = simulation.last_frame_id().unwrap_or(0);
+        feedback = RobotFeedbackFrame::zeroed();
+        simulation.write_feedback(&mut feedback);
+        let feedback = options.robot_feedback.then_some(&feedback);
         let t = Instant::now();
-        strategy.tick(&world, Some(&referee), &mut tasks);
+        strategy.tick(&world, Some(&referee), feedback, &mut tasks);
         strategy_ns.push(t.elapsed().as_nanos() as u64);
         debug.path_count = 0;
         planner.plan(&world, &tasks, frame_id, TICK_S, &mut commands, &mut debug);

@@ -41,6 +41,9 @@ enum Command {
         /// We place the ball ourselves when the referee asks (else the simulator does).
         #[arg(long)]
         we_place_ball: bool,
+        /// Our strategy plays without our robots' feedback (ball contact).
+        #[arg(long)]
+        no_feedback: bool,
         /// Threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -78,12 +81,14 @@ fn main() -> ExitCode {
             half_s,
             division_a,
             we_place_ball,
+            no_feedback,
             threads,
         } => {
             let options = MatchOptions {
                 half_duration_s: half_s,
                 division: if division_a { Division::A } else { Division::B },
                 we_place_ball,
+                robot_feedback: !no_feedback,
                 ..configured
             };
             let list: Vec<u64> = (first_seed..first_seed + seeds).collect();

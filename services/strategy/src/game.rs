@@ -81,6 +81,58 @@ impl Game {
     }
 }
 
+/// The restart the referee says comes next (`next_command`), seen from our side: the
+/// team positions for it during the STOP before it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Next {
+    /// A kickoff.
+    Kickoff {
+        /// Ours.
+        ours: bool,
+    },
+    /// A free kick.
+    FreeKick {
+        /// Ours.
+        ours: bool,
+    },
+    /// A penalty kick.
+    Penalty {
+        /// Ours.
+        ours: bool,
+    },
+    /// FORCE_START: the ball is free for both.
+    ForceStart,
+}
+
+impl Next {
+    /// The restart `command` names, for `our_color`.
+    pub fn of(command: Command, our_color: TeamColor) -> Option<Self> {
+        let ours = |team| team == our_color;
+        Some(match command {
+            Command::PrepareKickoffYellow => Self::Kickoff {
+                ours: ours(TeamColor::Yellow),
+            },
+            Command::PrepareKickoffBlue => Self::Kickoff {
+                ours: ours(TeamColor::Blue),
+            },
+            Command::DirectFreeYellow | Command::IndirectFreeYellow => Self::FreeKick {
+                ours: ours(TeamColor::Yellow),
+            },
+            Command::DirectFreeBlue | Command::IndirectFreeBlue => Self::FreeKick {
+                ours: ours(TeamColor::Blue),
+            },
+            Command::PreparePenaltyYellow => Self::Penalty {
+                ours: ours(TeamColor::Yellow),
+            },
+            Command::PreparePenaltyBlue => Self::Penalty {
+                ours: ours(TeamColor::Blue),
+            },
+            Command::ForceStart => Self::ForceStart,
+            _ => return None,
+        })
+    }
+}
+
 /// What the strategy takes from the referee each frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefereeView {
@@ -92,6 +144,8 @@ pub struct RefereeView {
     pub max_robots: usize,
     /// The half we defend.
     pub our_side: Side,
+    /// The restart the referee announces, if it announces one.
+    pub next: Option<Next>,
 }
 
 /// Follows the referee's commands and the ball to tell restarts from play.
@@ -130,6 +184,7 @@ impl GameTracker {
                 goalkeeper: None,
                 max_robots: robots.min(ipc_types::MAX_ROBOTS),
                 our_side: Side::Negative,
+                next: None,
             };
         };
         let our_side = Side::defended_by(our_color, referee.blue_team_on_positive_half != 0);
@@ -263,6 +318,7 @@ impl GameTracker {
             goalkeeper,
             max_robots,
             our_side,
+            next: Command::from_repr(referee.next_command).and_then(|c| Next::of(c, our_color)),
         }
     }
 }

@@ -33,8 +33,8 @@ pub mod skills;
 
 use field::{Field, Side};
 use ipc_types::{
-    BallModel, GeometryFrame, MAX_ROBOTS, RefereeFrame, RobotTask, Role, TaskFrame, TeamColor,
-    WorldFrame,
+    BallModel, GeometryFrame, MAX_ROBOTS, RefereeFrame, RobotFeedbackFrame, RobotTask, Role,
+    TaskFrame, TeamColor, WorldFrame,
 };
 use nalgebra::Point2;
 use rand::{RngExt, SeedableRng};
@@ -209,16 +209,17 @@ impl Strategy {
     }
 
     /// The robots and tasks of one frame: fills `tasks` (all but its header) from
-    /// `world` and the newest `referee` frame.
+    /// `world`, the newest `referee` frame and our robots' current `feedback`, if any.
     pub fn tick(
         &mut self,
         world: &WorldFrame,
         referee: Option<&RefereeFrame>,
+        feedback: Option<&RobotFeedbackFrame>,
         tasks: &mut TaskFrame,
     ) {
         self.frames += 1;
         tasks.robots = [RobotTask::default(); MAX_ROBOTS];
-        let scene = Scene::from_world(&self.field, world);
+        let scene = Scene::from_world(&self.field, world).with_feedback(feedback);
         let color = TeamColor::from_repr(world.our_color);
         let ball = scene.ball.map(|b| b.position);
         let mut view = self.game.update(

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Parser;
-use ipc_types::{GeometryFrame, RefereeFrame, StageId, TaskFrame, WorldFrame};
+use ipc_types::{GeometryFrame, RefereeFrame, RobotFeedbackFrame, StageId, TaskFrame, WorldFrame};
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use strategy::{Strategy, StrategyConfig};
 
@@ -21,8 +21,13 @@ struct StrategyStage {
     world: Input<WorldFrame>,
     referee: Input<RefereeFrame>,
     geometry: Input<GeometryFrame>,
+    feedback: Input<RobotFeedbackFrame>,
     tasks: Output<TaskFrame>,
 }
+
+/// Feedback older than this before the world frame says nothing of the ball now, ns
+/// (three camera periods).
+const FEEDBACK_FRESH_NS: u64 = 50_000_000;
 
 impl Handler for StrategyStage {
     fn on_wake(&mut self, ctx: &mut Context, _wake: Wake) -> Result<()> {
@@ -33,9 +38,14 @@ impl Handler for StrategyStage {
             self.strategy.set_geometry(geometry);
         }
         let referee = self.referee.latest()?;
+        let published = world.header.publish_time_ns;
+        let feedback = self
+            .feedback
+            .latest()?
+            .filter(|f| published.saturating_sub(f.header.publish_time_ns) <= FEEDBACK_FRESH_NS);
         let strategy = &mut self.strategy;
         self.tasks
-            .publish(ctx, |tasks| strategy.tick(world, referee, tasks))
+            .publish(ctx, |tasks| strategy.tick(world, referee, feedback, tasks))
     }
 }
 
@@ -58,6 +68,7 @@ fn main() -> ExitCode {
                 world: stage.subscribe(&topics::WORLD)?,
                 referee: stage.subscribe(&topics::REFEREE)?,
                 geometry: stage.subscribe(&topics::GEOMETRY)?,
+                feedback: stage.subscribe(&topics::FEEDBACK)?,
                 tasks: stage.publish(&topics::TASKS)?,
             })
         },

@@ -12,7 +12,7 @@ use field::Side;
 use ipc_types::{Role, Skill, task_flags};
 use nalgebra::{Point2, Vector2};
 
-use crate::game::{Game, RefereeView};
+use crate::game::{Game, Next, RefereeView};
 use crate::primitives::Action;
 use crate::roles::{Assignment, Slot};
 use crate::scene::{RobotView, angle_of};
@@ -141,16 +141,51 @@ pub fn obey(
         let at = b + toward * (stop_distance + 0.1);
         Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
     };
+    // Kickoff positions: all in our half outside the centre circle, the kicker facing
+    // the ball from just outside it.
+    let kickoff_positions = |play: Action| {
+        let wanted = if kicker {
+            Point2::new(-(f64::from(s.field.size.center_circle_radius) + 0.3), 0.0)
+        } else {
+            play.target()
+        };
+        let at = own_half_outside_circle(s, wanted, goalkeeper);
+        let plays_ball = matches!(
+            Skill::from_repr(play.task.skill),
+            Some(
+                Skill::ShootToGoal
+                    | Skill::PassToFloor
+                    | Skill::PassToLift
+                    | Skill::DribbleToPosition
+                    | Skill::TackleBall
+            )
+        );
+        let mut a = if kicker || plays_ball {
+            Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
+        } else {
+            play
+        };
+        a.set_target(at);
+        a.no_kick().dribbler(false)
+    };
     let action = match view.game {
         Game::Halt => return Action::stand(robot.position, robot.heading).role(slot.role),
         Game::Play => play,
-        Game::Stop => {
-            if kicker {
-                guard_ball()
-            } else {
-                play
+        // The STOP before a restart is the time to take its positions (`next_command`).
+        Game::Stop => match view.next {
+            Some(Next::Kickoff { .. }) => kickoff_positions(play),
+            Some(Next::FreeKick { ours: true }) if kicker => {
+                // Behind the ball as seen from their goal, ready to shoot.
+                let b = ball.unwrap_or_else(Point2::origin);
+                let from_goal = (b - s.field.goal_center(Side::Positive))
+                    .try_normalize(1e-9)
+                    .unwrap_or(Vector2::new(-1.0, 0.0));
+                let at = legal_place(s, b + from_goal * (stop_distance + 0.1), false);
+                Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
             }
-        }
+            _ if kicker => guard_ball(),
+            _ => play,
+        },
         Game::Kickoff { ours, prepare } => {
             if ours && kicker {
                 if prepare {
@@ -163,29 +198,7 @@ pub fn obey(
                     play
                 }
             } else {
-                let wanted = if kicker {
-                    Point2::new(-(f64::from(s.field.size.center_circle_radius) + 0.3), 0.0)
-                } else {
-                    play.target()
-                };
-                let at = own_half_outside_circle(s, wanted, goalkeeper);
-                let plays_ball = matches!(
-                    Skill::from_repr(play.task.skill),
-                    Some(
-                        Skill::ShootToGoal
-                            | Skill::PassToFloor
-                            | Skill::PassToLift
-                            | Skill::DribbleToPosition
-                            | Skill::TackleBall
-                    )
-                );
-                let mut a = if kicker || plays_ball {
-                    Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
-                } else {
-                    play
-                };
-                a.set_target(at);
-                a.no_kick().dribbler(false)
+                kickoff_positions(play)
             }
         }
         Game::FreeKick { ours, .. } => {

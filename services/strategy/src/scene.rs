@@ -3,9 +3,12 @@
 //!
 //! A frame can carry anything: a robot or ball with a non-finite coordinate, or one far
 //! outside the walls, is treated as not seen, so no NaN ever reaches a decision.
+//!
+//! Our robots' own word on the ball (the break beam of their feedback) joins the scene
+//! where it comes: the camera may not see a ball in the dribbler, the robot feels it.
 
 use field::Field;
-use ipc_types::{MAX_ROBOTS, RobotState, WorldFrame};
+use ipc_types::{MAX_ROBOTS, RobotFeedbackFrame, RobotState, WorldFrame};
 use nalgebra::{Point2, Vector2};
 
 /// Anything farther than this outside the walls is not believed, m.
@@ -26,6 +29,8 @@ pub struct RobotView {
     pub heading: f64,
     /// Velocity.
     pub velocity: Vector2<f64>,
+    /// The robot reports the ball at its kicker's beam (ours, with feedback).
+    pub ball_contact: bool,
 }
 
 impl RobotView {
@@ -88,6 +93,7 @@ fn robot(field: &Field, id: usize, state: &RobotState) -> Option<RobotView> {
         position,
         heading: field::wrap_angle(heading),
         velocity,
+        ball_contact: false,
     })
 }
 
@@ -125,6 +131,20 @@ impl Scene {
             theirs: collect(&world.theirs),
             time_s,
         }
+    }
+
+    /// The scene with our robots' ball contact from `feedback` (robots that answered in
+    /// it); without feedback, contact is the camera's alone.
+    pub fn with_feedback(mut self, feedback: Option<&RobotFeedbackFrame>) -> Self {
+        if let Some(feedback) = feedback {
+            for robot in &mut self.ours {
+                robot.ball_contact = feedback
+                    .robots
+                    .get(robot.id)
+                    .is_some_and(|f| f.answered != 0 && f.ball_contact != 0);
+            }
+        }
+        self
     }
 
     /// Our robot `id`, if seen.

@@ -76,12 +76,14 @@ impl Situation<'_> {
         ) + self.config.reaction_time_s
     }
 
-    /// True when the ball sits at `robot`'s front (in its dribbler).
+    /// True when the ball sits at `robot`'s front (in its dribbler): as the camera sees
+    /// it, or as the robot's break beam says.
     pub fn has_ball(&self, robot: &RobotView) -> bool {
-        self.scene.ball.is_some_and(|ball| {
-            let front = robot.position + robot.forward() * self.front();
-            (ball.position - front).norm() < HOLD_DISTANCE_M && ball.height < 0.05
-        })
+        robot.ball_contact
+            || self.scene.ball.is_some_and(|ball| {
+                let front = robot.position + robot.forward() * self.front();
+                (ball.position - front).norm() < HOLD_DISTANCE_M && ball.height < 0.05
+            })
     }
 
     /// Where `robot` can meet the ball: where it lies, or for a rolling ball the first

@@ -149,7 +149,7 @@ fn roles_are_stable_over_a_noisy_unchanged_world() {
             }
         }
         w.predicted_time_ns = frame * 16_666_667;
-        s.tick(&w, Some(&referee), &mut tasks);
+        s.tick(&w, Some(&referee), None, &mut tasks);
         let now = roles(&tasks);
         match &first {
             None => first = Some(now),
@@ -178,13 +178,13 @@ fn the_attacker_changes_when_the_ball_changes_side() {
     for frame in 0..30u64 {
         let mut w = world(&ours, &six_of_theirs(), (0.8, 1.6));
         w.predicted_time_ns = frame * 16_666_667;
-        s.tick(&w, Some(&referee), &mut tasks);
+        s.tick(&w, Some(&referee), None, &mut tasks);
     }
     assert_eq!(attacker(&tasks), 4, "robot 4 is next to the ball");
     for frame in 30..60u64 {
         let mut w = world(&ours, &six_of_theirs(), (0.8, -1.6));
         w.predicted_time_ns = frame * 16_666_667;
-        s.tick(&w, Some(&referee), &mut tasks);
+        s.tick(&w, Some(&referee), None, &mut tasks);
     }
     assert_eq!(
         attacker(&tasks),
@@ -201,7 +201,7 @@ fn the_goalkeeper_follows_the_referees_id_and_a_lost_robots_role_is_taken_over()
         let r = referee(RefereeCommand::ForceStart, keeper);
         let w = world(&six_of_ours(), &six_of_theirs(), (1.0, 0.0));
         for _ in 0..3 {
-            s.tick(&w, Some(&r), &mut tasks);
+            s.tick(&w, Some(&r), None, &mut tasks);
         }
         let roles = roles(&tasks);
         assert_eq!(roles[keeper as usize], Role::GoalKeeper, "{roles:?}");
@@ -220,7 +220,7 @@ fn the_goalkeeper_follows_the_referees_id_and_a_lost_robots_role_is_taken_over()
     // The attacker disappears: someone else attacks, and the defense stays whole.
     let r = referee(RefereeCommand::ForceStart, 0);
     let w = world(&six_of_ours(), &six_of_theirs(), (-0.8, 0.1));
-    s.tick(&w, Some(&r), &mut tasks);
+    s.tick(&w, Some(&r), None, &mut tasks);
     let before = roles(&tasks);
     let lost = before
         .iter()
@@ -229,7 +229,7 @@ fn the_goalkeeper_follows_the_referees_id_and_a_lost_robots_role_is_taken_over()
     let mut w = w;
     w.ours[lost].valid = 0;
     for _ in 0..3 {
-        s.tick(&w, Some(&r), &mut tasks);
+        s.tick(&w, Some(&r), None, &mut tasks);
     }
     let after = roles(&tasks);
     assert_eq!(tasks.robots[lost].active, 0);
@@ -254,7 +254,7 @@ fn never_more_robots_than_allowed() {
         let mut r = referee(RefereeCommand::ForceStart, 2);
         r.yellow.max_allowed_bots = allowed;
         let w = world(&six_of_ours(), &six_of_theirs(), (0.0, 0.0));
-        s.tick(&w, Some(&r), &mut tasks);
+        s.tick(&w, Some(&r), None, &mut tasks);
         let fielded = roles(&tasks).iter().filter(|r| **r != Role::None).count();
         assert_eq!(fielded, allowed as usize);
         assert_eq!(roles(&tasks)[2], Role::GoalKeeper);
@@ -289,7 +289,12 @@ fn one_to_eleven_robots_all_get_roles() {
         let mut r = referee(RefereeCommand::ForceStart, 0);
         r.yellow.max_allowed_bots = 11;
         let mut tasks = TaskFrame::zeroed();
-        s.tick(&world(&ours, &theirs, (1.0, 1.0)), Some(&r), &mut tasks);
+        s.tick(
+            &world(&ours, &theirs, (1.0, 1.0)),
+            Some(&r),
+            None,
+            &mut tasks,
+        );
         let roles = roles(&tasks);
         assert_eq!(roles.iter().filter(|r| **r != Role::None).count(), count);
         assert_eq!(roles[0], Role::GoalKeeper);
@@ -314,7 +319,7 @@ fn under_stop_no_task_targets_a_point_near_the_ball() {
         w.ours[3].position = [ball.0 as f32 + 0.1, ball.1 as f32];
         let mut tasks = TaskFrame::zeroed();
         for command in [RefereeCommand::Stop, RefereeCommand::DirectFreeBlue] {
-            s.tick(&w, Some(&referee(command, 0)), &mut tasks);
+            s.tick(&w, Some(&referee(command, 0)), None, &mut tasks);
             let b = Point2::new(ball.0, ball.1);
             for (id, task) in tasks
                 .robots
@@ -345,12 +350,80 @@ fn under_stop_no_task_targets_a_point_near_the_ball() {
 }
 
 #[test]
+fn under_stop_the_team_takes_the_positions_of_the_announced_restart() {
+    let f = field();
+    let target = |task: &ipc_types::RobotTask| {
+        Point2::new(
+            f64::from(task.target_position[0]),
+            f64::from(task.target_position[1]),
+        )
+    };
+    let ours = [
+        (0, -4.0, 0.0),
+        (1, 2.0, 1.0),
+        (2, 3.0, -1.0),
+        (3, 0.1, 0.0),
+        (4, 1.0, 2.5),
+        (5, -0.2, -0.3),
+    ];
+    // A kickoff comes (theirs): everyone goes to our half, outside the circle, already.
+    let mut s = strategy();
+    let mut tasks = TaskFrame::zeroed();
+    let mut stop = referee(RefereeCommand::Stop, 0);
+    stop.next_command = RefereeCommand::PrepareKickoffBlue as u32;
+    s.tick(
+        &world(&ours, &six_of_theirs(), (0.0, 0.0)),
+        Some(&stop),
+        None,
+        &mut tasks,
+    );
+    for task in tasks.robots.iter().filter(|t| t.active != 0) {
+        let at = target(task);
+        assert!(at.x <= -0.09 + 1e-6, "{at} not in our half");
+        assert!(at.coords.norm() >= 0.5 + 0.09, "{at} in the centre circle");
+        assert!(f.contains(at));
+    }
+    // Our free kick comes: the attacker waits behind the ball as seen from their goal,
+    // at the STOP distance; without the announcement it guards our goal.
+    let ball = Point2::new(2.0, 1.0);
+    let attacker = |next: u32| {
+        let mut s = strategy();
+        let mut tasks = TaskFrame::zeroed();
+        let mut stop = referee(RefereeCommand::Stop, 0);
+        stop.next_command = next;
+        s.tick(
+            &world(&ours, &six_of_theirs(), (ball.x, ball.y)),
+            Some(&stop),
+            None,
+            &mut tasks,
+        );
+        tasks
+            .robots
+            .iter()
+            .find(|t| t.role == Role::Attacker as u32)
+            .map(target)
+            .expect("an attacker")
+    };
+    let from_goal = (ball - f.goal_center(Side::Positive)).normalize();
+    let ready = attacker(RefereeCommand::DirectFreeYellow as u32);
+    assert!((ready - ball).norm() >= 0.5, "{ready}");
+    assert!((ready - ball).normalize().dot(&from_goal) > 0.95, "{ready}");
+    let guarding = attacker(ipc_types::NO_COMMAND);
+    let to_our_goal = (f.goal_center(Side::Negative) - ball).normalize();
+    assert!(
+        (guarding - ball).normalize().dot(&to_our_goal) > 0.95,
+        "{guarding}"
+    );
+}
+
+#[test]
 fn halt_stops_every_robot() {
     let mut s = strategy();
     let mut tasks = TaskFrame::zeroed();
     s.tick(
         &world(&six_of_ours(), &six_of_theirs(), (0.0, 0.0)),
         Some(&referee(RefereeCommand::Halt, 0)),
+        None,
         &mut tasks,
     );
     for task in tasks.robots.iter().take(6) {
@@ -362,6 +435,7 @@ fn halt_stops_every_robot() {
     // No referee at all: the same.
     s.tick(
         &world(&six_of_ours(), &six_of_theirs(), (0.0, 0.0)),
+        None,
         None,
         &mut tasks,
     );
@@ -387,7 +461,7 @@ fn kickoff_positions_are_in_our_half() {
             (5, -0.2, -0.3),
         ];
         let w = world(&ours, &six_of_theirs(), (0.0, 0.0));
-        s.tick(&w, Some(&referee(command, 0)), &mut tasks);
+        s.tick(&w, Some(&referee(command, 0)), None, &mut tasks);
         let ours_kickoff = command == RefereeCommand::PrepareKickoffYellow;
         let mut inside_circle = 0;
         for task in tasks.robots.iter().filter(|t| t.active != 0) {
@@ -420,7 +494,7 @@ fn penalty_positions_keep_a_metre_behind_the_ball() {
         let mut tasks = TaskFrame::zeroed();
         let mark = f.penalty_mark(if ours { Side::Positive } else { Side::Negative });
         let w = world(&six_of_ours(), &six_of_theirs(), (mark.x, mark.y));
-        s.tick(&w, Some(&referee(command, 0)), &mut tasks);
+        s.tick(&w, Some(&referee(command, 0)), None, &mut tasks);
         let roles = roles(&tasks);
         for (id, task) in tasks
             .robots
@@ -475,7 +549,7 @@ fn bad_input_never_panics() {
         r.yellow.max_allowed_bots = rng.random_range(0..30);
         r.has_designated_position = rng.random_range(0..2);
         r.designated_position = [value(&mut rng), value(&mut rng)];
-        s.tick(&w, rng.random_bool(0.9).then_some(&r), &mut tasks);
+        s.tick(&w, rng.random_bool(0.9).then_some(&r), None, &mut tasks);
         for task in &tasks.robots {
             for v in [
                 task.target_position[0],
@@ -558,4 +632,35 @@ fn the_ball_is_predicted_by_the_venues_model_else_the_assumed_one() {
     });
     s.set_geometry(&geometry);
     assert_eq!(*s.ball(), BallMotion::new(&assumed));
+}
+
+/// A robot that reports the ball at its beam holds it, whatever the camera saw (a ball
+/// in the dribbler is often hidden); a robot that did not answer says nothing, and the
+/// other team's robots never borrow our robots' word.
+#[test]
+fn ball_contact_from_feedback_means_the_robot_holds_the_ball() {
+    use ipc_types::RobotFeedbackFrame;
+    use strategy::scene::Scene;
+    let f = field();
+    let model = RobotModel::default();
+    let config = StrategyConfig::default();
+    let ball = strategy::BallMotion::new(&ipc_types::BallModel::default());
+    // Robot 4 faces +x from the origin; the camera sees the ball a metre away.
+    let w = world(&[(4, 0.0, 0.0)], &[(4, 0.0, 0.0)], (1.0, 0.0));
+    let mut feedback = RobotFeedbackFrame::zeroed();
+    feedback.robots[4].ball_contact = 1;
+    for (answered, holds) in [(0, false), (1, true)] {
+        feedback.robots[4].answered = answered;
+        let scene = Scene::from_world(&f, &w).with_feedback(Some(&feedback));
+        let s = strategy::Situation {
+            field: &f,
+            model: &model,
+            config: &config,
+            ball: &ball,
+            scene: &scene,
+        };
+        let ours = scene.our(4).expect("robot 4");
+        assert_eq!(s.has_ball(ours), holds, "answered {answered}");
+        assert!(!s.has_ball(&scene.theirs[0]), "their robot 4 holds nothing");
+    }
 }

@@ -154,7 +154,7 @@ pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
 pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
 
 /// Our robots' feedback: the radio, the strategy, the viewer and spare readers.
-pub const FEEDBACK: Topic<RobotFeedbackFrame> = Topic::new("feedback").history(1).subscribers(5);
+pub const FEEDBACK: Topic<RobotFeedbackFrame> = Topic::new("feedback").history(1).subscribers(6);
 
 /// The operator's stop from the supervisor; a restarted radio gets the last one.
 pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
