@@ -146,6 +146,9 @@ pub struct RefereeView {
     pub our_side: Side,
     /// The restart the referee announces, if it announces one.
     pub next: Option<Next>,
+    /// Time left to take the current restart or placement
+    /// (`current_action_time_remaining`), s, while the referee counts one.
+    pub action_time_left_s: Option<f64>,
 }
 
 /// Follows the referee's commands and the ball to tell restarts from play.
@@ -185,6 +188,7 @@ impl GameTracker {
                 max_robots: robots.min(ipc_types::MAX_ROBOTS),
                 our_side: Side::Negative,
                 next: None,
+                action_time_left_s: None,
             };
         };
         let our_side = Side::defended_by(our_color, referee.blue_team_on_positive_half != 0);
@@ -319,6 +323,8 @@ impl GameTracker {
             max_robots,
             our_side,
             next: Command::from_repr(referee.next_command).and_then(|c| Next::of(c, our_color)),
+            action_time_left_s: (referee.action_time_remaining_us > 0)
+                .then(|| referee.action_time_remaining_us as f64 / 1e6),
         }
     }
 }

@@ -27,6 +27,8 @@ const PLACED_CLEARANCE_M: f64 = 0.15;
 const PLACEMENT_STILL_M_S: f64 = 0.05;
 /// How far outside the field lines a target may lie, m.
 const OUTSIDE_LINES_M: f64 = 0.25;
+/// Time left of our free kick below which the kicker kicks at once, s.
+const RESTART_HURRY_S: f64 = 2.0;
 /// Distance kept behind the ball at a penalty beyond the rules' 1 m, m.
 const PENALTY_MARGIN_M: f64 = 0.15;
 
@@ -202,7 +204,13 @@ pub fn obey(
             }
         }
         Game::FreeKick { ours, .. } => {
-            if ours {
+            let hurry = view
+                .action_time_left_s
+                .is_some_and(|left| left < RESTART_HURRY_S);
+            if ours && kicker && hurry {
+                // Kick now, roughly toward their goal, rather than lose the free kick.
+                skills::tackle_ball(s, robot, s.field.goal_center(Side::Positive))
+            } else if ours {
                 play
             } else if kicker {
                 guard_ball()

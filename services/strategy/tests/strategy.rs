@@ -664,3 +664,30 @@ fn ball_contact_from_feedback_means_the_robot_holds_the_ball() {
         assert!(!s.has_ball(&scene.theirs[0]), "their robot 4 holds nothing");
     }
 }
+
+/// With our free kick's time nearly up (`current_action_time_remaining`), the attacker
+/// goes for a kick at the first touch, roughly toward their goal; with time left it
+/// plays the free kick as in play.
+#[test]
+fn a_free_kick_about_to_time_out_is_kicked_at_once() {
+    let attacker_skill = |left_us: i64| {
+        let mut s = strategy();
+        let mut tasks = TaskFrame::zeroed();
+        let mut free_kick = referee(RefereeCommand::DirectFreeYellow, 0);
+        free_kick.action_time_remaining_us = left_us;
+        s.tick(
+            &world(&six_of_ours(), &six_of_theirs(), (-1.0, 1.0)),
+            Some(&free_kick),
+            None,
+            &mut tasks,
+        );
+        tasks
+            .robots
+            .iter()
+            .find(|t| t.role == Role::Attacker as u32)
+            .map(|t| t.skill)
+            .expect("an attacker")
+    };
+    assert_eq!(attacker_skill(1_500_000), Skill::TackleBall as u32);
+    assert_ne!(attacker_skill(8_000_000), Skill::TackleBall as u32);
+}
