@@ -130,12 +130,16 @@ fn near(position: [f32; 2], x: f32, y: f32) -> bool {
     (position[0] - x).abs() < 0.05 && (position[1] - y).abs() < 0.05
 }
 
-#[test]
-fn network_vision_and_referee_become_world_and_referee_frames() {
-    let port = own_ports(1);
-    let stage = LoneStage::start("tracker", "trknet", &config(port));
+/// A multicast sender and where it sends.
+type Sender = (std::net::UdpSocket, std::net::SocketAddr);
+
+/// The tracker alone on its network inputs (ports of `slot`), ready (it has sent its
+/// first stats frame: its sockets are open by then), a watch on it, and senders to its
+/// vision and referee groups.
+fn start(name: &str, slot: u16) -> (LoneStage, Watch, Sender, Sender) {
+    let port = own_ports(slot);
+    let stage = LoneStage::start("tracker", name, &config(port));
     let mut watch = Watch::new(stage.prefix.node("watch").expect("node"));
-    // Ready once it has sent its first stats frame: its sockets are open by then.
     watch.until("the tracker to be ready", |w| {
         let mut ready = false;
         let _ = w
@@ -143,17 +147,18 @@ fn network_vision_and_referee_become_world_and_referee_frames() {
             .drain(|s| ready |= s.stage() == Some(StageId::Tracker));
         ready
     });
+    let sender = |group: Ipv4Addr, port: u16| {
+        multicast_sender(MulticastAddress::loopback(group, port)).expect("multicast sender")
+    };
+    let vision = sender(Ipv4Addr::new(224, 5, 23, 2), port);
+    let referee = sender(Ipv4Addr::new(224, 5, 23, 1), port + 1);
+    (stage, watch, vision, referee)
+}
 
-    let (vision_socket, vision_to) = multicast_sender(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 2),
-        port,
-    ))
-    .expect("vision sender");
-    let (referee_socket, referee_to) = multicast_sender(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 1),
-        port + 1,
-    ))
-    .expect("referee sender");
+#[test]
+fn network_vision_and_referee_become_world_and_referee_frames() {
+    let (_stage, mut watch, (vision_socket, vision_to), (referee_socket, referee_to)) =
+        start("trknet", 1);
 
     referee_socket
         .send_to(&referee(false, 1), referee_to)
@@ -234,26 +239,8 @@ fn network_vision_and_referee_become_world_and_referee_frames() {
 /// swapped in the controller) is followed at the next packet, without a restart.
 #[test]
 fn our_colour_follows_the_controllers_names_mid_match() {
-    let port = own_ports(9);
-    let stage = LoneStage::start("tracker", "trkname", &config(port));
-    let mut watch = Watch::new(stage.prefix.node("watch").expect("node"));
-    watch.until("the tracker to be ready", |w| {
-        let mut ready = false;
-        let _ = w
-            .stats
-            .drain(|s| ready |= s.stage() == Some(StageId::Tracker));
-        ready
-    });
-    let (vision_socket, vision_to) = multicast_sender(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 2),
-        port,
-    ))
-    .expect("vision sender");
-    let (referee_socket, referee_to) = multicast_sender(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 1),
-        port + 1,
-    ))
-    .expect("referee sender");
+    let (_stage, mut watch, (vision_socket, vision_to), (referee_socket, referee_to)) =
+        start("trkname", 9);
     let mut frame = 0;
     for (counter, names, color, our_robot) in [
         // Configured blue, but the controller names us yellow: we are yellow.

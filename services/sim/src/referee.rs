@@ -1284,8 +1284,9 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_placement_is_done_when_the_ball_is_steady_and_the_placing_team_keeps_clear() {
+    /// A game in which yellow places the ball, at the point of asking it to: after
+    /// blue put the ball over the touch line at (0, -3.1).
+    fn yellow_placing() -> Game {
         let mut game = Game::new(RefereeConfig {
             placing_teams: vec![TeamColor::Yellow],
             ..RefereeConfig::default()
@@ -1298,6 +1299,12 @@ mod tests {
             Some(TeamColor::Blue),
         );
         assert!(game.until(Command::BallPlacementYellow, 5.0));
+        game
+    }
+
+    #[test]
+    fn a_placement_is_done_when_the_ball_is_steady_and_the_placing_team_keeps_clear() {
+        let mut game = yellow_placing();
         let spot = Point2::new(0.0, f64::from(-2.8f32));
         game.ball = spot + Vector2::new(0.1, 0.0);
         let placer = |at: Point2<f64>| vec![Robot::new(TeamColor::Yellow, 1, at, 0.0)];
@@ -1330,18 +1337,7 @@ mod tests {
 
     #[test]
     fn a_placement_not_done_in_30_s_fails_and_the_simulator_places_the_ball() {
-        let mut game = Game::new(RefereeConfig {
-            placing_teams: vec![TeamColor::Yellow],
-            ..RefereeConfig::default()
-        });
-        game.kick_off();
-        game.step(
-            &[Event::BallOut {
-                at: Point2::new(0.0, -3.1),
-            }],
-            Some(TeamColor::Blue),
-        );
-        assert!(game.until(Command::BallPlacementYellow, 5.0));
+        let mut game = yellow_placing();
         let started = game.now;
         let mut frame = RefereeFrame::zeroed();
         game.referee.write(&mut frame);

@@ -69,6 +69,18 @@ fn six_of_theirs() -> Vec<(usize, f64, f64)> {
     ]
 }
 
+/// Our six robots everywhere, some in the opponent's half.
+fn scattered() -> [(usize, f64, f64); 6] {
+    [
+        (0, -4.0, 0.0),
+        (1, 2.0, 1.0),
+        (2, 3.0, -1.0),
+        (3, 0.1, 0.0),
+        (4, 1.0, 2.5),
+        (5, -0.2, -0.3),
+    ]
+}
+
 fn strategy() -> Strategy {
     Strategy::new(
         StrategyConfig::default(),
@@ -358,14 +370,7 @@ fn under_stop_the_team_takes_the_positions_of_the_announced_restart() {
             f64::from(task.target_position[1]),
         )
     };
-    let ours = [
-        (0, -4.0, 0.0),
-        (1, 2.0, 1.0),
-        (2, 3.0, -1.0),
-        (3, 0.1, 0.0),
-        (4, 1.0, 2.5),
-        (5, -0.2, -0.3),
-    ];
+    let ours = scattered();
     // A kickoff comes (theirs): everyone goes to our half, outside the circle, already.
     let mut s = strategy();
     let mut tasks = TaskFrame::zeroed();
@@ -451,15 +456,7 @@ fn kickoff_positions_are_in_our_half() {
     ] {
         let mut s = strategy();
         let mut tasks = TaskFrame::zeroed();
-        // Robots everywhere, some in the opponent's half.
-        let ours = [
-            (0, -4.0, 0.0),
-            (1, 2.0, 1.0),
-            (2, 3.0, -1.0),
-            (3, 0.1, 0.0),
-            (4, 1.0, 2.5),
-            (5, -0.2, -0.3),
-        ];
+        let ours = scattered();
         let w = world(&ours, &six_of_theirs(), (0.0, 0.0));
         s.tick(&w, Some(&referee(command, 0)), None, &mut tasks);
         let ours_kickoff = command == RefereeCommand::PrepareKickoffYellow;
