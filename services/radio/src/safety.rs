@@ -6,7 +6,7 @@
 //! cannot drive, whatever the stages before it did.
 
 use ipc_types::{DriveMode, KickTrigger, MAX_ROBOTS, RobotCommand, radio_flags};
-use robot_model::{BodyVelocity, RobotModel};
+use robot_model::{BodyVelocity, LEAGUE_MAX_KICK_SPEED_M_S, RobotModel};
 
 /// A command that brings one robot to a standstill: zero body velocity, no kick, no
 /// dribbler.
@@ -62,9 +62,9 @@ impl SafetyLimits {
             active: 1,
             drive_mode: drive as u32,
             kick_trigger: trigger as u32,
-            kick_speed: command.kick_speed.clamp(0.0, limits.max_kick_speed as f32),
-            chip_speed: command.chip_speed.clamp(0.0, limits.max_chip_speed as f32),
-            dribbler: command.dribbler.clamp(0.0, 1.0),
+            kick_speed: up_to(command.kick_speed, kick_limit(limits.max_kick_speed)),
+            chip_speed: up_to(command.chip_speed, kick_limit(limits.max_chip_speed)),
+            dribbler: up_to(command.dribbler, 1.0),
             ..RobotCommand::default()
         };
         match drive {
@@ -83,7 +83,11 @@ impl SafetyLimits {
                     .wheel_speeds
                     .iter()
                     .fold(0.0_f32, |m, w| m.max(w.abs()));
-                let max = limits.max_wheel_speed as f32;
+                let max = if limits.max_wheel_speed > 0.0 {
+                    limits.max_wheel_speed.min(f64::from(f32::MAX)) as f32
+                } else {
+                    0.0
+                };
                 let scale = if fastest > max { max / fastest } else { 1.0 };
                 out.wheel_speeds = command.wheel_speeds.map(|w| w * scale);
                 let body = self.model.body_velocity(out.wheel_speeds.map(f64::from));
@@ -93,6 +97,22 @@ impl SafetyLimits {
         }
         out
     }
+}
+
+/// The fastest kick a configured `limit` allows: never above the league's 6.5 m/s,
+/// whatever the file says (infinity included), and none for a limit that is not a
+/// positive number.
+fn kick_limit(limit: f64) -> f32 {
+    if limit > 0.0 {
+        limit.min(LEAGUE_MAX_KICK_SPEED_M_S) as f32
+    } else {
+        0.0
+    }
+}
+
+/// `value` within `0..=max`; unlike `clamp` it never panics (a NaN becomes 0).
+fn up_to(value: f32, max: f32) -> f32 {
+    value.max(0.0).min(max.max(0.0))
 }
 
 /// Notices when commands stop arriving (the planner or strategy restarting or dead).
@@ -268,6 +288,33 @@ mod tests {
             assert_eq!(limits().clamp(&bad), STOP, "{bad:?}");
         }
         assert_eq!(limits().clamp(&RobotCommand::default()).active, 0);
+    }
+
+    #[test]
+    fn kicks_stay_within_the_leagues_6_5_m_s_and_no_limit_panics_the_clamp() {
+        let mut model = RobotModel::default();
+        model.limits.max_kick_speed = 8.0;
+        model.limits.max_chip_speed = f64::INFINITY;
+        let kick = RobotCommand {
+            active: 1,
+            kick_speed: 8.0,
+            chip_speed: 7.0,
+            ..STOP
+        };
+        let out = SafetyLimits::new(model.clone()).clamp(&kick);
+        assert_eq!((out.kick_speed, out.chip_speed), (6.5, 6.5));
+        // Limits no file should hold, but none of them may panic or let a kick through.
+        for bad in [f64::NAN, -1.0, f64::NEG_INFINITY] {
+            model.limits.max_angular_speed = bad;
+            model.limits.max_kick_speed = bad;
+            let turn = RobotCommand {
+                angular_velocity: 3.0,
+                ..kick
+            };
+            let out = SafetyLimits::new(model.clone()).clamp(&turn);
+            assert_eq!(out.kick_speed, 0.0, "limit {bad}");
+            assert!(out.angular_velocity.is_finite(), "limit {bad}");
+        }
     }
 
     #[test]

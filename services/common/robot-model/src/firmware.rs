@@ -95,7 +95,7 @@ impl Firmware {
             let error = targets[wheel] - measured[wheel];
             let integral = self.integral[wheel] + error * dt_s;
             let force = self.gains.kp * error + self.gains.ki * integral;
-            forces[wheel] = force.clamp(-max_force, max_force);
+            forces[wheel] = force.max(-max_force).min(max_force);
             // Integrate only while the motor is not saturated.
             if force.abs() <= max_force {
                 self.integral[wheel] = integral;

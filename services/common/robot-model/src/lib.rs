@@ -36,6 +36,18 @@ pub struct BodyVelocity {
 /// Speeds of the four wheels at their contact points, m/s, in wheel order 1..4.
 pub type WheelSpeeds = [f64; 4];
 
+/// The fastest a robot may kick the ball, flat or chipped, m/s (the league's rules).
+pub const LEAGUE_MAX_KICK_SPEED_M_S: f64 = 6.5;
+
+/// `limit` if it is a positive number, else 0.
+fn usable(limit: f64) -> f64 {
+    if limit.is_finite() && limit > 0.0 {
+        limit
+    } else {
+        0.0
+    }
+}
+
 /// What the robot can do at most.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -105,6 +117,72 @@ impl Default for RobotModel {
 }
 
 impl RobotModel {
+    /// Checks values that parse but make no sense (the `[robot]` section); the error
+    /// names the key and its value. Every size, mass and limit must be a positive
+    /// number, the wheels between 0 and 90 degrees, and no kick faster than the
+    /// league's [`LEAGUE_MAX_KICK_SPEED_M_S`].
+    pub fn validate(&self) -> Result<(), String> {
+        for (k, angle) in self.wheel_angles_deg.iter().enumerate() {
+            if !(angle.is_finite() && *angle > 0.0 && *angle < 90.0) {
+                return Err(format!(
+                    "robot.wheel_angles_deg[{k}] = {angle} must be between 0 and 90 degrees"
+                ));
+            }
+        }
+        let limits = &self.limits;
+        let positive = [
+            (
+                "robot.wheel_radius_from_center",
+                self.wheel_radius_from_center,
+                "m",
+            ),
+            ("robot.mass", self.mass, "kg"),
+            ("robot.alpha", self.alpha, ""),
+            ("robot.hull_radius", self.hull_radius, "m"),
+            ("robot.front_distance", self.front_distance, "m"),
+            ("robot.height", self.height, "m"),
+            (
+                "robot.limits.max_wheel_speed",
+                limits.max_wheel_speed,
+                "m/s",
+            ),
+            ("robot.limits.max_wheel_force", limits.max_wheel_force, "N"),
+            ("robot.limits.max_speed", limits.max_speed, "m/s"),
+            (
+                "robot.limits.max_angular_speed",
+                limits.max_angular_speed,
+                "rad/s",
+            ),
+            ("robot.limits.max_kick_speed", limits.max_kick_speed, "m/s"),
+            ("robot.limits.max_chip_speed", limits.max_chip_speed, "m/s"),
+        ];
+        for (key, value, unit) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(
+                    format!("{key} = {value} must be a positive number ({unit})")
+                        .replace(" ()", ""),
+                );
+            }
+        }
+        for (key, value) in [
+            ("robot.limits.max_kick_speed", limits.max_kick_speed),
+            ("robot.limits.max_chip_speed", limits.max_chip_speed),
+        ] {
+            if value > LEAGUE_MAX_KICK_SPEED_M_S {
+                return Err(format!(
+                    "{key} = {value} m/s is above the league's {LEAGUE_MAX_KICK_SPEED_M_S} m/s"
+                ));
+            }
+        }
+        if self.front_distance > self.hull_radius {
+            return Err(format!(
+                "robot.front_distance = {} is beyond robot.hull_radius = {}",
+                self.front_distance, self.hull_radius
+            ));
+        }
+        Ok(())
+    }
+
     /// `ϕ1..ϕ4` in radians.
     fn angles(&self) -> [f64; 4] {
         self.wheel_angles_deg.map(f64::to_radians)
@@ -192,17 +270,20 @@ impl RobotModel {
     }
 
     /// Scales `body` down, keeping its direction, until it is within the speed limits.
+    /// A limit that is not a positive number (which [`RobotModel::validate`] refuses)
+    /// allows no motion rather than any.
     pub fn clamp(&self, body: BodyVelocity) -> BodyVelocity {
         let limits = &self.limits;
+        let max_speed = usable(limits.max_speed);
+        let max_angular = usable(limits.max_angular_speed);
         let speed = body.forward.hypot(body.left);
-        let linear = if speed > limits.max_speed {
-            limits.max_speed / speed
+        let linear = if speed > max_speed {
+            max_speed / speed
         } else {
             1.0
         };
-        let angular = body
-            .angular
-            .clamp(-limits.max_angular_speed, limits.max_angular_speed);
+        // `max`/`min` rather than `clamp`, which panics on a bad limit.
+        let angular = body.angular.max(-max_angular).min(max_angular);
         let clamped = BodyVelocity {
             forward: body.forward * linear,
             left: body.left * linear,
@@ -212,8 +293,9 @@ impl RobotModel {
             .wheel_speeds(clamped)
             .iter()
             .fold(0.0_f64, |m, v| m.max(v.abs()));
-        if fastest > limits.max_wheel_speed {
-            let s = limits.max_wheel_speed / fastest;
+        let max_wheel = usable(limits.max_wheel_speed);
+        if fastest > max_wheel {
+            let s = max_wheel / fastest;
             BodyVelocity {
                 forward: clamped.forward * s,
                 left: clamped.left * s,
@@ -230,6 +312,38 @@ mod tests {
     use super::*;
     use nalgebra::Matrix3;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_model_that_makes_no_sense_is_refused_naming_the_key() {
+        assert_eq!(RobotModel::default().validate(), Ok(()));
+        type Spoil = fn(&mut RobotModel);
+        let cases: [(Spoil, &str); 6] = [
+            (
+                |m| m.limits.max_kick_speed = 8.0,
+                "robot.limits.max_kick_speed = 8 m/s is above",
+            ),
+            (
+                |m| m.limits.max_angular_speed = f64::NAN,
+                "robot.limits.max_angular_speed = NaN",
+            ),
+            (|m| m.limits.max_speed = -1.0, "robot.limits.max_speed = -1"),
+            (
+                |m| m.limits.max_chip_speed = f64::INFINITY,
+                "robot.limits.max_chip_speed = inf",
+            ),
+            (|m| m.mass = 0.0, "robot.mass = 0"),
+            (
+                |m| m.wheel_angles_deg[2] = 95.0,
+                "robot.wheel_angles_deg[2] = 95",
+            ),
+        ];
+        for (spoil, says) in cases {
+            let mut model = RobotModel::default();
+            spoil(&mut model);
+            let error = model.validate().expect_err(says);
+            assert!(error.starts_with(says), "{error}");
+        }
+    }
 
     #[test]
     fn pseudo_inverse_undoes_d() {

@@ -380,6 +380,7 @@ impl MatchConfig {
             bail!("camera.height_m = {} is outside 1..=20", camera.height_m);
         }
         self.field.validate().map_err(anyhow::Error::msg)?;
+        self.robot.validate().map_err(anyhow::Error::msg)?;
         let game = &self.game;
         if game.world == WorldSource::External
             && (game.vision == VisionSource::Camera || game.referee != RefereeInput::Network)
@@ -480,6 +481,22 @@ mod tests {
             let error = format!("{error:#}");
             assert!(error.contains("match.team_name"), "{error}");
         }
+    }
+
+    #[test]
+    fn robot_limits_are_checked() {
+        let error = MatchConfig::parse("[robot.limits]\nmax_kick_speed = 8.0\n", "t")
+            .expect_err("above the league's kick speed");
+        assert!(
+            format!("{error:#}").contains("robot.limits.max_kick_speed = 8 m/s"),
+            "{error:#}"
+        );
+        let error = MatchConfig::parse("[robot.limits]\nmax_angular_speed = -2.0\n", "t")
+            .expect_err("negative");
+        assert!(
+            format!("{error:#}").contains("robot.limits.max_angular_speed = -2"),
+            "{error:#}"
+        );
     }
 
     #[test]
