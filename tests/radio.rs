@@ -149,6 +149,10 @@ fn all_stopped(frame: &RadioFrame) -> bool {
 }
 
 fn start() -> (LoneStage, Bench) {
+    start_with_watchdog_ms(50)
+}
+
+fn start_with_watchdog_ms(watchdog_ms: u32) -> (LoneStage, Bench) {
     let port = own_ports(0);
     let grsim = UdpSocket::bind(("127.0.0.1", port)).expect("grSim port");
     grsim
@@ -158,7 +162,7 @@ fn start() -> (LoneStage, Bench) {
     let config = format!(
         "[match]\nteam_color = \"yellow\"\n\n[radio]\noutput = \"grsim\"\n\
          grsim_address = \"127.0.0.1:{port}\"\ngrsim_yellow_status_port = {}\n\
-         watchdog_ms = 50\n",
+         watchdog_ms = {watchdog_ms}\n",
         port + 1
     );
     let stage = LoneStage::start("radio", "radio", &config);
@@ -191,6 +195,37 @@ fn commands_leave_within_the_limits_and_bad_values_become_stops() {
         on_the_wire.kickspeedx, 6.5,
         "the capped kick is what grSim gets"
     );
+}
+
+/// Stopped (SIGTERM, as `supervisor restart radio` or the end of a match does), the
+/// radio's last word is a burst of stops on its output and the radio topic (flagged as
+/// a fault, which nothing else but an unreadable input sends), so no robot drives on
+/// with its last command.
+#[test]
+fn a_stopping_radio_sends_a_burst_of_stops() {
+    let (mut stage, mut bench) = start_with_watchdog_ms(100);
+    bench.command(1, &[(4, drive(1.5, 0.0))]);
+    bench.grsim_command(4, |r| r.veltangent == 1.5);
+    send_signal(stage.pid(), Signal::SIGTERM);
+    let mut last_words = 0;
+    let radio = &mut bench.radio;
+    bench.wakeups.until("the radio's last stops", WAIT, || {
+        radio
+            .drain(|frame| {
+                if frame.flags & radio_flags::FAULT != 0 {
+                    assert!(all_stopped(frame), "{frame:?}");
+                    last_words += 1;
+                }
+            })
+            .expect("radio");
+        last_words >= 3
+    });
+    let stopped = bench.grsim_command(4, |r| r.veltangent == 0.0);
+    assert_eq!((stopped.velnormal, stopped.kickspeedx), (0.0, 0.0));
+    bench
+        .wakeups
+        .until("the radio to exit", WAIT, || !stage.running());
+    assert_eq!(last_words, 3);
 }
 
 #[test]

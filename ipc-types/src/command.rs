@@ -73,6 +73,8 @@ pub mod radio_flags {
     pub const WATCHDOG: u32 = 1 << 1;
     /// An operator stop holds every robot.
     pub const OPERATOR_STOP: u32 = 1 << 2;
+    /// The radio could not read one of its inputs (or is stopping): it sent stops.
+    pub const FAULT: u32 = 1 << 3;
 }
 
 /// A robot that answered and then says nothing for this long is reported silent, ns.

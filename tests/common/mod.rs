@@ -457,11 +457,19 @@ impl LoneStage {
     pub fn running(&mut self) -> bool {
         matches!(self.child.try_wait(), Ok(None))
     }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
 }
 
 impl Drop for LoneStage {
     fn drop(&mut self) {
-        send_signal(self.child.id(), nix::sys::signal::Signal::SIGTERM);
+        // A stage the test already stopped has nothing left to signal.
+        if self.running() {
+            send_signal(self.child.id(), nix::sys::signal::Signal::SIGTERM);
+        }
         let _ = self.child.wait();
         let _ = self.prefix.remove_dead_nodes();
         let _ = self.prefix.remove_leftovers();

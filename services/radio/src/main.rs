@@ -68,18 +68,33 @@ struct Replies {
 }
 
 impl RadioStage {
-    /// The stop reasons that hold regardless of commands arriving.
-    fn standing_reasons(&mut self) -> Result<StopReasons> {
-        let halted = self
-            .referee
-            .latest()?
-            .is_some_and(|r| r.command() == Some(RefereeCommand::Halt));
-        let operator_stop = self.operator.latest()?.is_some_and(|o| o.stop != 0);
-        Ok(StopReasons {
+    /// The stop reasons that hold regardless of commands arriving. An input that cannot
+    /// be read is a fault, never a reason to send nothing: it is counted and the robots
+    /// are stopped.
+    fn standing_reasons(&mut self, ctx: &mut Context) -> StopReasons {
+        let mut fault = false;
+        let halted = match self.referee.latest() {
+            Ok(referee) => referee.is_some_and(|r| r.command() == Some(RefereeCommand::Halt)),
+            Err(error) => {
+                ctx.reject(&error.context("reading the referee: the robots are stopped"));
+                fault = true;
+                false
+            }
+        };
+        let operator_stop = match self.operator.latest() {
+            Ok(operator) => operator.is_some_and(|o| o.stop != 0),
+            Err(error) => {
+                ctx.reject(&error.context("reading the operator: the robots are stopped"));
+                fault = true;
+                false
+            }
+        };
+        StopReasons {
             halted,
             operator_stop,
             watchdog: false,
-        })
+            fault,
+        }
     }
 
     /// Takes the replies waiting on the link; bad ones and the simulator's errors are
@@ -158,7 +173,11 @@ impl RadioStage {
         robots: &[RobotCommand; MAX_ROBOTS],
         reasons: StopReasons,
     ) -> Result<()> {
-        let color = self.game.our_color(self.referee.latest()?);
+        // A referee that cannot be read leaves our colour as it was.
+        let color = match self.referee.latest() {
+            Ok(referee) => self.game.our_color(referee),
+            Err(_) => self.team_color,
+        };
         if color != self.team_color {
             tracing::info!("the game controller names us {color}: commanding the {color} robots");
             self.link = RadioLink::open(&self.config, color)
@@ -185,17 +204,50 @@ impl RadioStage {
     }
 }
 
+/// Stops sent when the radio exits, a camera period apart: one lost datagram does not
+/// leave a robot driving on its last command.
+const EXIT_STOPS: u32 = 3;
+/// Time between the exit's stops.
+const EXIT_STOP_GAP: Duration = Duration::from_millis(10);
+
 impl Handler for RadioStage {
+    /// A burst of stops on the output (and the radio topic) before the radio goes.
+    fn on_exit(&mut self) -> Result<()> {
+        let reasons = StopReasons {
+            fault: true,
+            ..StopReasons::default()
+        };
+        let stops = outgoing(&self.limits, None, reasons);
+        for k in 0..EXIT_STOPS {
+            if k > 0 {
+                std::thread::sleep(EXIT_STOP_GAP);
+            }
+            self.transmit(None, &stops, reasons)?;
+        }
+        tracing::info!("sent {EXIT_STOPS} stops to every robot before stopping");
+        Ok(())
+    }
+
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()> {
         self.receive_replies(ctx);
-        let reasons = self.standing_reasons()?;
+        let reasons = self.standing_reasons(ctx);
         let now = monotonic_ns();
         match wake {
             Wake::Input(_) => {
-                let Some(frame) = self.commands.take(ctx)? else {
-                    return Ok(());
+                let commands = match self.commands.take(ctx) {
+                    Ok(Some(frame)) => frame.robots,
+                    Ok(None) => return Ok(()),
+                    Err(error) => {
+                        // Commands that cannot be read: stops, then the error counted.
+                        let reasons = StopReasons {
+                            fault: true,
+                            ..reasons
+                        };
+                        self.last_stop_ns = now;
+                        self.transmit(None, &outgoing(&self.limits, None, reasons), reasons)?;
+                        return Err(error.context("reading the commands: the robots are stopped"));
+                    }
                 };
-                let commands = frame.robots;
                 self.watchdog.feed(now);
                 let robots = outgoing(&self.limits, Some(&commands), reasons);
                 self.transmit(Some(&mut *ctx), &robots, reasons)?;

@@ -157,6 +157,9 @@ pub struct StopReasons {
     pub operator_stop: bool,
     /// Commands stopped arriving.
     pub watchdog: bool,
+    /// An input could not be read, or the radio is stopping: nothing it would send is
+    /// known to be safe.
+    pub fault: bool,
 }
 
 impl StopReasons {
@@ -171,6 +174,9 @@ impl StopReasons {
         }
         if self.watchdog {
             flags |= radio_flags::WATCHDOG;
+        }
+        if self.fault {
+            flags |= radio_flags::FAULT;
         }
         flags
     }
@@ -345,6 +351,10 @@ mod tests {
                 operator_stop: true,
                 ..StopReasons::default()
             },
+            StopReasons {
+                fault: true,
+                ..StopReasons::default()
+            },
         ] {
             assert!(reasons.any());
             assert_eq!(
@@ -360,11 +370,15 @@ mod tests {
             halted: true,
             operator_stop: true,
             watchdog: true,
+            fault: true,
         }
         .flags();
         assert_eq!(
             flags,
-            radio_flags::HALTED | radio_flags::OPERATOR_STOP | radio_flags::WATCHDOG
+            radio_flags::HALTED
+                | radio_flags::OPERATOR_STOP
+                | radio_flags::WATCHDOG
+                | radio_flags::FAULT
         );
     }
 }

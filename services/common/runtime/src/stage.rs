@@ -69,6 +69,12 @@ pub trait Handler {
     /// Handles one wake-up. An error is counted as rejected and logged (rate-limited);
     /// the stage keeps running.
     fn on_wake(&mut self, ctx: &mut Context, wake: Wake) -> Result<()>;
+
+    /// Runs once as the stage stops (SIGTERM, SIGINT, or its loop failing), before its
+    /// final heartbeat: a stage whose silence is unsafe says its last word here.
+    fn on_exit(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// A socket the loop waits on, by its file descriptor.
@@ -218,33 +224,42 @@ impl Stage {
         info!("ready");
 
         let mut wakes = Vec::with_capacity(triggers.len() + 1);
+        let last_word = |handler: &mut dyn FnMut() -> Result<()>| {
+            if let Err(error) = handler() {
+                tracing::warn!("stopping: {error:#}");
+            }
+        };
         loop {
             wakes.clear();
             let mut stats_due = false;
-            let result = waitset
-                .wait_and_process_once(|attachment| {
-                    for (index, guard) in trigger_guards.iter().enumerate() {
-                        if attachment.has_event_from(guard) {
-                            // The WaitSet does not consume notifications: drain them, or
-                            // it wakes again at once (sockets are the handler's to read).
-                            if let Trigger::Topic(listener) = &triggers[index] {
-                                let _drained = listener.try_wait(|_| {});
-                            }
-                            wakes.push(Wake::Input(index));
+            let result = match waitset.wait_and_process_once(|attachment| {
+                for (index, guard) in trigger_guards.iter().enumerate() {
+                    if attachment.has_event_from(guard) {
+                        // The WaitSet does not consume notifications: drain them, or
+                        // it wakes again at once (sockets are the handler's to read).
+                        if let Trigger::Topic(listener) = &triggers[index] {
+                            let _drained = listener.try_wait(|_| {});
                         }
+                        wakes.push(Wake::Input(index));
                     }
-                    if tick_guard
-                        .as_ref()
-                        .is_some_and(|guard| attachment.has_event_from(guard))
-                    {
-                        wakes.push(Wake::Tick);
-                    }
-                    if attachment.has_event_from(&stats_guard) {
-                        stats_due = true;
-                    }
-                    CallbackProgression::Continue
-                })
-                .map_err(|e| anyhow!("waiting: {e:?}"))?;
+                }
+                if tick_guard
+                    .as_ref()
+                    .is_some_and(|guard| attachment.has_event_from(guard))
+                {
+                    wakes.push(Wake::Tick);
+                }
+                if attachment.has_event_from(&stats_guard) {
+                    stats_due = true;
+                }
+                CallbackProgression::Continue
+            }) {
+                Ok(result) => result,
+                Err(error) => {
+                    last_word(&mut || handler.on_exit());
+                    return Err(anyhow!("waiting: {error:?}"));
+                }
+            };
             for &wake in &wakes {
                 if let Err(error) = handler.on_wake(&mut ctx, wake) {
                     ctx.reject(&error);
@@ -261,6 +276,7 @@ impl Stage {
                 break;
             }
         }
+        last_word(&mut || handler.on_exit());
         heartbeat.publish(&mut ctx, stats_flags::FINAL)?;
         info!("stopped");
         drop(node);
