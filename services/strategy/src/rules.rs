@@ -173,18 +173,11 @@ pub fn obey(
     let action = match view.game {
         Game::Halt => return Action::stand(robot.position, robot.heading).role(slot.role),
         Game::Play => play,
-        // The STOP before a restart is the time to take its positions (`next_command`).
+        // The STOP before a kickoff is the time to take its positions (`next_command`);
+        // before a free kick the kicker keeps guarding (standing behind the ball as seen
+        // from their goal instead was no better over seeded matches).
         Game::Stop => match view.next {
             Some(Next::Kickoff { .. }) => kickoff_positions(play),
-            Some(Next::FreeKick { ours: true }) if kicker => {
-                // Behind the ball as seen from their goal, ready to shoot.
-                let b = ball.unwrap_or_else(Point2::origin);
-                let from_goal = (b - s.field.goal_center(Side::Positive))
-                    .try_normalize(1e-9)
-                    .unwrap_or(Vector2::new(-1.0, 0.0));
-                let at = legal_place(s, b + from_goal * (stop_distance + 0.1), false);
-                Action::move_to(at, face_ball(at), s.max_speed()).skill(Skill::MoveTo)
-            }
             _ if kicker => guard_ball(),
             _ => play,
         },

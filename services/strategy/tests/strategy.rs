@@ -388,10 +388,13 @@ fn under_stop_the_team_takes_the_positions_of_the_announced_restart() {
         assert!(at.coords.norm() >= 0.5 + 0.09, "{at} in the centre circle");
         assert!(f.contains(at));
     }
-    // Our free kick comes: the attacker waits behind the ball as seen from their goal,
-    // at the STOP distance; without the announcement it guards our goal.
+    // Before a free kick the attacker guards our goal from the ball, announced or not.
     let ball = Point2::new(2.0, 1.0);
-    let attacker = |next: u32| {
+    let to_our_goal = (f.goal_center(Side::Negative) - ball).normalize();
+    for next in [
+        RefereeCommand::DirectFreeYellow as u32,
+        ipc_types::NO_COMMAND,
+    ] {
         let mut s = strategy();
         let mut tasks = TaskFrame::zeroed();
         let mut stop = referee(RefereeCommand::Stop, 0);
@@ -402,23 +405,18 @@ fn under_stop_the_team_takes_the_positions_of_the_announced_restart() {
             None,
             &mut tasks,
         );
-        tasks
+        let guarding = tasks
             .robots
             .iter()
             .find(|t| t.role == Role::Attacker as u32)
             .map(target)
-            .expect("an attacker")
-    };
-    let from_goal = (ball - f.goal_center(Side::Positive)).normalize();
-    let ready = attacker(RefereeCommand::DirectFreeYellow as u32);
-    assert!((ready - ball).norm() >= 0.5, "{ready}");
-    assert!((ready - ball).normalize().dot(&from_goal) > 0.95, "{ready}");
-    let guarding = attacker(ipc_types::NO_COMMAND);
-    let to_our_goal = (f.goal_center(Side::Negative) - ball).normalize();
-    assert!(
-        (guarding - ball).normalize().dot(&to_our_goal) > 0.95,
-        "{guarding}"
-    );
+            .expect("an attacker");
+        assert!((guarding - ball).norm() >= 0.5, "{guarding}");
+        assert!(
+            (guarding - ball).normalize().dot(&to_our_goal) > 0.95,
+            "{guarding}"
+        );
+    }
 }
 
 #[test]
