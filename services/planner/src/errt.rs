@@ -6,7 +6,8 @@
 //! long; the path then replaced by the fewest straight lines that avoid the obstacles.
 
 use ipc_types::{HEURISTIC_MAP_HEIGHT, HEURISTIC_MAP_WIDTH, HeuristicMap};
-use kiddo::{MutableKdTree, SquaredEuclidean};
+use kiddo::leaf_strategies::VecOfArrays;
+use kiddo::{Eytzinger, KdTree, SquaredEuclidean};
 use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -121,6 +122,70 @@ impl Sampler {
     }
 }
 
+/// Points a leaf of the nearest-node KD-tree holds.
+const LEAF_POINTS: usize = 64;
+
+/// kiddo's mutable KD-tree (its `MutableKdTree` but for the leaves' size).
+type NodeTree = KdTree<f64, u32, Eytzinger, VecOfArrays<f64, u32, 2, LEAF_POINTS>, 2, LEAF_POINTS>;
+
+/// The tree's nearest-node search: a mutable KD-tree of the nodes, and the few nodes it
+/// refused compared one by one.
+///
+/// Leaves of 64 points rather than kiddo's 32 (kiddo 6.3.0 throughout): a mutable tree
+/// splits a full leaf at its median and never rebalances, and an ERRT adds its nodes in
+/// the order it spreads from the robot, so the first splits sit around the robot and
+/// the growing side's leaf splits again and again, one level deeper each time. Past the
+/// sparsity bound of `src/stem_strategy/eytzinger/mod.rs:203` `add` rebuilds the whole
+/// tree (`src/kd_tree/construction/mod.rs:85`), and building a mutable tree logs "Leaf
+/// array should be contiguous. Construction invariant failed" (`mod.rs:1165`, for any
+/// Eytzinger tree of more than one leaf). With 32-point leaves a search that spreads
+/// over the field (a boxed-in goal, 2000 extensions) crossed that bound in about half
+/// the plans; with 64 each split takes twice the nodes, and the same searches stay
+/// within it.
+///
+/// A leaf cannot split when its points share the split coordinate (`UnsplittableBucket`,
+/// `src/leaf_strategy/vec_of_arrays.rs:587`): such a node is kept aside instead.
+#[derive(Default)]
+pub struct NodeSearch {
+    tree: NodeTree,
+    /// Nodes in `tree`.
+    stored: usize,
+    /// Nodes `tree` refused, with their indices.
+    refused: Vec<(usize, [f64; 2])>,
+}
+
+impl NodeSearch {
+    /// Adds the next node; its index is the number of nodes before it.
+    pub fn push(&mut self, point: Point2<f64>) {
+        let index = self.stored + self.refused.len();
+        let coordinates = [point.x, point.y];
+        match self.tree.add(&coordinates, index as u32) {
+            Ok(()) => self.stored += 1,
+            Err(_) => self.refused.push((index, coordinates)),
+        }
+    }
+
+    /// The index of the node nearest `target`, if there is any node.
+    pub fn nearest(&self, target: Point2<f64>) -> Option<usize> {
+        let query = [target.x, target.y];
+        let mut best = (self.stored > 0).then(|| {
+            let found = self
+                .tree
+                .query(&query)
+                .nearest_one::<SquaredEuclidean<f64>>()
+                .execute();
+            (found.item as usize, found.distance)
+        });
+        for &(index, point) in &self.refused {
+            let distance = (point[0] - query[0]).powi(2) + (point[1] - query[1]).powi(2);
+            if best.is_none_or(|(_, nearest)| distance < nearest) {
+                best = Some((index, distance));
+            }
+        }
+        best.map(|(index, _)| index)
+    }
+}
+
 /// A planner's reusable state; one per robot, with its waypoint cache.
 #[derive(Default)]
 pub struct Errt {
@@ -179,8 +244,8 @@ impl Errt {
             self.remember(config, &plan.path);
             return plan;
         }
-        let mut tree: MutableKdTree<f64, 2> = MutableKdTree::default();
-        let _ = tree.add(&[start.x, start.y], 0);
+        let mut search = NodeSearch::default();
+        search.push(start);
         let mut closest = (0usize, (goal - start).norm());
         let mut reached = None;
         self.unreached.clear();
@@ -215,10 +280,7 @@ impl Errt {
             let nearest = if target == goal {
                 closest.0
             } else {
-                tree.query(&[target.x, target.y])
-                    .nearest_one::<SquaredEuclidean<f64>>()
-                    .execute()
-                    .item as usize
+                search.nearest(target).unwrap_or(0)
             };
             let from = self.nodes[nearest].0;
             let toward = target - from;
@@ -240,7 +302,7 @@ impl Errt {
             }
             let index = self.nodes.len();
             self.nodes.push((new, nearest));
-            let _ = tree.add(&[new.x, new.y], index as u32);
+            search.push(new);
             let to_goal = (goal - new).norm();
             if to_goal < closest.1 {
                 closest = (index, to_goal);

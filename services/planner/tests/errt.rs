@@ -1,10 +1,12 @@
 //! The ERRT on random scenes: every path is free and starts at the robot, and the goal
-//! is reached wherever a grid search says it is reachable.
+//! is reached wherever a grid search says it is reachable; its nearest-node search.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-use nalgebra::Point2;
-use planner::errt::{Errt, ErrtConfig, Sampler, plan_rng};
+use nalgebra::{Point2, Vector2};
+use planner::errt::{Errt, ErrtConfig, NodeSearch, Sampler, plan_rng};
 use planner::obstacles::{ApproachGate, Obstacles, Shape};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -258,5 +260,102 @@ fn the_heuristic_map_biases_random_targets() {
             p.x > HALF_X - 5.0 / 64.0 * 1.01 && p.y > HALF_Y - 4.0 / 48.0 * 1.01,
             "{p}"
         );
+    }
+}
+
+/// Counts kiddo's warnings and errors.
+struct KiddoWarnings(Arc<AtomicUsize>);
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for KiddoWarnings {
+    fn on_event(&self, event: &tracing::Event<'_>, _: tracing_subscriber::layer::Context<'_, S>) {
+        let metadata = event.metadata();
+        if metadata.target().starts_with("kiddo") && *metadata.level() <= tracing::Level::WARN {
+            self.0.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// A goal boxed in by robots takes every iteration, the tree spreading from the robot
+/// over the whole field: its KD-tree must stay sound without kiddo rebuilding it (and
+/// logging "Leaf array should be contiguous. Construction invariant failed").
+#[test]
+fn a_tree_spreading_over_the_field_raises_no_kd_tree_warning() {
+    use tracing_subscriber::layer::SubscriberExt;
+
+    let warnings = Arc::new(AtomicUsize::new(0));
+    let subscriber = tracing_subscriber::registry().with(KiddoWarnings(warnings.clone()));
+    let config = ErrtConfig::default();
+    let (min, max) = (Point2::new(-4.5, -3.0), Point2::new(4.5, 3.0));
+    let sampler = Sampler::new(min, max, None);
+    let mut nodes = 0;
+    tracing::subscriber::with_default(subscriber, || {
+        for seed in 0..16u64 {
+            let mut rng = Pcg64Mcg::seed_from_u64(seed);
+            let start = Point2::new(-3.2, rng.random_range(-1.0..1.0));
+            let goal = Point2::new(3.2, rng.random_range(-1.0..1.0));
+            let shapes = (0..8)
+                .map(|k| {
+                    let angle = f64::from(k) * std::f64::consts::TAU / 8.0;
+                    Shape::Circle {
+                        center: goal + Vector2::new(angle.cos(), angle.sin()) * 0.25,
+                        radius: 0.2,
+                    }
+                })
+                .collect();
+            let obstacles = Obstacles {
+                shapes,
+                bounds: Some((min, max)),
+                gate: None,
+            };
+            let plan = Errt::new().plan(
+                &config,
+                start,
+                goal,
+                &obstacles,
+                &sampler,
+                &mut plan_rng(seed, 0),
+            );
+            assert!(!plan.reached, "scene {seed}: the goal is boxed in");
+            nodes += plan.tree_nodes;
+        }
+    });
+    assert!(nodes > 16 * 1_000, "only {nodes} nodes in 16 trees");
+    assert_eq!(warnings.load(Ordering::Relaxed), 0, "kiddo warned");
+}
+
+/// The nearest node is the one a full scan finds, on the point sets a KD-tree finds hard:
+/// a sweep in the order a tree grows, points on a line across or along an axis, and one
+/// point many times over; queried after every addition.
+#[test]
+fn the_nearest_node_is_the_one_a_full_scan_finds() {
+    let sweep = (0..1_500).map(|i| Point2::new(-3.0 + i as f64 * 0.004, i as f64 * 0.001));
+    let along_x = (0..200).map(|i| Point2::new(-2.0 + i as f64 * 0.02, 0.5));
+    let along_y = (0..200).map(|i| Point2::new(0.25, -2.0 + i as f64 * 0.02));
+    let same = (0..100).map(|_| Point2::new(1.0, -1.0));
+    let sets: [(&str, Vec<Point2<f64>>); 4] = [
+        ("sweep", sweep.collect()),
+        ("line along x", along_x.collect()),
+        ("line along y", along_y.collect()),
+        ("one point", same.collect()),
+    ];
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    for (name, points) in sets {
+        let mut search = NodeSearch::default();
+        assert_eq!(search.nearest(Point2::origin()), None);
+        for (count, &point) in points.iter().enumerate() {
+            search.push(point);
+            let target = Point2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            let found = search.nearest(target).expect("a node");
+            let best = points[..=count]
+                .iter()
+                .map(|p| (p - target).norm_squared())
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(
+                (points[found] - target).norm_squared(),
+                best,
+                "{name}: node {found} of {} is not the nearest to {target}",
+                count + 1
+            );
+        }
     }
 }
