@@ -427,7 +427,7 @@ impl GameController {
 
     /// True when a robot at `at` is in `team`'s substitution area: wholly behind its own
     /// goal line and not in the goal, where robots do not count as on the field.
-    pub fn in_substitution_area(&self, team: TeamColor, at: Point2<f64>) -> bool {
+    fn in_substitution_area(&self, team: TeamColor, at: Point2<f64>) -> bool {
         let own = Side::defended_by(team, self.blue_on_positive_half);
         let behind = at.x * own.sign()
             - self.field.half_length()
@@ -437,8 +437,9 @@ impl GameController {
         behind > 0.0 && !in_goal
     }
 
-    /// Robots of `team` among `robots` that count as on the field.
-    fn robots_on_field(&self, team: TeamColor, robots: &[crate::physics::Robot]) -> u32 {
+    /// Robots of `team` among `robots` that count as on the field (not in its
+    /// substitution area).
+    pub fn robots_on_field(&self, team: TeamColor, robots: &[crate::physics::Robot]) -> u32 {
         robots
             .iter()
             .filter(|r| r.team == team && !self.in_substitution_area(team, r.position))
@@ -1150,19 +1151,7 @@ mod tests {
 
     #[test]
     fn placing_team_places_or_the_simulator_does() {
-        let mut game = Game::new(RefereeConfig {
-            placing_teams: vec![TeamColor::Yellow],
-            placement_timeout_s: 3.0,
-            ..RefereeConfig::default()
-        });
-        game.kick_off();
-        game.step(
-            &[Event::BallOut {
-                at: Point2::new(0.0, -3.1),
-            }],
-            Some(TeamColor::Blue),
-        );
-        assert!(game.until(Command::BallPlacementYellow, 5.0));
+        let mut game = yellow_placing(3.0);
         // Yellow does not manage: after the timeout the simulator places it.
         assert!(game.until(Command::DirectFreeYellow, 5.0));
         assert_eq!(game.ball, Point2::new(0.0, f64::from(-2.8f32)));
@@ -1284,11 +1273,12 @@ mod tests {
         );
     }
 
-    /// A game in which yellow places the ball, at the point of asking it to: after
-    /// blue put the ball over the touch line at (0, -3.1).
-    fn yellow_placing() -> Game {
+    /// A game in which yellow places the ball (within `placement_timeout_s`), at the
+    /// point of asking it to: after blue put the ball over the touch line at (0, -3.1).
+    fn yellow_placing(placement_timeout_s: f64) -> Game {
         let mut game = Game::new(RefereeConfig {
             placing_teams: vec![TeamColor::Yellow],
+            placement_timeout_s,
             ..RefereeConfig::default()
         });
         game.kick_off();
@@ -1304,7 +1294,7 @@ mod tests {
 
     #[test]
     fn a_placement_is_done_when_the_ball_is_steady_and_the_placing_team_keeps_clear() {
-        let mut game = yellow_placing();
+        let mut game = yellow_placing(RefereeConfig::default().placement_timeout_s);
         let spot = Point2::new(0.0, f64::from(-2.8f32));
         game.ball = spot + Vector2::new(0.1, 0.0);
         let placer = |at: Point2<f64>| vec![Robot::new(TeamColor::Yellow, 1, at, 0.0)];
@@ -1337,7 +1327,7 @@ mod tests {
 
     #[test]
     fn a_placement_not_done_in_30_s_fails_and_the_simulator_places_the_ball() {
-        let mut game = yellow_placing();
+        let mut game = yellow_placing(RefereeConfig::default().placement_timeout_s);
         let started = game.now;
         let mut frame = RefereeFrame::zeroed();
         game.referee.write(&mut frame);

@@ -415,12 +415,7 @@ impl Simulation {
         let outside_touch_line = f64::from(field.size.boundary_width) / 2.0;
         for team in [TeamColor::Yellow, TeamColor::Blue] {
             let allowed = self.referee.max_allowed_bots(team);
-            let on_field = self
-                .physics
-                .robots
-                .iter()
-                .filter(|r| r.team == team && !self.referee.in_substitution_area(team, r.position))
-                .count() as u32;
+            let on_field = self.referee.robots_on_field(team, &self.physics.robots);
             if on_field > allowed {
                 let leaving = self.physics.robots.iter().find(|r| {
                     r.team == team

@@ -224,11 +224,6 @@ impl Stage {
         info!("ready");
 
         let mut wakes = Vec::with_capacity(triggers.len() + 1);
-        let last_word = |handler: &mut dyn FnMut() -> Result<()>| {
-            if let Err(error) = handler() {
-                tracing::warn!("stopping: {error:#}");
-            }
-        };
         loop {
             wakes.clear();
             let mut stats_due = false;
@@ -256,7 +251,7 @@ impl Stage {
             }) {
                 Ok(result) => result,
                 Err(error) => {
-                    last_word(&mut || handler.on_exit());
+                    say_last_word(handler);
                     return Err(anyhow!("waiting: {error:?}"));
                 }
             };
@@ -276,11 +271,18 @@ impl Stage {
                 break;
             }
         }
-        last_word(&mut || handler.on_exit());
+        say_last_word(handler);
         heartbeat.publish(&mut ctx, stats_flags::FINAL)?;
         info!("stopped");
         drop(node);
         Ok(())
+    }
+}
+
+/// Runs the handler's [`Handler::on_exit`]; its error is logged, the stage stops anyway.
+fn say_last_word(handler: &mut impl Handler) {
+    if let Err(error) = handler.on_exit() {
+        tracing::warn!("stopping: {error:#}");
     }
 }
 
