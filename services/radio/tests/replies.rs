@@ -16,6 +16,8 @@ use ssl_proto::Message;
 use ssl_proto::grsim::{RobotStatus, RobotsStatus};
 use ssl_proto::simulation::{RobotControlResponse, RobotFeedback, SimulatorError};
 
+mod common;
+
 /// Robot 1 has the ball, a charged kicker and a full battery; robot 6 is low on
 /// battery with a kicker fault; robot 9 did not answer.
 fn robots() -> Vec<RobotReply> {
@@ -411,21 +413,7 @@ fn base_station_replies_come_back_over_udp() {
 
 #[test]
 fn serial_base_station_replies_are_read_without_blocking() {
-    let pty = nix::pty::openpty(None, None).expect("a pseudo-terminal");
-    let path = nix::unistd::ttyname(&pty.slave).expect("its device path");
-    let mut termios = nix::sys::termios::tcgetattr(&pty.master).expect("termios");
-    nix::sys::termios::cfmakeraw(&mut termios);
-    nix::sys::termios::tcsetattr(&pty.master, nix::sys::termios::SetArg::TCSANOW, &termios)
-        .expect("raw mode");
-    let config = RadioConfig {
-        output: OutputKind::BaseStation,
-        base_station: BaseStationConfig {
-            serial_port: Some(path),
-            ..BaseStationConfig::default()
-        },
-        ..RadioConfig::default()
-    };
-    let mut link = RadioLink::open(&config, TeamColor::Blue).expect("serial link");
+    let (pty, mut link) = common::serial_base_station();
     // Nothing waiting: receive returns at once with nothing.
     let started = Instant::now();
     let mut nothing = Vec::new();

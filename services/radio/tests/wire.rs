@@ -10,6 +10,8 @@ use radio::base_station;
 use radio::{BaseStationConfig, OutputKind, RadioConfig, RadioLink};
 use ssl_proto::robot_commands;
 
+mod common;
+
 /// Protobuf wire types.
 const VARINT: u8 = 0;
 const FIXED64: u8 = 1;
@@ -244,22 +246,7 @@ fn udp_outputs_reach_a_loopback_socket() {
 
 #[test]
 fn the_serial_base_station_writes_the_packet_to_the_port() {
-    let pty = nix::pty::openpty(None, None).expect("a pseudo-terminal");
-    let path = nix::unistd::ttyname(&pty.slave).expect("its device path");
-    // Raw mode on the controller side too, so the bytes arrive untranslated.
-    let mut termios = nix::sys::termios::tcgetattr(&pty.master).expect("termios");
-    nix::sys::termios::cfmakeraw(&mut termios);
-    nix::sys::termios::tcsetattr(&pty.master, nix::sys::termios::SetArg::TCSANOW, &termios)
-        .expect("raw mode");
-    let config = RadioConfig {
-        output: OutputKind::BaseStation,
-        base_station: BaseStationConfig {
-            serial_port: Some(path),
-            ..BaseStationConfig::default()
-        },
-        ..RadioConfig::default()
-    };
-    let mut link = RadioLink::open(&config, TeamColor::Blue).expect("serial link");
+    let (pty, mut link) = common::serial_base_station();
     link.send(&commands(), 0.0).expect("send");
     let expected = base_station_golden(0);
     let mut got = Vec::new();
