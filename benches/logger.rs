@@ -17,7 +17,7 @@ use common::{Observer, Stack};
 use hdrhistogram::Histogram;
 use ipc_types::{CameraFrame, FrameHeader, StageId};
 use logger::format::{Entry, LogReader};
-use logger::recorder::{LoggerConfig, Recorder};
+use logger::recorder::{LoggerConfig, Offer, Recorder};
 use logger::{Summary, TopicId};
 use nix::sys::signal::Signal;
 use serde_json::{Value, json};
@@ -57,16 +57,14 @@ fn play(name: &str, seconds: f64, bin_dir: Option<&str>) -> (Value, f64, Option<
         "{name} failed"
     );
     let report = stack.report();
-    let dir = std::env::temp_dir()
-        .join("ssl-stack")
-        .join(stack.prefix.as_str())
-        .join("recordings");
-    let log = std::fs::read_dir(&dir).ok().and_then(|entries| {
-        entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .find(|p| p.extension().is_some_and(|e| e == "sslog"))
-    });
-    // The stack's cleanup removes its run directory: keep the log.
+    let log = std::fs::read_dir(stack.recordings())
+        .ok()
+        .and_then(|entries| {
+            entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .find(|p| p.extension().is_some_and(|e| e == "sslog"))
+        });
+    // The stack's cleanup removes its test directory: keep the log.
     let kept = log.map(|log| {
         let kept = support::bench_dir().join("logger-match.sslog");
         std::fs::copy(&log, &kept).expect("keep the log");
@@ -132,13 +130,12 @@ fn write_speed(dir: &Path, frames: &[(TopicId, FrameHeader, Vec<u8>)], rounds: u
                 ..*header
             };
             let t = Instant::now();
-            recorder
-                .offer(*topic, 0, &header, frame, stack::clock::monotonic_ns())
-                .expect("offer");
+            let offer = recorder.offer(*topic, 0, &header, frame, stack::clock::monotonic_ns());
+            assert_eq!(offer, Offer::Written, "{:?}", recorder.stopped());
             latency.saturating_record(t.elapsed().as_nanos() as u64);
         }
     }
-    recorder.flush().expect("flush");
+    recorder.flush();
     let elapsed = started.elapsed().as_secs_f64();
     let (records, bytes) = recorder.written();
     drop(recorder);
@@ -176,18 +173,17 @@ fn camera_speed(dir: &Path, count: u64) -> Value {
             publish_time_ns: n + 2,
         };
         let t = Instant::now();
-        recorder
-            .offer(
-                TopicId::Camera,
-                0,
-                &header,
-                bytemuck::bytes_of(camera.as_ref()),
-                stack::clock::monotonic_ns(),
-            )
-            .expect("offer");
+        let offer = recorder.offer(
+            TopicId::Camera,
+            0,
+            &header,
+            bytemuck::bytes_of(camera.as_ref()),
+            stack::clock::monotonic_ns(),
+        );
+        assert_eq!(offer, Offer::Written, "{:?}", recorder.stopped());
         latency.saturating_record(t.elapsed().as_nanos() as u64);
     }
-    recorder.flush().expect("flush");
+    recorder.flush();
     let elapsed = started.elapsed().as_secs_f64();
     let (records, bytes) = recorder.written();
     json!({

@@ -23,13 +23,9 @@ use nix::sys::signal::Signal;
 const START: Duration = Duration::from_secs(30);
 const RESTART: Duration = Duration::from_secs(15);
 
-/// The logs of the stack under `prefix` (in its run directory, which the stack's
-/// cleanup removes).
-fn logs(prefix: &runtime::Prefix) -> Vec<PathBuf> {
-    let dir = std::env::temp_dir()
-        .join("ssl-stack")
-        .join(prefix.as_str())
-        .join("recordings");
+/// The logs of `stack` (in its test directory, which the stack's cleanup removes).
+fn logs(stack: &Stack) -> Vec<PathBuf> {
+    let dir = stack.recordings();
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|entries| {
             entries
@@ -42,8 +38,8 @@ fn logs(prefix: &runtime::Prefix) -> Vec<PathBuf> {
     files
 }
 
-fn only_log(prefix: &runtime::Prefix) -> PathBuf {
-    let files = logs(prefix);
+fn only_log(stack: &Stack) -> PathBuf {
+    let files = logs(stack);
     assert_eq!(files.len(), 1, "one log per match: {files:?}");
     files[0].clone()
 }
@@ -172,7 +168,7 @@ fn pipeline_logger_records_a_match_that_replays_in_lockstep_and_exports() {
     let config = format!("{TEST_CONFIG}\n[logger]\ncamera_every = 30\n");
     let mut stack = Stack::start_with("logrec", &config, &["--duration", "4"]);
     assert!(stack.wait(START).success());
-    let path = only_log(&stack.prefix);
+    let path = only_log(&stack);
     let summary = Summary::of_file(&path).expect("inspect");
     assert_whole(&summary);
     assert_eq!(summary.torn_tail, None, "a clean stop leaves a clean tail");
@@ -276,7 +272,7 @@ fn pipeline_logger_killed_or_restarted_mid_match_loses_no_frame() {
         !o.pids(StageId::Logger).is_empty()
     });
     wait_frames(&mut observer, 60);
-    let path = only_log(&stack.prefix);
+    let path = only_log(&stack);
 
     // SIGKILL: what is on disk at once reads back whole, up to a torn tail at most.
     let old = *observer.pids(StageId::Logger).last().expect("logger");
@@ -303,7 +299,7 @@ fn pipeline_logger_killed_or_restarted_mid_match_loses_no_frame() {
     assert!(stack.wait(START).success());
 
     assert_eq!(
-        only_log(&stack.prefix),
+        only_log(&stack),
         path,
         "a restarted logger continues the file"
     );
@@ -480,4 +476,46 @@ fn pipeline_replay_into_a_prefix_drives_the_tracker() {
         error.contains("SSLSTLOG") && error.contains("logger import"),
         "{error}"
     );
+}
+
+#[test]
+fn replay_refuses_command_topics_unless_asked_and_logs_of_another_layout() {
+    let dir = tempfile::tempdir().expect("dir");
+    let path = dir.path().join("rolling.sslog");
+    rolling_ball_log(&path, 3);
+    let prefix = common::unique_prefix("replay-refused");
+    let replay = |extra: &[&str]| {
+        let mut args = vec![
+            "replay",
+            path.to_str().expect("utf-8"),
+            "--prefix",
+            prefix.as_str(),
+        ];
+        args.extend_from_slice(extra);
+        supervisor(&args)
+    };
+    for topics in ["commands", "detections,radio", "all"] {
+        let out = replay(&["--topics", topics]);
+        assert!(!out.status.success(), "{topics}: {out:?}");
+        let error = String::from_utf8_lossy(&out.stderr);
+        assert!(error.contains("--drive-robots"), "{topics}: {error}");
+    }
+    // Another build's frames: refused before anything is published.
+    let mut bytes = std::fs::read(&path).expect("read");
+    let mut header = FileHeader::parse(&bytes).expect("header");
+    header.layout_version = ipc_types::LAYOUT_VERSION + 1;
+    bytes[..logger::format::FILE_HEADER_LEN].copy_from_slice(&header.to_bytes());
+    std::fs::write(&path, &bytes).expect("write");
+    let out = replay(&["--speed", "fast"]);
+    assert!(!out.status.success(), "{out:?}");
+    let error = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        error.contains(&format!(
+            "layout version {}, this build's have version {}",
+            ipc_types::LAYOUT_VERSION + 1,
+            ipc_types::LAYOUT_VERSION
+        )),
+        "{error}"
+    );
+    assert!(prefix.leftovers().is_empty(), "{:?}", prefix.leftovers());
 }

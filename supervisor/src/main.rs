@@ -105,6 +105,10 @@ enum Command {
         /// Topics to replay, comma-separated, or `all` [default: geometry,detections,referee].
         #[arg(long)]
         topics: Option<String>,
+        /// Allows replaying commands, radio and operator: recorded commands then reach
+        /// any live radio of the stack, and its robots.
+        #[arg(long)]
+        drive_robots: bool,
         #[command(flatten)]
         prefix: PrefixArg,
         /// Directory of the stage binaries (default: the supervisor's own).
@@ -231,6 +235,7 @@ fn run(cli: Cli) -> Result<()> {
             file,
             speed,
             topics,
+            drive_robots,
             prefix,
             bin_dir,
         } => {
@@ -243,6 +248,9 @@ fn run(cli: Cli) -> Result<()> {
                 .args(["--speed", &speed, "--prefix", prefix.as_str()]);
             if let Some(topics) = topics {
                 replay.args(["--topics", &topics]);
+            }
+            if drive_robots {
+                replay.arg("--drive-robots");
             }
             let status = replay
                 .status()
@@ -335,7 +343,10 @@ fn check(args: MatchArgs) -> Result<()> {
     let config = resolve(&args)?;
     let bin_dir = bin_dir_or_own(config.supervisor.bin_dir.clone())?;
     build_stages_when_run_by_cargo(&bin_dir)?;
-    let dir = std::env::temp_dir().join(format!("ssl-check-{}", std::process::id()));
+    let prefix = Prefix::new(&config.supervisor.prefix)?;
+    let dir = prefix
+        .private_run_dir()?
+        .join(format!("check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("match.toml");
     let written = std::fs::write(&path, config.to_toml()?)
@@ -417,7 +428,15 @@ fn play(args: MatchArgs) -> Result<()> {
 
     let prefix = Prefix::new(&config.supervisor.prefix)?;
     let live = !config.supervisor.headless && std::io::stdout().is_terminal();
-    let log_dir = live.then(|| supervise::run_dir(&prefix).join("logs"));
+    // Stage logs of a match watched live: one directory per match, kept.
+    let log_dir = live
+        .then(|| {
+            stack::paths::data_dir().map(|dir| {
+                dir.join("logs")
+                    .join(format!("{prefix}-{}", stack::clock::utc_stamp()))
+            })
+        })
+        .transpose()?;
     let _log = match &log_dir {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -135,16 +135,11 @@ pub fn match_stages(config: &MatchConfig) -> Vec<StageId> {
     stages
 }
 
-/// Where the match keeps its resolved configuration and, with the live table, logs.
-pub fn run_dir(prefix: &Prefix) -> PathBuf {
-    std::env::temp_dir().join("ssl-stack").join(prefix.as_str())
-}
-
 impl Supervisor {
     /// Claims the prefix and opens the supervisor's ports; starts no stage yet.
     pub fn new(config: MatchConfig, bin_dir: PathBuf, log_dir: Option<PathBuf>) -> Result<Self> {
         let prefix = Prefix::new(&config.supervisor.prefix)?;
-        let dir = run_dir(&prefix);
+        let dir = prefix.private_run_dir()?;
         let config_path = dir.join("match.toml");
         let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
         let stages = match_stages(&config);
@@ -157,7 +152,6 @@ impl Supervisor {
         {
             bail!("a supervisor is already running on prefix {prefix} (pid {pid})");
         }
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         std::fs::write(&config_path, config.to_toml()?)
             .with_context(|| format!("writing {}", config_path.display()))?;
         launcher.check_config(&stages)?;
@@ -599,7 +593,7 @@ impl Supervisor {
             .last_referee
             .as_deref()
             .context("the simulator published truth but no referee state")?;
-        let path = run_dir(&self.prefix).join("sim-snapshot.bin");
+        let path = self.prefix.private_run_dir()?.join("sim-snapshot.bin");
         std::fs::write(&path, bytemuck::bytes_of(&SimSnapshot::new(truth, referee)))
             .with_context(|| format!("writing {}", path.display()))?;
         self.launcher.set_resume(path);

@@ -85,6 +85,8 @@ impl Stack {
             .arg("--report")
             .arg(&report)
             .args(extra)
+            // Recordings and stage logs go to the test's directory, removed with it.
+            .env(stack::paths::DATA_ENV, &dir)
             .stdin(Stdio::null());
         // SAFETY: only prctl, which is async-signal-safe, runs between fork and exec.
         // A test killed by its harness takes its supervisor (and so its stages) along.
@@ -130,6 +132,12 @@ impl Stack {
         }
     }
 
+    /// Where the stack's logger records (the default directory under the test's data
+    /// directory).
+    pub fn recordings(&self) -> PathBuf {
+        self.dir.join("ssl-stack").join("recordings")
+    }
+
     /// The report the supervisor wrote.
     pub fn report(&self) -> serde_json::Value {
         let text = std::fs::read_to_string(&self.report).expect("report written");
@@ -166,11 +174,6 @@ impl Drop for Stack {
             let _ = std::fs::remove_file(file);
         }
         let _ = std::fs::remove_dir_all(&self.dir);
-        let _ = std::fs::remove_dir_all(
-            std::env::temp_dir()
-                .join("ssl-stack")
-                .join(self.prefix.as_str()),
-        );
     }
 }
 
@@ -441,6 +444,7 @@ impl LoneStage {
             .args(["--prefix", prefix.as_str()])
             .arg("--config")
             .arg(&path)
+            .env(stack::paths::DATA_ENV, &dir)
             .stdin(Stdio::null());
         // SAFETY: only prctl, which is async-signal-safe, runs between fork and exec.
         unsafe {

@@ -142,6 +142,19 @@ impl FileHeader {
         }
     }
 
+    /// Refuses a log whose frames have another layout than this build's: their bytes
+    /// would be read as the wrong fields.
+    pub fn check_layout(&self) -> anyhow::Result<()> {
+        if self.layout_version != ipc_types::LAYOUT_VERSION {
+            anyhow::bail!(
+                "the log's frames have layout version {}, this build's have version {}: replay or export it with the build that recorded it (`logger inspect` reads any)",
+                self.layout_version,
+                ipc_types::LAYOUT_VERSION
+            );
+        }
+        Ok(())
+    }
+
     /// Unix time, ns, of a `CLOCK_MONOTONIC` time of the recording.
     pub fn unix_ns(&self, monotonic_ns: u64) -> i64 {
         self.created_unix_ns as i64 + (monotonic_ns as i64 - self.created_monotonic_ns as i64)
@@ -335,6 +348,11 @@ impl<W: Write> LogWriter<W> {
     /// Flushes the underlying writer.
     pub fn flush(&mut self) -> io::Result<()> {
         self.inner.flush()
+    }
+
+    /// The underlying writer.
+    pub fn get_ref(&self) -> &W {
+        &self.inner
     }
 
     /// The underlying writer.

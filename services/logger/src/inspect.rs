@@ -5,7 +5,7 @@ use std::fmt;
 use std::io::{Read, Seek};
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use serde_json::{Value, json};
 
 use crate::format::{Corruption, Entry, FileHeader, LogReader, Tail};
@@ -59,23 +59,51 @@ pub struct Summary {
     pub torn_bytes_cut: u64,
     /// Frames the logger reported lost while recording.
     pub lost_events: u64,
+    /// Why the logger stopped writing, if it did: 1 the free-space reserve, 2 a failed
+    /// write ([`EventKind::Stopped`]).
+    pub stopped: Option<u32>,
+    /// Files read: the parts of the log ([`crate::parts`]).
+    pub parts: u64,
 }
 
 impl Summary {
-    /// Reads the whole log at `path`, checking every checksum.
+    /// Reads the one file at `path`, checking every checksum.
     pub fn of_file(path: &Path) -> Result<Self> {
         Self::of_reader(LogReader::open(path)?)
     }
 
+    /// Reads every part of a log, in order ([`crate::parts::log_set`]), as one log.
+    pub fn of_set(parts: &[std::path::PathBuf]) -> Result<Self> {
+        let mut summary = Self::default();
+        let mut last_sequence = BTreeMap::new();
+        for part in parts {
+            let reader = LogReader::open(part)?;
+            summary
+                .add(reader, &mut last_sequence)
+                .with_context(|| format!("reading {}", part.display()))?;
+        }
+        Ok(summary)
+    }
+
     /// Reads a whole log.
-    pub fn of_reader<R: Read + Seek>(mut reader: LogReader<R>) -> Result<Self> {
-        let mut summary = Self {
-            header: Some(*reader.header()),
-            file_bytes: reader.len(),
-            ..Self::default()
-        };
+    pub fn of_reader<R: Read + Seek>(reader: LogReader<R>) -> Result<Self> {
+        let mut summary = Self::default();
+        summary.add(reader, &mut BTreeMap::new())?;
+        Ok(summary)
+    }
+
+    /// Adds one file to the summary; `last_sequence` carries the publishers' sequence
+    /// numbers from one part to the next.
+    fn add<R: Read + Seek>(
+        &mut self,
+        mut reader: LogReader<R>,
+        last_sequence: &mut BTreeMap<(TopicId, u32), u64>,
+    ) -> Result<()> {
+        let summary = self;
+        summary.header.get_or_insert(*reader.header());
+        summary.file_bytes += reader.len();
+        summary.parts += 1;
         let decimated = reader.header().camera_every != 1;
-        let mut last_sequence: BTreeMap<(TopicId, u32), u64> = BTreeMap::new();
         let stage_at = std::mem::offset_of!(ipc_types::StatsFrame, stage);
         while let Some(entry) = reader.next_entry()? {
             let (header, payload) = match entry {
@@ -108,6 +136,7 @@ impl Summary {
                         summary.torn_bytes_cut += event.bytes;
                     }
                     Some(EventKind::Lost) => summary.lost_events += event.count,
+                    Some(EventKind::Stopped) => summary.stopped = Some(event.reason),
                     _ => {}
                 }
             }
@@ -139,7 +168,7 @@ impl Summary {
         if let Some(Tail::Torn { offset, bytes }) = reader.tail() {
             summary.torn_tail = Some((offset, bytes));
         }
-        Ok(summary)
+        Ok(())
     }
 
     /// Frames lost over every topic.
@@ -195,18 +224,36 @@ impl Summary {
             "torn_tail": self.torn_tail.map(|(offset, bytes)| json!({"offset": offset, "bytes": bytes})),
             "resumes": self.resumes,
             "torn_bytes_cut_on_resume": self.torn_bytes_cut,
+            "stopped": self.stopped.map(stop_reason),
+            "parts": self.parts,
         })
+    }
+}
+
+/// A [`EventKind::Stopped`] reason in words.
+fn stop_reason(code: u32) -> &'static str {
+    match code {
+        1 => "the free-space reserve (logger.min_free_mb) was reached",
+        2 => "writing failed (a full or failing disk)",
+        _ => "an unknown reason",
     }
 }
 
 impl fmt::Display for Summary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let span = self.span_ns().map_or(0.0, |(a, b)| (b - a) as f64 / 1e9);
+        let parts = match self.parts {
+            0 | 1 => String::new(),
+            n => format!(" in {n} parts"),
+        };
         writeln!(
             f,
-            "{} bytes, {} records over {span:.3} s",
+            "{} bytes{parts}, {} records over {span:.3} s",
             self.file_bytes, self.records
         )?;
+        if let Some(code) = self.stopped {
+            writeln!(f, "the logger stopped writing: {}", stop_reason(code))?;
+        }
         if let Some(header) = &self.header {
             let camera = match header.camera_every {
                 0 => "not logged".to_owned(),

@@ -86,10 +86,15 @@ impl fmt::Display for ExportReport {
     }
 }
 
-/// Writes the league messages of the log at `input` as an SSL_LOG_FILE at `output`
-/// (gzipped if its name ends in `.gz`).
+/// Writes the league messages of the log at `input` (every part of it,
+/// [`crate::parts`]) as an SSL_LOG_FILE at `output` (gzipped if its name ends in
+/// `.gz`).
 pub fn export_file(input: &Path, output: &Path) -> Result<ExportReport> {
-    let reader = LogReader::open(input)?;
+    let parts = crate::parts::log_set(input)?;
+    let readers = parts
+        .iter()
+        .map(|part| LogReader::open(part))
+        .collect::<Result<Vec<_>>>()?;
     let file = File::create(output).with_context(|| format!("creating {}", output.display()))?;
     let writer: Box<dyn Write> = if output.extension().is_some_and(|e| e == "gz") {
         Box::new(flate2::write::GzEncoder::new(
@@ -100,7 +105,7 @@ pub fn export_file(input: &Path, output: &Path) -> Result<ExportReport> {
         Box::new(BufWriter::new(file))
     };
     let (report, writer) =
-        export(reader, writer).with_context(|| format!("exporting {}", input.display()))?;
+        export(readers, writer).with_context(|| format!("exporting {}", input.display()))?;
     finish(writer).with_context(|| format!("writing {}", output.display()))?;
     Ok(report)
 }
@@ -109,14 +114,27 @@ fn finish(mut writer: Box<dyn Write>) -> std::io::Result<()> {
     writer.flush()
 }
 
-/// Exports a log to any writer; gives the writer back (unflushed).
+/// Exports a log (its parts in order) to any writer; gives the writer back
+/// (unflushed). A part of another frame layout is refused.
 pub fn export<R: Read + std::io::Seek, W: Write>(
-    mut reader: LogReader<R>,
+    readers: impl IntoIterator<Item = LogReader<R>>,
     out: W,
 ) -> Result<(ExportReport, W)> {
-    let header = *reader.header();
     let mut writer = log_file::LogWriter::new(out)?;
     let mut report = ExportReport::default();
+    for reader in readers {
+        export_part(reader, &mut writer, &mut report)?;
+    }
+    Ok((report, writer.into_inner()))
+}
+
+fn export_part<R: Read + std::io::Seek, W: Write>(
+    mut reader: LogReader<R>,
+    writer: &mut log_file::LogWriter<W>,
+    report: &mut ExportReport,
+) -> Result<()> {
+    let header = *reader.header();
+    header.check_layout()?;
     while let Some(entry) = reader.next_entry()? {
         let Entry::Record {
             header: record,
@@ -168,7 +186,7 @@ pub fn export<R: Read + std::io::Seek, W: Write>(
             Err(_) => report.bad += 1,
         }
     }
-    Ok((report, writer.into_inner()))
+    Ok(())
 }
 
 /// What an import read and wrote.
@@ -637,7 +655,7 @@ mod tests {
         let bytes = writer.into_inner().into_inner();
 
         let reader = LogReader::new(Cursor::new(bytes)).expect("reader");
-        let (report, league) = export(reader, Vec::new()).expect("export");
+        let (report, league) = export([reader], Vec::new()).expect("export");
         assert_eq!((report.vision, report.referee), (6, 1));
         let (report, ours) = import(league.as_slice(), Vec::new(), &field()).expect("import");
         assert_eq!(

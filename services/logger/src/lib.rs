@@ -9,7 +9,10 @@
 //! - [`payload`]: which topic a record holds, and frames to payloads and back.
 //! - [`recorder`]: what the stage does with each frame: camera decimation, buffered
 //!   writes flushed every `flush_interval_ms`, and going on with the same file after a
-//!   restart, dropping the history frames it already has and counting lost ones.
+//!   restart, dropping the history frames it already has and counting lost ones;
+//!   stopping cleanly at a full disk or the free-space reserve.
+//! - [`disk`]: `fdatasync` and the free space, measured off the stage's thread.
+//! - [`parts`]: the numbered files a long log is cut into, read as one set.
 //! - [`inspect`]: topics, counts, time span, gaps, checksum errors, torn tail.
 //! - [`league_log`]: export to and import from the league's `SSL_LOG_FILE` (gzipped or not).
 //! - [`replay`]: publishes a log back into the topics of a stack (the one part with
@@ -21,9 +24,11 @@
 
 #![forbid(unsafe_code)]
 
+pub mod disk;
 pub mod format;
 pub mod inspect;
 pub mod league_log;
+pub mod parts;
 pub mod payload;
 pub mod recorder;
 pub mod replay;

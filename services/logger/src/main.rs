@@ -14,7 +14,7 @@ use ipc_types::{
     TeamLinkFrame, TruthFrame, WorldFrame,
 };
 use logger::payload::decode_into;
-use logger::recorder::{LoggerConfig, Recorder, choose_file};
+use logger::recorder::{LoggerConfig, Offer, Recorder, choose_file};
 use logger::replay::{self, ReplaySink, Speed};
 use logger::{Summary, TopicId, league_log};
 use runtime::{Context, Handler, Input, Output, Prefix, Stage, StageArgs, Topic, Wake, topics};
@@ -35,9 +35,10 @@ struct Cli {
 enum Command {
     /// The stage: logs every topic of the stack (the default).
     Run(StageArgs),
-    /// Topics, counts, time span, lost frames, checksum errors and torn tail of a log.
+    /// Topics, counts, time span, lost frames, checksum errors and torn tail of a log
+    /// (every part of it).
     Inspect {
-        /// The log.
+        /// The log (any part of it).
         file: PathBuf,
         /// Print JSON.
         #[arg(long)]
@@ -61,6 +62,10 @@ enum Command {
         /// Topics to replay, comma-separated, or `all` [default: geometry,detections,referee].
         #[arg(long)]
         topics: Option<String>,
+        /// Allows replaying commands, radio and operator: recorded commands then reach
+        /// any live radio of the stack, and its robots.
+        #[arg(long)]
+        drive_robots: bool,
         /// Name that isolates the stack's shared memory.
         #[arg(long, env = stack::config::PREFIX_ENV, default_value = stack::config::DEFAULT_PREFIX)]
         prefix: String,
@@ -91,8 +96,9 @@ fn main() -> ExitCode {
             file,
             speed,
             topics,
+            drive_robots,
             prefix,
-        }) => replay_into(&file, speed, topics.as_deref(), &prefix),
+        }) => replay_into(&file, speed, topics.as_deref(), drive_robots, &prefix),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -104,7 +110,7 @@ fn main() -> ExitCode {
 }
 
 fn inspect(file: &Path, json: bool) -> Result<()> {
-    let summary = Summary::of_file(file)?;
+    let summary = Summary::of_set(&logger::parts::log_set(file)?)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
     } else {
@@ -207,13 +213,21 @@ impl ReplaySink for Publishers {
     }
 }
 
-fn replay_into(file: &Path, speed: Speed, topics: Option<&str>, prefix: &str) -> Result<()> {
+fn replay_into(
+    file: &Path,
+    speed: Speed,
+    topics: Option<&str>,
+    drive_robots: bool,
+    prefix: &str,
+) -> Result<()> {
     let topics = match topics {
         Some(list) => replay::parse_topics(list)?,
         None => replay::DEFAULT_TOPICS.to_vec(),
     };
+    replay::check_topics(&topics, drive_robots)?;
+    let log = replay::ReplayLog::open(file)?;
     let mut publishers = Publishers::open(Prefix::new(prefix)?, &topics)?;
-    let report = replay::replay(file, speed, &topics, &mut publishers)?;
+    let report = replay::replay(log, speed, &topics, &mut publishers)?;
     println!("{report}");
     Ok(())
 }
@@ -233,17 +247,30 @@ struct Tapped<T: Frame> {
 impl<T: Frame> Tap for Tapped<T> {
     fn record(&mut self, ctx: &mut Context, recorder: &mut Recorder) -> Result<()> {
         let (topic, key) = (self.topic, self.key);
+        let mut lost = 0u64;
         self.input.take_each(ctx, |_, frame| {
             let now = stack::clock::monotonic_ns();
-            recorder.offer(
+            let offer = recorder.offer(
                 topic,
                 key(frame),
                 frame.header(),
                 bytemuck::bytes_of(frame),
                 now,
-            )?;
+            );
+            lost += u64::from(offer == Offer::Lost);
             Ok(())
         })?;
+        if lost > 0
+            && let Some(reason) = recorder.stopped()
+        {
+            // Counted among the stage's rejected inputs, so the match report shows it.
+            for _ in 0..lost {
+                ctx.reject(&anyhow::anyhow!(
+                    "{} frame not logged: {reason}",
+                    topic.name()
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -280,7 +307,7 @@ impl Handler for LoggerStage {
                     tap.record(ctx, &mut self.recorder)?;
                 }
             }
-            Wake::Tick => self.recorder.flush_if_due(stack::clock::monotonic_ns())?,
+            Wake::Tick => self.recorder.flush_if_due(stack::clock::monotonic_ns()),
         }
         Ok(())
     }
@@ -303,20 +330,23 @@ fn match_token(prefix: &runtime::Prefix) -> Option<String> {
 fn run_stage(args: &StageArgs) -> ExitCode {
     runtime::run_stage(StageId::Logger, args, |stage, config: LoggerConfig| {
         let prefix = stage.prefix().clone();
-        let run_dir = std::env::temp_dir().join("ssl-stack").join(prefix.as_str());
-        let directory = config.directory(prefix.as_str());
+        let run_dir = prefix.private_run_dir()?;
+        let directory = config.directory()?;
         let token = match_token(&prefix);
-        let (path, append) = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
-        let (recorder, opened) = Recorder::open(&path, append, &config)?;
+        let choice = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
+        let (mut recorder, opened) = Recorder::open(&choice.path, choice.append, &config)?;
+        if let Some(pointer) = choice.pointer {
+            recorder.follow_with(pointer);
+        }
         if opened.resumed {
             tracing::info!(
                 "continuing {} ({} records; cut a torn tail of {} bytes)",
-                path.display(),
+                opened.path.display(),
                 opened.records,
                 opened.torn_bytes
             );
         } else {
-            tracing::info!("logging to {}", path.display());
+            tracing::info!("logging to {}", opened.path.display());
         }
         let taps = vec![
             tap(stage, &topics::CAMERA, TopicId::Camera, no_key)?,

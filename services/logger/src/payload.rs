@@ -117,6 +117,11 @@ pub enum EventKind {
     /// Frames of `topic` never reached the log: `count` of them, found from a gap in the
     /// publisher's sequence numbers.
     Lost = 3,
+    /// The logger stopped writing (`reason`): the disk is full, failing, or at the
+    /// free-space reserve. Nothing follows in the file.
+    Stopped = 4,
+    /// The log goes on in part `count` ([`crate::parts`]); the last record of a part.
+    Continued = 5,
 }
 
 /// A note of the logger's own, in records of [`TopicId::Event`].
@@ -129,11 +134,13 @@ pub struct LoggerEvent {
     pub pid: u32,
     /// [`EventKind::Lost`]: the topic number.
     pub topic: u32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
-    /// [`EventKind::Lost`]: frames lost.
+    /// [`EventKind::Stopped`]: why, 1 the free-space reserve, 2 a failed write; else 0.
+    pub reason: u32,
+    /// [`EventKind::Lost`]: frames lost. [`EventKind::Created`], [`EventKind::Continued`]:
+    /// the number of the part created, or continued in.
     pub count: u64,
-    /// [`EventKind::Resumed`]: torn bytes cut off.
+    /// [`EventKind::Resumed`]: torn bytes cut off. [`EventKind::Stopped`] at the
+    /// reserve: bytes free.
     pub bytes: u64,
 }
 

@@ -29,6 +29,7 @@ use anyhow::{Context as _, Result};
 use ipc_types::FrameHeader;
 use serde::{Deserialize, Serialize};
 
+use crate::disk::Syncer;
 use crate::format::{Entry, FileHeader, LogReader, LogWriter, RecordHeader, Tail};
 use crate::payload::{EventKind, LoggerEvent, TopicId, encode};
 
@@ -36,14 +37,20 @@ use crate::payload::{EventKind, LoggerEvent, TopicId, encode};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LoggerConfig {
-    /// Where logs go. Default: `$TMPDIR/ssl-stack/<prefix>/recordings`, next to the
-    /// match's other run files; set it (e.g. `"logs"`) to keep logs.
+    /// Where logs go. Default: `recordings` in the stack's data directory
+    /// ([`stack::paths::data_dir`], kept across reboots, not in RAM).
     pub directory: Option<PathBuf>,
     /// Log every Nth camera frame (by camera frame id); 0 logs none. A 1280 x 1024
     /// frame is 3.9 MB: 60 is one a second, about 14 GB an hour.
     pub camera_every: u32,
     /// Buffered records are written to the file at least this often, ms.
     pub flush_interval_ms: u64,
+    /// The free space the log leaves on its file system, MB: below it the logger stops
+    /// writing (with a note in the log), so the disk never fills.
+    pub min_free_mb: u64,
+    /// A log is cut into numbered parts of about this size, MB ([`crate::parts`]);
+    /// 0: one file.
+    pub max_file_mb: u64,
 }
 
 impl stack::StageConfig for LoggerConfig {
@@ -60,6 +67,8 @@ impl Default for LoggerConfig {
             directory: None,
             camera_every: 0,
             flush_interval_ms: 100,
+            min_free_mb: 512,
+            max_file_mb: 2048,
         }
     }
 }
@@ -73,17 +82,21 @@ impl LoggerConfig {
                 self.flush_interval_ms
             );
         }
+        if self.max_file_mb != 0 && self.max_file_mb < 16 {
+            anyhow::bail!(
+                "logger.max_file_mb = {} is below 16 (a camera frame is 3.9 MB); 0 keeps one file",
+                self.max_file_mb
+            );
+        }
         Ok(())
     }
 
-    /// The directory logs of the stack under `prefix` go to.
-    pub fn directory(&self, prefix: &str) -> PathBuf {
-        self.directory.clone().unwrap_or_else(|| {
-            std::env::temp_dir()
-                .join("ssl-stack")
-                .join(prefix)
-                .join("recordings")
-        })
+    /// The directory logs go to.
+    pub fn directory(&self) -> Result<PathBuf> {
+        match &self.directory {
+            Some(dir) => Ok(dir.clone()),
+            None => Ok(stack::paths::data_dir()?.join("recordings")),
+        }
     }
 }
 
@@ -106,6 +119,8 @@ pub enum Offer {
     Duplicate,
     /// A camera frame left out by decimation.
     Decimated,
+    /// Not written: the recorder stopped ([`Recorder::stopped`]). Counted as lost.
+    Lost,
 }
 
 /// What [`Recorder::open`] found and did.
@@ -121,11 +136,95 @@ pub struct Opened {
     pub records: u64,
 }
 
-/// Writes frames to a log file.
-pub struct Recorder {
+/// A part with fewer records than this (a few seconds of a match) was begun just
+/// before a restart: the previous part holds the topics' history too.
+const FEW_RECORDS: u64 = 5_000;
+
+/// Why a recorder stopped writing its file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// The file system's free space fell below `[logger] min_free_mb`.
+    Reserve {
+        /// Free bytes when the recorder stopped.
+        free_bytes: u64,
+    },
+    /// Writing, flushing or starting a part failed (a full disk, a failing device).
+    WriteFailed(String),
+}
+
+impl StopReason {
+    /// The reason's number in a [`EventKind::Stopped`] event.
+    pub fn code(&self) -> u32 {
+        match self {
+            Self::Reserve { .. } => 1,
+            Self::WriteFailed(_) => 2,
+        }
+    }
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Reserve { free_bytes } => write!(
+                f,
+                "only {} MB free, below the logger.min_free_mb reserve",
+                free_bytes >> 20
+            ),
+            Self::WriteFailed(error) => write!(f, "writing failed: {error}"),
+        }
+    }
+}
+
+/// Where a restarted logger finds the file to continue: a small file in the stack's
+/// run directory naming the match and the part being written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pointer {
+    /// The pointer file.
+    pub file: PathBuf,
+    /// The match it belongs to.
+    pub token: String,
+}
+
+impl Pointer {
+    /// Points at `log`; a failure only means a restart starts a new file.
+    pub fn point_at(&self, log: &Path) {
+        if let Err(error) =
+            std::fs::write(&self.file, format!("{}\n{}\n", self.token, log.display()))
+        {
+            tracing::warn!(
+                "a restarted logger will start a new file: writing {}: {error}",
+                self.file.display()
+            );
+        }
+    }
+}
+
+/// The part being written.
+struct Part {
     writer: LogWriter<BufWriter<File>>,
+    path: PathBuf,
+    /// Its number in the match's set ([`crate::parts`]).
+    number: u32,
+    /// Bytes that reached the file at the last successful flush.
+    flushed_len: u64,
+    /// Frames buffered since, by topic: lost if the next flush fails.
+    unflushed: BTreeMap<TopicId, u64>,
+    syncer: Syncer,
+}
+
+/// Writes frames to a log file, cut into parts of at most `max_file_mb`.
+///
+/// Nothing it meets stops the stage: when the disk fills (or the free space falls to
+/// the reserve) it writes an [`EventKind::Stopped`] event if it still can, cuts the file
+/// back to its last complete record, closes it and counts every frame after as lost.
+pub struct Recorder {
+    part: Option<Part>,
+    stopped: Option<StopReason>,
     header: FileHeader,
     camera_every: u32,
+    min_free_bytes: u64,
+    max_file_bytes: u64,
+    pointer: Option<Pointer>,
     newest: BTreeMap<StreamKey, Newest>,
     lost: BTreeMap<TopicId, u64>,
     last_flush_ns: u64,
@@ -137,49 +236,59 @@ pub struct Recorder {
 
 impl Recorder {
     /// Opens `path`: continues it if `append` and it is a log of this format (cutting
-    /// off a torn tail), else creates it anew.
+    /// off a torn tail), else creates it anew. Only a file that cannot be opened is an
+    /// error; one that cannot be written gives a recorder that has stopped
+    /// ([`Recorder::stopped`]).
     pub fn open(path: &Path, append: bool, config: &LoggerConfig) -> Result<(Self, Opened)> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        let flush_interval_ns = config.flush_interval_ms * 1_000_000;
         let pid = std::process::id();
+        let mut recorder = Self {
+            part: None,
+            stopped: None,
+            header: FileHeader::now(config.camera_every),
+            camera_every: config.camera_every,
+            min_free_bytes: config.min_free_mb.saturating_mul(1 << 20),
+            max_file_bytes: config.max_file_mb.saturating_mul(1 << 20),
+            pointer: None,
+            newest: BTreeMap::new(),
+            lost: BTreeMap::new(),
+            last_flush_ns: stack::clock::monotonic_ns(),
+            flush_interval_ns: config.flush_interval_ms.saturating_mul(1_000_000),
+            pid,
+            records: 0,
+            bytes: 0,
+        };
+        let number = crate::parts::part_of(path).map_or(1, |(_, n)| n);
         if append && path.is_file() {
             let scan = Scan::of(path)?;
             if scan.header.camera_every == config.camera_every
                 && scan.header.layout_version == ipc_types::LAYOUT_VERSION
             {
-                let file = OpenOptions::new()
+                let mut file = OpenOptions::new()
                     .write(true)
                     .open(path)
                     .with_context(|| format!("opening {} to append", path.display()))?;
                 file.set_len(scan.valid_len)
                     .with_context(|| format!("cutting the torn tail of {}", path.display()))?;
-                let mut file = file;
                 std::io::Seek::seek(&mut file, std::io::SeekFrom::End(0))
                     .with_context(|| format!("seeking in {}", path.display()))?;
-                let mut recorder = Self {
-                    writer: LogWriter::append(
-                        BufWriter::with_capacity(1 << 20, file),
-                        scan.valid_len,
-                    ),
-                    header: scan.header,
-                    camera_every: config.camera_every,
-                    newest: scan.newest,
-                    lost: BTreeMap::new(),
-                    last_flush_ns: stack::clock::monotonic_ns(),
-                    flush_interval_ns,
-                    pid,
-                    records: 0,
-                    bytes: 0,
-                };
+                recorder.header = scan.header;
+                recorder.newest = scan.newest;
+                if scan.records < FEW_RECORDS {
+                    recorder.remember_previous_part(path, number);
+                }
+                let writer =
+                    LogWriter::append(BufWriter::with_capacity(1 << 20, file), scan.valid_len);
+                recorder.start_part(writer, path, number)?;
                 recorder.event(LoggerEvent {
                     kind: EventKind::Resumed as u32,
                     pid,
                     bytes: scan.torn_bytes,
                     ..LoggerEvent::default()
-                })?;
-                recorder.flush()?;
+                });
+                recorder.flush();
                 let opened = Opened {
                     path: path.to_owned(),
                     resumed: true,
@@ -190,27 +299,22 @@ impl Recorder {
             }
         }
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let header = FileHeader::now(config.camera_every);
-        let writer = LogWriter::create(BufWriter::with_capacity(1 << 20, file), &header)
-            .with_context(|| format!("writing the header of {}", path.display()))?;
-        let mut recorder = Self {
-            writer,
-            header,
-            camera_every: config.camera_every,
-            newest: BTreeMap::new(),
-            lost: BTreeMap::new(),
-            last_flush_ns: stack::clock::monotonic_ns(),
-            flush_interval_ns,
-            pid,
-            records: 0,
-            bytes: 0,
-        };
-        recorder.event(LoggerEvent {
-            kind: EventKind::Created as u32,
-            pid,
-            ..LoggerEvent::default()
-        })?;
-        recorder.flush()?;
+        match LogWriter::create(BufWriter::with_capacity(1 << 20, file), &recorder.header) {
+            Ok(writer) => {
+                recorder.start_part(writer, path, number)?;
+                recorder.event(LoggerEvent {
+                    kind: EventKind::Created as u32,
+                    pid,
+                    count: u64::from(number),
+                    ..LoggerEvent::default()
+                });
+                recorder.flush();
+            }
+            Err(error) => recorder.stop(StopReason::WriteFailed(format!(
+                "writing the header of {}: {error}",
+                path.display()
+            ))),
+        }
         let opened = Opened {
             path: path.to_owned(),
             resumed: false,
@@ -220,9 +324,78 @@ impl Recorder {
         Ok((recorder, opened))
     }
 
+    /// Takes the newest frames of part `number - 1` too: a part begun just before a
+    /// restart holds less than the topics' history, whose frames are in that part.
+    fn remember_previous_part(&mut self, path: &Path, number: u32) {
+        let (Some((base, _)), Some(dir)) = (crate::parts::part_of(path), path.parent()) else {
+            return;
+        };
+        if number < 2 {
+            return;
+        }
+        let previous = crate::parts::part_path(dir, &base, number - 1);
+        if let Ok(scan) = Scan::of(&previous) {
+            for (stream, newest) in scan.newest {
+                self.newest
+                    .entry(stream)
+                    .and_modify(|n| {
+                        if newest.publish_time_ns > n.publish_time_ns {
+                            *n = newest;
+                        }
+                    })
+                    .or_insert(newest);
+            }
+        }
+    }
+
+    fn start_part(
+        &mut self,
+        writer: LogWriter<BufWriter<File>>,
+        path: &Path,
+        number: u32,
+    ) -> Result<()> {
+        let handle = writer
+            .get_ref()
+            .get_ref()
+            .try_clone()
+            .with_context(|| format!("a second handle of {}", path.display()))?;
+        let syncer =
+            Syncer::start(handle, path).with_context(|| format!("syncing {}", path.display()))?;
+        self.part = Some(Part {
+            flushed_len: writer.offset(),
+            writer,
+            path: path.to_owned(),
+            number,
+            unflushed: BTreeMap::new(),
+            syncer,
+        });
+        if let Some(pointer) = &self.pointer {
+            pointer.point_at(path);
+        }
+        Ok(())
+    }
+
+    /// Keeps `pointer` at the part being written (it names the first one now).
+    pub fn follow_with(&mut self, pointer: Pointer) {
+        if let Some(part) = &self.part {
+            pointer.point_at(&part.path);
+        }
+        self.pointer = Some(pointer);
+    }
+
     /// The file header.
     pub fn header(&self) -> &FileHeader {
         &self.header
+    }
+
+    /// The part being written, if the recorder has not stopped.
+    pub fn path(&self) -> Option<&Path> {
+        self.part.as_ref().map(|p| p.path.as_path())
+    }
+
+    /// Why the recorder stopped writing, if it did.
+    pub fn stopped(&self) -> Option<&StopReason> {
+        self.stopped.as_ref()
     }
 
     /// Offers one frame of `topic` (its bytes, its header); `key` tells the publisher
@@ -235,16 +408,16 @@ impl Recorder {
         header: &FrameHeader,
         frame: &[u8],
         now_ns: u64,
-    ) -> Result<Offer> {
+    ) -> Offer {
         let stream = (topic, key);
         let previous = self.newest.get(&stream).copied();
         if previous.is_some_and(|p| header.publish_time_ns <= p.publish_time_ns) {
-            return Ok(Offer::Duplicate);
+            return Offer::Duplicate;
         }
         let decimating = topic == TopicId::Camera && self.camera_every != 1;
         if !decimating
             && let Some(p) = previous
-            && header.sequence > p.sequence + 1
+            && header.sequence > p.sequence.saturating_add(1)
         {
             let count = header.sequence - p.sequence - 1;
             *self.lost.entry(topic).or_default() += count;
@@ -260,7 +433,7 @@ impl Recorder {
                 topic: u32::from(topic as u16),
                 count,
                 ..LoggerEvent::default()
-            })?;
+            });
         }
         if topic == TopicId::Camera
             && (self.camera_every == 0
@@ -268,7 +441,7 @@ impl Recorder {
                     .camera_frame_id
                     .is_multiple_of(u64::from(self.camera_every)))
         {
-            return Ok(Offer::Decimated);
+            return Offer::Decimated;
         }
         self.newest.insert(
             stream,
@@ -277,46 +450,200 @@ impl Recorder {
                 publish_time_ns: header.publish_time_ns,
             },
         );
+        let Some(part) = self.part.as_mut() else {
+            *self.lost.entry(topic).or_default() += 1;
+            return Offer::Lost;
+        };
         let record = RecordHeader::of(topic as u16, header, now_ns);
-        self.bytes += self
-            .writer
-            .write(&record, encode(topic, frame))
-            .context("writing a record")?;
-        self.records += 1;
-        self.flush_if_due(now_ns)?;
-        Ok(Offer::Written)
+        match part.writer.write(&record, encode(topic, frame)) {
+            Ok(len) => {
+                self.bytes += len;
+                self.records += 1;
+                *part.unflushed.entry(topic).or_default() += 1;
+            }
+            Err(error) => {
+                *self.lost.entry(topic).or_default() += 1;
+                self.stop(StopReason::WriteFailed(format!(
+                    "writing a record: {error}"
+                )));
+                return Offer::Lost;
+            }
+        }
+        if self.max_file_bytes > 0 && part.writer.offset() >= self.max_file_bytes {
+            self.next_part();
+        } else {
+            self.flush_if_due(now_ns);
+        }
+        if self.part.is_none() {
+            // The flush that would have written it failed.
+            return Offer::Lost;
+        }
+        Offer::Written
     }
 
-    fn event(&mut self, event: LoggerEvent) -> Result<()> {
+    /// Buffers an event record (events are not counted as lost).
+    fn event(&mut self, event: LoggerEvent) {
+        let Some(part) = self.part.as_mut() else {
+            return;
+        };
         let now = stack::clock::monotonic_ns();
         let header = FrameHeader {
             publish_time_ns: now,
             ..FrameHeader::default()
         };
         let record = RecordHeader::of(TopicId::Event as u16, &header, now);
-        self.bytes += self
-            .writer
-            .write(&record, bytemuck::bytes_of(&event))
-            .context("writing an event record")?;
-        Ok(())
+        match part.writer.write(&record, bytemuck::bytes_of(&event)) {
+            Ok(len) => self.bytes += len,
+            Err(error) => self.stop(StopReason::WriteFailed(format!(
+                "writing an event record: {error}"
+            ))),
+        }
     }
 
     /// Flushes if the flush interval passed since the last flush.
-    pub fn flush_if_due(&mut self, now_ns: u64) -> Result<()> {
+    pub fn flush_if_due(&mut self, now_ns: u64) {
         if now_ns.saturating_sub(self.last_flush_ns) >= self.flush_interval_ns {
-            self.flush()?;
+            self.flush();
         }
-        Ok(())
     }
 
-    /// Writes everything buffered to the file.
-    pub fn flush(&mut self) -> Result<()> {
-        self.writer.flush().context("flushing the log")?;
+    /// Writes everything buffered to the file, then checks the free-space reserve and
+    /// what the sync thread found.
+    pub fn flush(&mut self) {
         self.last_flush_ns = stack::clock::monotonic_ns();
-        Ok(())
+        let Some(part) = self.part.as_mut() else {
+            return;
+        };
+        if let Err(error) = part.writer.flush() {
+            self.stop(StopReason::WriteFailed(format!("flushing: {error}")));
+            return;
+        }
+        part.flushed_len = part.writer.offset();
+        part.unflushed.clear();
+        if let Some(error) = part.syncer.take_error() {
+            tracing::error!("{error}");
+        }
+        let free_bytes = part.syncer.free_bytes();
+        if free_bytes < self.min_free_bytes {
+            self.stop(StopReason::Reserve { free_bytes });
+        }
     }
 
-    /// Frames found lost so far, by topic.
+    /// Closes the part with a note of the next one and starts that one.
+    fn next_part(&mut self) {
+        let Some(number) = self.part.as_ref().map(|p| p.number + 1) else {
+            return;
+        };
+        self.event(LoggerEvent {
+            kind: EventKind::Continued as u32,
+            pid: self.pid,
+            count: u64::from(number),
+            ..LoggerEvent::default()
+        });
+        self.flush();
+        let Some(part) = self.part.take() else {
+            return;
+        };
+        let (base, dir) = match (crate::parts::part_of(&part.path), part.path.parent()) {
+            (Some((base, _)), Some(dir)) => (base, dir.to_path_buf()),
+            _ => {
+                self.part = Some(part);
+                return;
+            }
+        };
+        drop(part);
+        let path = crate::parts::part_path(&dir, &base, number);
+        let header = FileHeader::now(self.camera_every);
+        let created = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .and_then(|file| LogWriter::create(BufWriter::with_capacity(1 << 20, file), &header))
+            .map_err(anyhow::Error::from)
+            .and_then(|writer| self.start_part(writer, &path, number));
+        match created {
+            Ok(()) => {
+                tracing::info!("logging to {} (part {number})", path.display());
+                self.header = header;
+                self.event(LoggerEvent {
+                    kind: EventKind::Created as u32,
+                    pid: self.pid,
+                    count: u64::from(number),
+                    ..LoggerEvent::default()
+                });
+                self.flush();
+            }
+            Err(error) => self.stop(StopReason::WriteFailed(format!(
+                "starting part {number}, {}: {error:#}",
+                path.display()
+            ))),
+        }
+    }
+
+    /// Stops writing: notes why in the file if it can, leaves only complete records
+    /// in it, closes it and says so once.
+    fn stop(&mut self, reason: StopReason) {
+        let Some(mut part) = self.part.take() else {
+            return;
+        };
+        let event = LoggerEvent {
+            kind: EventKind::Stopped as u32,
+            pid: self.pid,
+            reason: reason.code(),
+            bytes: match reason {
+                StopReason::Reserve { free_bytes } => free_bytes,
+                StopReason::WriteFailed(_) => 0,
+            },
+            ..LoggerEvent::default()
+        };
+        let now = stack::clock::monotonic_ns();
+        let header = RecordHeader::of(
+            TopicId::Event as u16,
+            &FrameHeader {
+                publish_time_ns: now,
+                ..FrameHeader::default()
+            },
+            now,
+        );
+        let noted = match reason {
+            // A failed write may have left part of a record, and the buffer holds more.
+            StopReason::WriteFailed(_) => {
+                for (topic, count) in std::mem::take(&mut part.unflushed) {
+                    *self.lost.entry(topic).or_default() += count;
+                }
+                let (mut file, _discarded) = part.writer.into_inner().into_parts();
+                let _ = file.set_len(part.flushed_len);
+                let _ = std::io::Seek::seek(&mut file, std::io::SeekFrom::End(0));
+                let mut writer = LogWriter::append(file, part.flushed_len);
+                let noted = writer
+                    .write(&header, bytemuck::bytes_of(&event))
+                    .and_then(|_| writer.get_mut().sync_data());
+                if noted.is_err() {
+                    let _ = writer.get_mut().set_len(part.flushed_len);
+                }
+                noted
+            }
+            StopReason::Reserve { .. } => part
+                .writer
+                .write(&header, bytemuck::bytes_of(&event))
+                .and_then(|_| part.writer.flush())
+                .and_then(|()| part.writer.get_ref().get_ref().sync_data()),
+        };
+        tracing::error!(
+            "stopped logging to {} after {} records: {reason}; every later frame is counted as lost{}",
+            part.path.display(),
+            self.records,
+            if noted.is_ok() {
+                " (noted in the log)"
+            } else {
+                ""
+            }
+        );
+        self.stopped = Some(reason);
+    }
+
+    /// Frames found lost so far, by topic (gaps, and frames offered after the
+    /// recorder stopped).
     pub fn lost(&self) -> &BTreeMap<TopicId, u64> {
         &self.lost
     }
@@ -329,8 +656,15 @@ impl Recorder {
 
 impl Drop for Recorder {
     fn drop(&mut self) {
-        if let Err(error) = self.writer.flush() {
-            tracing::error!("flushing the log at exit: {error}");
+        if let Some(part) = self.part.as_mut() {
+            // At exit the sync happens here: the sync thread may not outlive us.
+            let synced = part
+                .writer
+                .flush()
+                .and_then(|()| part.writer.get_ref().get_ref().sync_data());
+            if let Err(error) = synced {
+                tracing::error!("flushing the log at exit: {error}");
+            }
         }
     }
 }
@@ -435,71 +769,61 @@ fn read_stats_keys(
     Ok(())
 }
 
+/// The file a logger writes, as [`choose_file`] chose it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Choice {
+    /// The file.
+    pub path: PathBuf,
+    /// True to continue it (a logger of the same match wrote it).
+    pub append: bool,
+    /// Where a restarted logger will look for it (with a match only).
+    pub pointer: Option<Pointer>,
+}
+
 /// Where the logger of the stack under `prefix` writes, and whether it continues a file:
 /// `token` names the match (the supervisor's process and start), `None` without one.
-pub fn choose_file(
-    directory: &Path,
-    run_dir: &Path,
-    prefix: &str,
-    token: Option<&str>,
-) -> (PathBuf, bool) {
-    let pointer = run_dir.join("logger-file");
-    if let Some(token) = token
-        && let Ok(text) = std::fs::read_to_string(&pointer)
+/// A match's logger continues the part its predecessor wrote last.
+pub fn choose_file(directory: &Path, run_dir: &Path, prefix: &str, token: Option<&str>) -> Choice {
+    let pointer = token.map(|token| Pointer {
+        file: run_dir.join("logger-file"),
+        token: token.to_owned(),
+    });
+    if let Some(pointer) = &pointer
+        && let Ok(text) = std::fs::read_to_string(&pointer.file)
         && let Some((saved, path)) = text.split_once('\n')
-        && saved == token
+        && saved == pointer.token
     {
         let path = PathBuf::from(path.trim_end());
         if path.is_file() {
-            return (path, true);
+            return Choice {
+                path,
+                append: true,
+                pointer: pointer.clone().into(),
+            };
         }
     }
-    let stamp = utc_stamp();
+    let stamp = stack::clock::utc_stamp();
     let mut path = directory.join(format!("{prefix}-{stamp}.sslog"));
     let mut n = 1;
     while path.exists() {
         path = directory.join(format!("{prefix}-{stamp}-{n}.sslog"));
         n += 1;
     }
-    if let Some(token) = token {
+    if let Some(pointer) = &pointer {
         let _ = std::fs::create_dir_all(run_dir);
-        if let Err(error) = std::fs::write(&pointer, format!("{token}\n{}\n", path.display())) {
-            tracing::warn!(
-                "a restarted logger will start a new file: writing {}: {error}",
-                pointer.display()
-            );
-        }
+        pointer.point_at(&path);
     }
-    (path, false)
-}
-
-/// Now as `YYYYmmdd-HHMMSS`, UTC.
-pub fn utc_stamp() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let (days, rest) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
-        rest / 3600,
-        rest / 60 % 60,
-        rest % 60
-    )
+    Choice {
+        path,
+        append: false,
+        pointer,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::format::{Entry, LogReader};
     use crate::inspect::Summary;
 
     fn frame_header(sequence: u64, publish: u64) -> FrameHeader {
@@ -526,9 +850,8 @@ mod tests {
             let (mut recorder, opened) = Recorder::open(&path, true, &config).expect("open");
             assert!(!opened.resumed);
             for n in 0..10 {
-                let offer = recorder
-                    .offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 5)
-                    .expect("offer");
+                let offer =
+                    recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 5);
                 assert_eq!(offer, Offer::Written);
             }
         }
@@ -547,19 +870,14 @@ mod tests {
             } else {
                 Offer::Written
             };
-            let offer = recorder
-                .offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 6)
-                .expect("offer");
+            let offer =
+                recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 6);
             assert_eq!(offer, expected, "frame {n}");
         }
-        recorder
-            .offer(TopicId::World, 0, &frame_header(15, 1_015), &world(15), 7)
-            .expect("offer");
+        recorder.offer(TopicId::World, 0, &frame_header(15, 1_015), &world(15), 7);
         assert_eq!(recorder.lost().get(&TopicId::World), Some(&3));
         // A restarted publisher starts its count anew: no loss.
-        recorder
-            .offer(TopicId::World, 0, &frame_header(0, 2_000), &world(0), 8)
-            .expect("offer");
+        recorder.offer(TopicId::World, 0, &frame_header(0, 2_000), &world(0), 8);
         assert_eq!(recorder.lost().get(&TopicId::World), Some(&3));
         drop(recorder);
 
@@ -571,6 +889,179 @@ mod tests {
         assert_eq!(summary.resumes, 1);
         assert_eq!(summary.torn_bytes_cut, 7);
         assert_eq!(summary.lost_events, 3);
+    }
+
+    /// Every event record of the log at `path`.
+    fn events(path: &Path) -> Vec<LoggerEvent> {
+        let mut reader = LogReader::open(path).expect("open");
+        let mut events = Vec::new();
+        while let Some(entry) = reader.next_entry().expect("read") {
+            if let Entry::Record {
+                header, payload, ..
+            } = entry
+                && header.topic == TopicId::Event as u16
+            {
+                events.push(*bytemuck::from_bytes::<LoggerEvent>(payload));
+            }
+        }
+        events
+    }
+
+    fn kinds(path: &Path) -> Vec<Option<EventKind>> {
+        events(path)
+            .iter()
+            .map(|e| EventKind::from_repr(e.kind))
+            .collect()
+    }
+
+    #[test]
+    fn a_full_disk_stops_the_log_cleanly_and_counts_what_it_lost() {
+        let config = LoggerConfig::default();
+        let (mut recorder, opened) =
+            Recorder::open(Path::new("/dev/full"), false, &config).expect("opened");
+        assert!(!opened.resumed);
+        assert!(
+            matches!(recorder.stopped(), Some(StopReason::WriteFailed(error)) if error.contains("flushing")),
+            "{:?}",
+            recorder.stopped()
+        );
+        assert_eq!(recorder.path(), None);
+        for n in 0..5 {
+            let offer =
+                recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 5);
+            assert_eq!(offer, Offer::Lost);
+        }
+        // History offered again is still known as such, not lost twice.
+        let offer = recorder.offer(TopicId::World, 0, &frame_header(4, 1_004), &world(4), 6);
+        assert_eq!(offer, Offer::Duplicate);
+        assert_eq!(recorder.lost().get(&TopicId::World), Some(&5));
+        recorder.flush();
+    }
+
+    #[test]
+    fn the_free_space_reserve_stops_the_log_with_a_note_and_keeps_every_record() {
+        let dir = tempfile::tempdir().expect("dir");
+        let path = dir.path().join("r.sslog");
+        let roomy = LoggerConfig {
+            min_free_mb: 0,
+            ..LoggerConfig::default()
+        };
+        {
+            let (mut recorder, _) = Recorder::open(&path, false, &roomy).expect("open");
+            for n in 0..20 {
+                let offer =
+                    recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 5);
+                assert_eq!(offer, Offer::Written);
+            }
+        }
+        let free_mb = crate::disk::free_bytes(dir.path()).expect("statvfs") >> 20;
+        let tight = LoggerConfig {
+            min_free_mb: free_mb + 1_000_000,
+            ..LoggerConfig::default()
+        };
+        let (mut recorder, opened) = Recorder::open(&path, true, &tight).expect("resume");
+        assert!(opened.resumed);
+        assert!(
+            matches!(recorder.stopped(), Some(StopReason::Reserve { .. })),
+            "{:?}",
+            recorder.stopped()
+        );
+        let offer = recorder.offer(TopicId::World, 0, &frame_header(20, 1_020), &world(20), 6);
+        assert_eq!(offer, Offer::Lost);
+        assert_eq!(recorder.lost().get(&TopicId::World), Some(&1));
+        drop(recorder);
+
+        let summary = Summary::of_file(&path).expect("inspect");
+        assert_eq!(summary.topics[&TopicId::World].records, 20);
+        assert!(summary.damage.is_empty() && summary.torn_tail.is_none());
+        assert_eq!(summary.stopped, Some(1));
+        assert_eq!(
+            kinds(&path),
+            [EventKind::Created, EventKind::Resumed, EventKind::Stopped].map(Some)
+        );
+    }
+
+    #[test]
+    fn a_long_log_is_cut_into_parts_and_a_restart_continues_the_last() {
+        let dir = tempfile::tempdir().expect("dir");
+        let run = dir.path().join("run");
+        let logs = dir.path().join("logs");
+        // Parts of 1 MB (the configuration allows 16 and more): one 3.9 MB camera frame
+        // fills a part.
+        let config = LoggerConfig {
+            camera_every: 1,
+            max_file_mb: 1,
+            min_free_mb: 0,
+            ..LoggerConfig::default()
+        };
+        let mut camera: Box<ipc_types::CameraFrame> = bytemuck::zeroed_box();
+        camera.set_rgb8_layout(1280, 1024);
+        camera.pixels.fill(7);
+        let mut offer_camera = |recorder: &mut Recorder, n: u64| {
+            camera.header = frame_header(n, 1_000 + n);
+            recorder.offer(
+                TopicId::Camera,
+                0,
+                &camera.header,
+                bytemuck::bytes_of(camera.as_ref()),
+                n,
+            )
+        };
+        let choice = choose_file(&logs, &run, "m", Some("match"));
+        {
+            let (mut recorder, _) =
+                Recorder::open(&choice.path, choice.append, &config).expect("open");
+            recorder.follow_with(choice.pointer.clone().expect("a match"));
+            for n in 0..3 {
+                assert_eq!(offer_camera(&mut recorder, n), Offer::Written);
+            }
+            assert_eq!(
+                recorder
+                    .path()
+                    .and_then(crate::parts::part_of)
+                    .map(|(_, n)| n),
+                Some(4)
+            );
+        }
+        // A restart of the same match continues part 4, and numbering goes on.
+        let again = choose_file(&logs, &run, "m", Some("match"));
+        assert!(again.append);
+        assert_eq!(crate::parts::part_of(&again.path).map(|(_, n)| n), Some(4));
+        {
+            let (mut recorder, opened) =
+                Recorder::open(&again.path, true, &config).expect("resume");
+            assert!(opened.resumed);
+            recorder.follow_with(again.pointer.clone().expect("a match"));
+            // Part 4 is new: the history frames in part 3 are known as duplicates.
+            assert_eq!(offer_camera(&mut recorder, 2), Offer::Duplicate);
+            assert_eq!(offer_camera(&mut recorder, 3), Offer::Written);
+        }
+        let set = crate::parts::log_set(&again.path).expect("set");
+        assert_eq!(set.len(), 5, "{set:?}");
+        assert_eq!(set[0], choice.path);
+        let frames: Vec<u64> = set
+            .iter()
+            .map(|part| {
+                Summary::of_file(part)
+                    .expect("part")
+                    .topics
+                    .get(&TopicId::Camera)
+                    .map_or(0, |t| t.records)
+            })
+            .collect();
+        assert_eq!(frames, vec![1, 1, 1, 1, 0]);
+        assert_eq!(
+            kinds(&set[0]),
+            [EventKind::Created, EventKind::Continued].map(Some)
+        );
+        assert_eq!(
+            kinds(&set[3]),
+            [EventKind::Created, EventKind::Resumed, EventKind::Continued].map(Some)
+        );
+        assert_eq!(events(&set[4])[0].count, 5);
+        let whole = Summary::of_set(&set).expect("inspect the set");
+        assert_eq!(whole.parts, 5);
+        assert_eq!(whole.topics[&TopicId::Camera].records, 4);
     }
 
     #[test]
@@ -587,16 +1078,13 @@ mod tests {
         let written: Vec<u64> = (0..10)
             .filter(|&n| {
                 let header = frame_header(n, 10 + n);
-                recorder
-                    .offer(
-                        TopicId::Camera,
-                        0,
-                        &header,
-                        bytemuck::bytes_of(camera.as_ref()),
-                        0,
-                    )
-                    .expect("offer")
-                    == Offer::Written
+                recorder.offer(
+                    TopicId::Camera,
+                    0,
+                    &header,
+                    bytemuck::bytes_of(camera.as_ref()),
+                    0,
+                ) == Offer::Written
             })
             .collect();
         assert_eq!(written, vec![0, 3, 6, 9]);
@@ -608,18 +1096,26 @@ mod tests {
         let dir = tempfile::tempdir().expect("dir");
         let run = dir.path().join("run");
         let logs = dir.path().join("logs");
-        let (first, append) = choose_file(&logs, &run, "p", Some("match-1"));
+        let Choice {
+            path: first,
+            append,
+            ..
+        } = choose_file(&logs, &run, "p", Some("match-1"));
         assert!(!append);
         std::fs::create_dir_all(&logs).expect("dir");
         std::fs::write(&first, b"x").expect("file");
-        assert_eq!(
-            choose_file(&logs, &run, "p", Some("match-1")),
-            (first.clone(), true)
-        );
-        let (second, append) = choose_file(&logs, &run, "p", Some("match-2"));
+        let again = choose_file(&logs, &run, "p", Some("match-1"));
+        assert_eq!((again.path, again.append), (first.clone(), true));
+        let Choice {
+            path: second,
+            append,
+            ..
+        } = choose_file(&logs, &run, "p", Some("match-2"));
         assert!(!append);
         assert_ne!(second, first);
-        let (lone, append) = choose_file(&logs, &run, "p", None);
+        let Choice {
+            path: lone, append, ..
+        } = choose_file(&logs, &run, "p", None);
         assert!(!append && lone != first);
     }
 
@@ -636,6 +1132,5 @@ mod tests {
                 .to_string()
                 .contains("logger.flush_interval_ms")
         );
-        assert!(utc_stamp().len() == 15, "{}", utc_stamp());
     }
 }

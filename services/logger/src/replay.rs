@@ -15,7 +15,7 @@
 //! (the binary) publishes them through a [`ReplaySink`] of the stack's topics.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context as _, Result, bail};
@@ -36,6 +36,27 @@ pub enum Speed {
 
 /// The topics replayed unless others are asked for: the inputs of the tracker.
 pub const DEFAULT_TOPICS: [TopicId; 3] = [TopicId::Geometry, TopicId::Detections, TopicId::Referee];
+
+/// Topics that reach robots: the planner's commands, the radio's output and the
+/// operator's halt and stop. Replayed into a stack with a live radio they drive its
+/// robots, so they are replayed only when asked for by name ([`check_topics`]).
+pub const COMMAND_TOPICS: [TopicId; 3] = [TopicId::Commands, TopicId::Radio, TopicId::Operator];
+
+/// Refuses the [`COMMAND_TOPICS`] among `topics` unless `drive_robots`.
+pub fn check_topics(topics: &[TopicId], drive_robots: bool) -> Result<()> {
+    let commands: Vec<&str> = topics
+        .iter()
+        .filter(|t| COMMAND_TOPICS.contains(t))
+        .map(|t| t.name())
+        .collect();
+    if !commands.is_empty() && !drive_robots {
+        bail!(
+            "replaying {} sends recorded commands to any live radio of the stack, and through it to robots; add --drive-robots to mean it",
+            commands.join(", ")
+        );
+    }
+    Ok(())
+}
 
 /// Parses a comma-separated list of topic names (`all`: every topic but stats and
 /// events).
@@ -164,17 +185,54 @@ impl std::fmt::Display for ReplayReport {
     }
 }
 
-/// Sends the `topics` of the log at `path` to `sink`, timed by `speed`.
+/// A log opened for replay: every part of it ([`crate::parts`]), each checked to hold
+/// frames of this build's layout.
+pub struct ReplayLog {
+    parts: Vec<(PathBuf, LogReader<std::fs::File>)>,
+}
+
+impl ReplayLog {
+    /// Opens the log at `path` (any part of it) and checks every part, before anything
+    /// is published.
+    pub fn open(path: &Path) -> Result<Self> {
+        let mut parts = Vec::new();
+        for part in crate::parts::log_set(path)? {
+            let reader = LogReader::open(&part)?;
+            reader
+                .header()
+                .check_layout()
+                .with_context(|| format!("replaying {}", part.display()))?;
+            parts.push((part, reader));
+        }
+        Ok(Self { parts })
+    }
+}
+
+/// Sends the `topics` of `log` to `sink`, timed by `speed`.
 pub fn replay(
-    path: &Path,
+    log: ReplayLog,
     speed: Speed,
     topics: &[TopicId],
     sink: &mut impl ReplaySink,
 ) -> Result<ReplayReport> {
-    let mut reader = LogReader::open(path)?;
     let started = std::time::Instant::now();
     let mut schedule = Schedule::new(speed, stack::clock::monotonic_ns());
     let mut report = ReplayReport::default();
+    for (part, mut reader) in log.parts {
+        replay_part(&mut reader, &part, &mut schedule, topics, sink, &mut report)?;
+    }
+    report.duration = started.elapsed();
+    Ok(report)
+}
+
+fn replay_part(
+    reader: &mut LogReader<std::fs::File>,
+    path: &Path,
+    schedule: &mut Schedule,
+    topics: &[TopicId],
+    sink: &mut impl ReplaySink,
+    report: &mut ReplayReport,
+) -> Result<()> {
     while let Some(entry) = reader
         .next_entry()
         .with_context(|| format!("reading {}", path.display()))?
@@ -209,15 +267,19 @@ pub fn replay(
             }
         }
         let source = schedule.source(&recorded);
-        sink.publish(topic, payload, source)
-            .with_context(|| format!("replaying the record at byte offset {}", reader.offset()))?;
+        sink.publish(topic, payload, source).with_context(|| {
+            format!(
+                "replaying the record at byte offset {} of {}",
+                reader.offset(),
+                path.display()
+            )
+        })?;
         *report.published.entry(topic).or_default() += 1;
     }
     if let Some(Tail::Torn { bytes, .. }) = reader.tail() {
-        report.torn_bytes = bytes;
+        report.torn_bytes += bytes;
     }
-    report.duration = started.elapsed();
-    Ok(report)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -258,6 +320,15 @@ mod tests {
                 .expect("valid")
                 .contains(&TopicId::Camera)
         );
+        check_topics(&DEFAULT_TOPICS, false).expect("no commands by default");
+        let all = parse_topics("all").expect("valid");
+        let error = check_topics(&all, false).expect_err("all holds commands");
+        assert!(
+            error.to_string().contains("commands, radio, operator")
+                && error.to_string().contains("--drive-robots"),
+            "{error}"
+        );
+        check_topics(&all, true).expect("asked for");
         let error = parse_topics("detections,wrld")
             .expect_err("typo")
             .to_string();

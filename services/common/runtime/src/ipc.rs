@@ -2,11 +2,12 @@
 //! removal of what dead processes leave behind.
 //!
 //! Every stack (a match, a test, a benchmark) runs under a [`Prefix`]. It becomes the
-//! iceoryx2 file-name prefix and the root directory of its node and service records,
-//! so two stacks on one machine never see each other, and removing a stack's resources
-//! is removing its files.
+//! iceoryx2 file-name prefix and names the stack's private run directory, which holds
+//! its node, service and event records and the match's run files, so two stacks on one
+//! machine never see each other, and removing a stack's resources is removing its
+//! files.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context as _, Result, anyhow};
 use iceoryx2::node::NodeView;
@@ -16,9 +17,6 @@ use stack::config::{DEFAULT_PREFIX, PREFIX_ENV};
 
 /// Where iceoryx2 keeps the shared-memory files of every stack.
 const SHM_DIR: &str = "/dev/shm";
-
-/// Where each stack's node and service records live, one directory per prefix.
-const ROOT_DIR: &str = "/tmp/ssl-iox";
 
 /// The name that isolates one stack's shared memory from every other's.
 ///
@@ -43,12 +41,13 @@ impl Prefix {
         &self.0
     }
 
-    /// The iceoryx2 configuration of this stack.
+    /// The iceoryx2 configuration of this stack; creates (or checks) the private run
+    /// directory its records go in.
     pub fn iceoryx_config(&self) -> Result<Config> {
+        let root = format!("{}/", self.private_run_dir()?.display());
         let mut config = Config::default();
         config.global.prefix = FileName::new(self.file_prefix().as_bytes())
             .map_err(|e| anyhow!("prefix {}: {e:?}", self.0))?;
-        let root = format!("{}/", self.root_dir().display());
         config.global.set_root_path(
             &iceoryx2::prelude::Path::new(root.as_bytes())
                 .map_err(|e| anyhow!("root path {root}: {e:?}"))?,
@@ -56,9 +55,15 @@ impl Prefix {
         Ok(config)
     }
 
-    /// The directory of this stack's node and service records.
-    pub fn root_dir(&self) -> PathBuf {
-        Path::new(ROOT_DIR).join(&self.0)
+    /// This stack's private run directory ([`stack::paths::run_dir`]): its node,
+    /// service and event records, and the match's run files.
+    pub fn run_dir(&self) -> PathBuf {
+        stack::paths::run_dir(&self.0)
+    }
+
+    /// [`Prefix::run_dir`], created private or checked.
+    pub fn private_run_dir(&self) -> Result<PathBuf> {
+        stack::paths::private_run_dir(&self.0)
     }
 
     /// The shared-memory files this stack has now, `*_global_mgmt` included.
@@ -76,32 +81,22 @@ impl Prefix {
     }
 
     /// What this stack leaves on the machine beyond the one tiny `*_global_mgmt` file
-    /// iceoryx2 keeps per prefix: shared-memory files, node, service and event records.
+    /// iceoryx2 keeps per prefix: shared-memory files and the files of its run
+    /// directory (records, the match's configuration). Symbolic links are listed, never
+    /// followed.
     pub fn leftovers(&self) -> Vec<PathBuf> {
         let mut found: Vec<PathBuf> = self
             .shm_files()
             .into_iter()
             .filter(|path| !path.to_string_lossy().ends_with("global_mgmt"))
             .collect();
-        let mut dirs = vec![self.root_dir()];
-        while let Some(dir) = dirs.pop() {
-            for path in std::fs::read_dir(&dir)
-                .into_iter()
-                .flatten()
-                .filter_map(|entry| entry.ok().map(|entry| entry.path()))
-            {
-                if path.is_dir() {
-                    dirs.push(path);
-                } else {
-                    found.push(path);
-                }
-            }
-        }
+        found.extend(stack::paths::files_under(&self.run_dir()));
         found
     }
 
-    /// Removes everything [`Prefix::leftovers`] lists and the record directory. Only
-    /// for when no process of this stack runs any more.
+    /// Removes everything [`Prefix::leftovers`] lists and the run directory (a link
+    /// found there is removed, not what it points to). Only for when no process of
+    /// this stack runs any more.
     pub fn remove_leftovers(&self) -> Result<()> {
         for path in self.leftovers() {
             match std::fs::remove_file(&path) {
@@ -110,9 +105,9 @@ impl Prefix {
                 Err(e) => return Err(e).with_context(|| format!("removing {}", path.display())),
             }
         }
-        match std::fs::remove_dir_all(self.root_dir()) {
+        match std::fs::remove_dir_all(self.run_dir()) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                Err(e).with_context(|| format!("removing {}", self.root_dir().display()))
+                Err(e).with_context(|| format!("removing {}", self.run_dir().display()))
             }
             _ => Ok(()),
         }
@@ -224,9 +219,31 @@ mod tests {
         let longest = Prefix::new(&"x".repeat(stack::config::MAX_PREFIX_LEN)).expect("valid");
         let socket =
             longest
-                .root_dir()
+                .run_dir()
                 .join(format!("{}{}.event", longest.file_prefix(), u128::MAX));
         assert!(socket.as_os_str().len() <= 107, "{}", socket.display());
+    }
+
+    #[test]
+    fn removing_leftovers_never_follows_a_symbolic_link() {
+        let prefix = Prefix::new(&format!("links-{}", std::process::id())).expect("valid");
+        let run_dir = prefix.private_run_dir().expect("run directory");
+        let outside = std::env::temp_dir().join(format!("outside-{prefix}"));
+        std::fs::create_dir_all(outside.join("deeper")).expect("outside");
+        std::fs::write(outside.join("deeper/precious"), b"keep").expect("file");
+        std::os::unix::fs::symlink(&outside, run_dir.join("planted")).expect("link");
+        std::fs::write(run_dir.join("match.toml"), b"").expect("run file");
+
+        let mut found = prefix.leftovers();
+        found.sort();
+        assert_eq!(
+            found,
+            vec![run_dir.join("match.toml"), run_dir.join("planted")]
+        );
+        prefix.remove_leftovers().expect("removed");
+        assert!(!run_dir.exists());
+        assert!(outside.join("deeper/precious").exists());
+        let _ = std::fs::remove_dir_all(outside);
     }
 
     #[test]
@@ -234,7 +251,7 @@ mod tests {
         let a = Prefix::new("a").expect("valid");
         let ab = Prefix::new("a-b").expect("valid");
         assert!(!ab.file_prefix().starts_with(&a.file_prefix()));
-        assert_ne!(a.root_dir(), ab.root_dir());
+        assert_ne!(a.run_dir(), ab.run_dir());
     }
 
     #[test]
