@@ -5,6 +5,8 @@ use std::net::SocketAddr;
 use anyhow::{Result, bail};
 use serde::Deserialize;
 
+use crate::hosts::HostPort;
+
 /// The viewer's documented default port.
 pub const DEFAULT_PORT: u16 = 8060;
 
@@ -22,6 +24,10 @@ pub struct ViewerConfig {
     pub max_clients: usize,
     /// Send the planner's search tree (10 Hz at most) as well as the paths.
     pub tree: bool,
+    /// Names a browser may open the viewer by besides its address, `localhost` and
+    /// loopback IPs (e.g. `"team-pc.local"` for the viewer's port, or
+    /// `"team-pc.local:80"`); requests naming any other host are refused with 403.
+    pub allowed_hosts: Vec<String>,
 }
 
 impl stack::StageConfig for ViewerConfig {
@@ -40,6 +46,7 @@ impl Default for ViewerConfig {
             max_rate_hz: 60.0,
             max_clients: 8,
             tree: true,
+            allowed_hosts: Vec::new(),
         }
     }
 }
@@ -60,7 +67,21 @@ impl ViewerConfig {
                 self.max_clients
             );
         }
+        self.allowed_hosts()?;
         Ok(())
+    }
+
+    /// The `allowed_hosts` entries, parsed.
+    pub fn allowed_hosts(&self) -> Result<Vec<HostPort>> {
+        self.allowed_hosts
+            .iter()
+            .map(|entry| match HostPort::parse(entry) {
+                Some(host) => Ok(host),
+                None => bail!(
+                    "viewer.allowed_hosts entry {entry:?} is not a host name with an optional port (e.g. \"team-pc.local:{DEFAULT_PORT}\")"
+                ),
+            })
+            .collect()
     }
 
     /// The address to listen on.
@@ -102,5 +123,14 @@ mod tests {
         };
         let error = format!("{:#}", config.validate().expect_err("rate"));
         assert!(error.contains("viewer.max_rate_hz"), "{error}");
+        let config = ViewerConfig {
+            allowed_hosts: vec!["team-pc.local:8060".into(), "http://team-pc.local/".into()],
+            ..ViewerConfig::default()
+        };
+        let error = format!("{:#}", config.validate().expect_err("a URL"));
+        assert!(
+            error.contains("viewer.allowed_hosts") && error.contains("\"http://team-pc.local/\""),
+            "{error}"
+        );
     }
 }

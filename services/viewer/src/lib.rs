@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod encode;
+pub mod hosts;
 pub mod hub;
 pub mod server;
 

@@ -153,6 +153,8 @@ fn main() -> ExitCode {
                 ServerConfig {
                     address: viewer.socket_address()?,
                     max_rate_hz: viewer.max_rate_hz,
+                    allowed_hosts: viewer.allowed_hosts()?,
+                    ..ServerConfig::default()
                 },
                 std::sync::Arc::clone(&hub),
             )?;
