@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use crate::stats::{LatencySummary, new_histogram, read_histogram};
-use anyhow::Result;
+use anyhow::{Result, bail};
 use hdrhistogram::Histogram;
 use ipc_types::{StageId, StatsFrame, stats_flags};
 
@@ -78,18 +78,28 @@ impl Accounting {
         }
     }
 
-    /// Adds one stats frame. A frame with corrupt histograms is refused whole.
+    /// Adds one stats frame. A frame with corrupt histograms, or camera ids whose last
+    /// precedes the first, is refused whole.
+    ///
+    /// Frames come from other processes and may be garbage: the totals saturate at
+    /// `u64::MAX` rather than wrap, so they never go down.
     pub fn merge(&mut self, stage: StageId, frame: &StatsFrame) -> Result<()> {
+        let has_ids = frame.flags & stats_flags::HAS_CAMERA_FRAMES != 0;
+        let (first, last) = (frame.first_camera_frame_id, frame.last_camera_frame_id);
+        if has_ids && last < first {
+            bail!(
+                "stats of {stage}: first_camera_frame_id {first} is after last_camera_frame_id {last}"
+            );
+        }
         let processing = read_histogram(&frame.processing_ns)?;
         let age = read_histogram(&frame.age_ns)?;
         let end_to_end = read_histogram(&frame.end_to_end_ns)?;
         let totals = self.stages.entry(stage).or_default();
-        totals.frames_in += frame.frames_in;
-        totals.frames_out += frame.frames_out;
-        totals.skipped += frame.skipped;
-        totals.rejected += frame.rejected;
-        if frame.flags & stats_flags::HAS_CAMERA_FRAMES != 0 {
-            let (first, last) = (frame.first_camera_frame_id, frame.last_camera_frame_id);
+        totals.frames_in = totals.frames_in.saturating_add(frame.frames_in);
+        totals.frames_out = totals.frames_out.saturating_add(frame.frames_out);
+        totals.skipped = totals.skipped.saturating_add(frame.skipped);
+        totals.rejected = totals.rejected.saturating_add(frame.rejected);
+        if has_ids {
             totals.camera_frame_ids = Some(match totals.camera_frame_ids {
                 Some((lo, hi)) => (lo.min(first), hi.max(last)),
                 None => (first, last),
@@ -110,7 +120,9 @@ impl Accounting {
         let _ = totals.processing.add(&processing);
         let _ = totals.age.add(&age);
         let _ = self.end_to_end.add(&end_to_end);
-        self.end_to_end_on_time += frame.end_to_end_on_time;
+        self.end_to_end_on_time = self
+            .end_to_end_on_time
+            .saturating_add(frame.end_to_end_on_time);
         Ok(())
     }
 
@@ -122,7 +134,7 @@ impl Accounting {
     /// Camera frames of the match, from the first to the last frame id the source saw.
     pub fn frames(&self) -> u64 {
         self.camera_ids(self.source)
-            .map_or(0, |(first, last)| last - first + 1)
+            .map_or(0, |(first, last)| id_count(first, last))
     }
 
     /// Camera frames that never reached the radio, or reached it after the deadline.
@@ -142,8 +154,7 @@ impl Accounting {
                 None => return 0,
             }
         };
-        let judged = (judged_last + 1).saturating_sub(first);
-        judged.saturating_sub(self.end_to_end_on_time)
+        id_count(first, judged_last).saturating_sub(self.end_to_end_on_time)
     }
 
     /// End-to-end latency over the match.
@@ -159,6 +170,13 @@ impl Accounting {
     fn camera_ids(&self, stage: StageId) -> Option<(u64, u64)> {
         self.stages.get(&stage).and_then(|s| s.camera_frame_ids)
     }
+}
+
+/// How many ids `first..=last` holds: none if `last` precedes `first`, and `u64::MAX`
+/// for the whole range (one more than a `u64` counts).
+fn id_count(first: u64, last: u64) -> u64 {
+    last.checked_sub(first)
+        .map_or(0, |span| span.saturating_add(1))
 }
 
 #[cfg(test)]
@@ -217,6 +235,88 @@ mod tests {
         assert_eq!((accounts.frames(), accounts.deadline_misses(true)), (0, 0));
     }
 
+    /// A frame claiming camera ids `first..=last`, with no histograms.
+    fn ids(stage: StageId, first: u64, last: u64, on_time: u64) -> StatsFrame {
+        let mut frame = StatsFrame::zeroed();
+        frame.stage = stage as u32;
+        frame.flags = stats_flags::HAS_CAMERA_FRAMES;
+        frame.first_camera_frame_id = first;
+        frame.last_camera_frame_id = last;
+        frame.end_to_end_on_time = on_time;
+        frame
+    }
+
+    #[test]
+    fn counters_near_u64_max_saturate_instead_of_wrapping() {
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        let mut frame = StatsFrame::zeroed();
+        frame.stage = StageId::Vision as u32;
+        frame.frames_in = u64::MAX;
+        frame.frames_out = u64::MAX;
+        frame.skipped = u64::MAX;
+        frame.rejected = u64::MAX;
+        accounts.merge(StageId::Vision, &frame).expect("valid");
+        frame.frames_in = 2;
+        frame.frames_out = 2;
+        frame.skipped = 2;
+        frame.rejected = 2;
+        accounts.merge(StageId::Vision, &frame).expect("valid");
+        let vision = accounts.stage(StageId::Vision).expect("reported");
+        assert_eq!(
+            (
+                vision.frames_in,
+                vision.frames_out,
+                vision.skipped,
+                vision.rejected
+            ),
+            (u64::MAX, u64::MAX, u64::MAX, u64::MAX)
+        );
+    }
+
+    #[test]
+    fn on_time_counts_near_u64_max_saturate() {
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        accounts
+            .merge(StageId::Sim, &ids(StageId::Sim, 0, 9, 0))
+            .expect("valid");
+        for on_time in [u64::MAX, 1] {
+            accounts
+                .merge(StageId::Radio, &ids(StageId::Radio, 0, 9, on_time))
+                .expect("valid");
+        }
+        // Wrapped, the count would be 0 and every frame a miss.
+        assert_eq!(accounts.deadline_misses(true), 0);
+    }
+
+    #[test]
+    fn the_whole_id_range_counts_u64_max_frames_instead_of_wrapping_to_zero() {
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        accounts
+            .merge(StageId::Sim, &ids(StageId::Sim, 0, u64::MAX, 0))
+            .expect("valid");
+        accounts
+            .merge(StageId::Radio, &ids(StageId::Radio, 0, u64::MAX, 5))
+            .expect("valid");
+        assert_eq!(accounts.frames(), u64::MAX);
+        assert_eq!(accounts.deadline_misses(true), u64::MAX - 5);
+        assert_eq!(accounts.deadline_misses(false), u64::MAX - 5);
+    }
+
+    #[test]
+    fn camera_ids_whose_last_precedes_the_first_are_refused_naming_both() {
+        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        let error = accounts
+            .merge(StageId::Sim, &ids(StageId::Sim, 10, 3, 0))
+            .expect_err("last before first")
+            .to_string();
+        assert!(
+            error.contains("first_camera_frame_id 10") && error.contains("last_camera_frame_id 3"),
+            "{error}"
+        );
+        assert!(accounts.stage(StageId::Sim).is_none(), "refused whole");
+        assert_eq!((accounts.frames(), accounts.deadline_misses(true)), (0, 0));
+    }
+
     #[test]
     fn corrupt_stats_are_refused_whole() {
         let mut accounts = Accounting::new(16_666_667, StageId::Sim);
@@ -224,5 +324,154 @@ mod tests {
         frame.processing_ns.bytes[..8].fill(0xFF);
         assert!(accounts.merge(StageId::Vision, &frame).is_err());
         assert!(accounts.stage(StageId::Vision).is_none());
+    }
+
+    /// One stage's counters, histogram sample counts and largest sample, and id range.
+    type StageSums = (StageId, [u64; 7], Option<(u64, u64)>);
+
+    /// What [`Accounting`] has summed up, to compare before and after a merge.
+    #[derive(Clone, Debug, PartialEq, Eq)]
+    struct Sums {
+        stages: Vec<StageSums>,
+        end_to_end: u64,
+        on_time: u64,
+        frames: u64,
+    }
+
+    fn sums(accounts: &Accounting) -> Sums {
+        Sums {
+            stages: accounts
+                .stages
+                .iter()
+                .map(|(&stage, t)| {
+                    let (p, a) = (
+                        LatencySummary::of(&t.processing),
+                        LatencySummary::of(&t.age),
+                    );
+                    let counts = [
+                        t.frames_in,
+                        t.frames_out,
+                        t.skipped,
+                        t.rejected,
+                        t.processing.len(),
+                        t.age.len(),
+                        p.max.max(a.max),
+                    ];
+                    (stage, counts, t.camera_frame_ids)
+                })
+                .collect(),
+            end_to_end: accounts.end_to_end.len(),
+            on_time: accounts.end_to_end_on_time,
+            frames: accounts.frames(),
+        }
+    }
+
+    /// Every total of `after` is at least that of `before`, and every id range holds
+    /// the one before.
+    fn grew(before: &Sums, after: &Sums) -> bool {
+        let stages = before.stages.iter().all(|(stage, counts, ids)| {
+            after.stages.iter().any(|(s, c, i)| {
+                s == stage
+                    && counts.iter().zip(c).all(|(b, a)| a >= b)
+                    && match (ids, i) {
+                        (None, _) => true,
+                        (Some((lo, hi)), Some((l, h))) => l <= lo && h >= hi && l <= h,
+                        (Some(_), None) => false,
+                    }
+            })
+        });
+        stages
+            && after.end_to_end >= before.end_to_end
+            && after.on_time >= before.on_time
+            && after.frames >= before.frames
+    }
+
+    fn counter() -> impl proptest::strategy::Strategy<Value = u64> {
+        use proptest::prelude::*;
+        prop_oneof![
+            Just(0),
+            Just(u64::MAX),
+            Just(u64::MAX - 1),
+            0..1_000u64,
+            any::<u64>()
+        ]
+    }
+
+    /// A stats frame from arbitrary bytes, its fields and slots then partly set: the
+    /// counters to extremes, the flags to any bits, each histogram slot left garbage,
+    /// emptied, or filled with a valid histogram.
+    fn any_frame() -> impl proptest::strategy::Strategy<Value = StatsFrame> {
+        use proptest::prelude::*;
+        (
+            proptest::collection::vec(any::<u8>(), size_of::<StatsFrame>()),
+            proptest::collection::vec(counter(), 10),
+            0..8u32,
+            proptest::collection::vec((0..3u8, proptest::collection::vec(1..=u64::MAX, 0..20)), 3),
+        )
+            .prop_map(|(bytes, counters, flags, slots)| {
+                let mut frame: StatsFrame = bytemuck::pod_read_unaligned(&bytes);
+                frame.flags = flags;
+                frame.interval_start_ns = counters[0];
+                frame.interval_end_ns = counters[1];
+                frame.frames_in = counters[2];
+                frame.frames_out = counters[3];
+                frame.skipped = counters[4];
+                frame.rejected = counters[5];
+                frame.first_camera_frame_id = counters[6];
+                frame.last_camera_frame_id = counters[7];
+                frame.end_to_end_on_time = counters[8];
+                frame.end_to_end_late = counters[9];
+                let slots_of = [
+                    &mut frame.processing_ns,
+                    &mut frame.age_ns,
+                    &mut frame.end_to_end_ns,
+                ];
+                for (slot, (how, values)) in slots_of.into_iter().zip(slots) {
+                    match how {
+                        0 => {}
+                        1 => slot.len = 0,
+                        _ => {
+                            let mut histogram = new_histogram();
+                            for value in values {
+                                crate::stats::record(&mut histogram, value);
+                            }
+                            crate::stats::write_histogram(&histogram, slot);
+                        }
+                    }
+                }
+                frame
+            })
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn arbitrary_frames_in_any_order_never_panic_and_totals_never_go_down(
+            frames in proptest::collection::vec((0..StageId::COUNT as u32, any_frame()), 1..12),
+        ) {
+            let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+            let mut taken = Vec::new();
+            for (stage, frame) in &frames {
+                let stage = StageId::from_repr(*stage).expect("in range");
+                let before = sums(&accounts);
+                match accounts.merge(stage, frame) {
+                    Ok(()) => {
+                        proptest::prop_assert!(grew(&before, &sums(&accounts)));
+                        taken.push((stage, *frame));
+                    }
+                    Err(_) => proptest::prop_assert_eq!(&before, &sums(&accounts), "refused whole"),
+                }
+                let _ = (accounts.deadline_misses(false), accounts.deadline_misses(true));
+                let _ = accounts.end_to_end();
+                proptest::prop_assert!(accounts.deadline_misses(true) <= accounts.frames());
+            }
+            // Sums do not depend on the order the frames came in.
+            let mut reversed = Accounting::new(16_666_667, StageId::Sim);
+            for (stage, frame) in taken.iter().rev() {
+                reversed.merge(*stage, frame).expect("taken before");
+            }
+            proptest::prop_assert_eq!(sums(&reversed), sums(&accounts));
+        }
     }
 }
