@@ -261,7 +261,7 @@ impl Supervisor {
         self.sim_started = Some(Instant::now());
         info!("match started under prefix {}", self.prefix);
 
-        let duration = Duration::from_secs_f64(self.config.supervisor.duration_s);
+        let duration = match_duration(self.config.supervisor.duration_s)?;
         let mut next_show = Instant::now();
         loop {
             let interrupted = pump()?;
@@ -745,6 +745,14 @@ impl Supervisor {
     }
 }
 
+/// How long a match of `duration_s` seconds plays (zero: until stopped). The
+/// configuration's check refuses what no [`Duration`] holds; this refuses it again
+/// rather than panic, should a value ever get past it.
+fn match_duration(duration_s: f64) -> Result<Duration> {
+    Duration::try_from_secs_f64(duration_s)
+        .map_err(|e| anyhow!("supervisor.duration_s = {duration_s} is no duration: {e}"))
+}
+
 /// What the event says of a process the policy had killed.
 fn describe_kill(kill: Kill) -> String {
     match kill {
@@ -757,6 +765,27 @@ fn describe_kill(kill: Kill) -> String {
                 "killed: not ready {:.1} s after its start",
                 grace.as_secs_f64()
             )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn match_duration_of_huge_negative_or_nan_seconds_is_an_error_not_a_panic() {
+        assert_eq!(match_duration(0.0).expect("zero"), Duration::ZERO);
+        assert_eq!(
+            match_duration(1.5).expect("valid"),
+            Duration::from_millis(1_500)
+        );
+        for bad in [1e30, -1.0, f64::NAN, f64::INFINITY] {
+            let error = match_duration(bad).expect_err("no duration").to_string();
+            assert!(
+                error.contains(&format!("supervisor.duration_s = {bad}")),
+                "{error}"
+            );
         }
     }
 }

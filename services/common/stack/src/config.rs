@@ -25,6 +25,10 @@ pub const PREFIX_ENV: &str = "SSL_PREFIX";
 /// Prefix used when none is given.
 pub const DEFAULT_PREFIX: &str = "ssl";
 
+/// Longest `supervisor.duration_s`: a year, beyond any match or soak run. A bound at
+/// all keeps the value a [`std::time::Duration`], which holds at most about 5.8e11 years.
+pub const MAX_DURATION_S: f64 = 365.0 * 24.0 * 3600.0;
+
 /// Longest prefix. iceoryx2 names each event socket `<root>/<prefix>/<prefix>_<u128>.event`
 /// and a Unix socket path has at most 107 bytes.
 pub const MAX_PREFIX_LEN: usize = 20;
@@ -391,9 +395,11 @@ impl MatchConfig {
         }
         let supervisor = &self.supervisor;
         check_prefix(&supervisor.prefix).context("supervisor.prefix")?;
-        if !(supervisor.duration_s.is_finite() && supervisor.duration_s >= 0.0) {
+        if !(supervisor.duration_s.is_finite()
+            && (0.0..=MAX_DURATION_S).contains(&supervisor.duration_s))
+        {
             bail!(
-                "supervisor.duration_s = {} must be 0 or more",
+                "supervisor.duration_s = {} is outside 0..={MAX_DURATION_S} (0 plays until stopped)",
                 supervisor.duration_s
             );
         }
@@ -587,6 +593,33 @@ mod tests {
             MatchConfig::parse("[field.ball]\nacc_slid = -1.0\n", "t").expect_err("typo")
         );
         assert!(error.contains("acc_slid"), "{error}");
+    }
+
+    #[test]
+    fn duration_s_outside_what_a_duration_holds_is_refused_naming_the_key_and_value() {
+        for (bad, shown) in [
+            ("1e30", "1000000000000000000000000000000"),
+            ("-1.0", "-1"),
+            ("nan", "NaN"),
+            ("inf", "inf"),
+            ("31536000.5", "31536000.5"),
+        ] {
+            let error = format!(
+                "{:#}",
+                MatchConfig::parse(&format!("[supervisor]\nduration_s = {bad}\n"), "t")
+                    .expect_err("bad duration")
+            );
+            assert!(
+                error.contains(&format!("supervisor.duration_s = {shown} is outside")),
+                "{bad}: {error}"
+            );
+        }
+        let config = MatchConfig::parse(
+            &format!("[supervisor]\nduration_s = {MAX_DURATION_S:.1}\n"),
+            "t",
+        )
+        .expect("a year is a duration");
+        assert_eq!(config.supervisor.duration_s, MAX_DURATION_S);
     }
 
     #[test]
