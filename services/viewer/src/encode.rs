@@ -366,7 +366,8 @@ impl LatencyBoard {
             self.refused += 1;
             return Err(error);
         }
-        if stage == StageId::Radio && frame.end_to_end_on_time + frame.end_to_end_late > 0 {
+        // Either count, not their sum: garbage counts may overflow it.
+        if stage == StageId::Radio && (frame.end_to_end_on_time > 0 || frame.end_to_end_late > 0) {
             let interval = stack::stats::read_histogram(&frame.end_to_end_ns)?;
             let summary = LatencySummary::of(&interval);
             if self.series.len() == SERIES_POINTS {
@@ -583,6 +584,26 @@ mod tests {
             Some("referee: Goal (yellow)")
         );
         assert_eq!(lines(&board).len(), 3);
+    }
+
+    #[test]
+    fn radio_counts_summing_past_u64_max_still_chart_the_interval() {
+        let mut board = LatencyBoard::new(16_666_667, StageId::Sim, 0);
+        let mut frame = StatsFrame::zeroed();
+        frame.stage = StageId::Radio as u32;
+        frame.end_to_end_on_time = u64::MAX;
+        frame.end_to_end_late = 1;
+        let mut latencies = stack::stats::new_histogram();
+        stack::stats::record(&mut latencies, 5_000_000);
+        stack::stats::write_histogram(&latencies, &mut frame.end_to_end_ns);
+        board.merge(&frame, 1).expect("valid");
+        let message: serde_json::Value =
+            serde_json::from_str(&board.message(2, 0, 0)).expect("json");
+        assert_eq!(
+            message["series"].as_array().map(Vec::len),
+            Some(1),
+            "{message}"
+        );
     }
 
     #[test]
