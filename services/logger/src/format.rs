@@ -155,9 +155,12 @@ impl FileHeader {
         Ok(())
     }
 
-    /// Unix time, ns, of a `CLOCK_MONOTONIC` time of the recording.
+    /// Unix time, ns, of a `CLOCK_MONOTONIC` time of the recording; saturates at the
+    /// ends of `i64` (the times are the file's, and may be anything).
     pub fn unix_ns(&self, monotonic_ns: u64) -> i64 {
-        self.created_unix_ns as i64 + (monotonic_ns as i64 - self.created_monotonic_ns as i64)
+        let unix = i128::from(self.created_unix_ns) + i128::from(monotonic_ns)
+            - i128::from(self.created_monotonic_ns);
+        unix.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
     }
 
     /// The header's 48 bytes.

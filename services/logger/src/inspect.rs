@@ -131,11 +131,14 @@ impl Summary {
                 let n = payload.len().min(size_of::<LoggerEvent>());
                 bytemuck::bytes_of_mut(&mut event)[..n].copy_from_slice(&payload[..n]);
                 match EventKind::from_repr(event.kind) {
+                    // The counts are the file's: saturate rather than overflow.
                     Some(EventKind::Resumed) => {
                         summary.resumes += 1;
-                        summary.torn_bytes_cut += event.bytes;
+                        summary.torn_bytes_cut = summary.torn_bytes_cut.saturating_add(event.bytes);
                     }
-                    Some(EventKind::Lost) => summary.lost_events += event.count,
+                    Some(EventKind::Lost) => {
+                        summary.lost_events = summary.lost_events.saturating_add(event.count);
+                    }
                     Some(EventKind::Stopped) => summary.stopped = Some(event.reason),
                     _ => {}
                 }
@@ -158,8 +161,9 @@ impl Summary {
                 0
             };
             if let Some(last) = last_sequence.insert((topic, key), header.sequence) {
-                if header.sequence > last + 1 {
-                    entry.lost += header.sequence - last - 1;
+                // A sequence after u64::MAX can only have gone back: a restart.
+                if header.sequence > last.saturating_add(1) {
+                    entry.lost = entry.lost.saturating_add(header.sequence - last - 1);
                 } else if header.sequence <= last {
                     entry.publisher_restarts += 1;
                 }
@@ -173,7 +177,9 @@ impl Summary {
 
     /// Frames lost over every topic.
     pub fn lost(&self) -> u64 {
-        self.topics.values().map(|t| t.lost).sum()
+        self.topics
+            .values()
+            .fold(0, |sum, t| sum.saturating_add(t.lost))
     }
 
     /// Earliest and latest publish time over the frames (events left out), ns.
