@@ -303,9 +303,11 @@ pub fn import<R: Read, W: Write>(input: R, out: W, field: &Field) -> Result<(Imp
         let Some((writer, header)) = writer.as_mut() else {
             bail!("no output");
         };
-        let received_ns = (header.created_monotonic_ns as i64
-            + (record.receive_time_ns - header.created_unix_ns as i64))
-            .max(0) as u64;
+        // In i128: the file's times may be any i64, and far apart.
+        let received_ns = (i128::from(header.created_monotonic_ns)
+            + i128::from(record.receive_time_ns)
+            - i128::from(header.created_unix_ns))
+        .clamp(0, i128::from(u64::MAX)) as u64;
         let reject = |report: &mut ImportReport, error: String| {
             report.rejected += 1;
             if report.errors.len() < ERRORS_KEPT {
