@@ -420,7 +420,7 @@ impl Recorder {
             && header.sequence > p.sequence.saturating_add(1)
         {
             let count = header.sequence - p.sequence - 1;
-            *self.lost.entry(topic).or_default() += count;
+            self.count_lost(topic, count);
             tracing::warn!(
                 "{count} {} frames never reached the log (sequence {} to {})",
                 topic.name(),
@@ -451,7 +451,7 @@ impl Recorder {
             },
         );
         let Some(part) = self.part.as_mut() else {
-            *self.lost.entry(topic).or_default() += 1;
+            self.count_lost(topic, 1);
             return Offer::Lost;
         };
         let record = RecordHeader::of(topic as u16, header, now_ns);
@@ -462,7 +462,7 @@ impl Recorder {
                 *part.unflushed.entry(topic).or_default() += 1;
             }
             Err(error) => {
-                *self.lost.entry(topic).or_default() += 1;
+                self.count_lost(topic, 1);
                 self.stop(StopReason::WriteFailed(format!(
                     "writing a record: {error}"
                 )));
@@ -479,6 +479,11 @@ impl Recorder {
             return Offer::Lost;
         }
         Offer::Written
+    }
+
+    fn count_lost(&mut self, topic: TopicId, count: u64) {
+        let lost = self.lost.entry(topic).or_default();
+        *lost = lost.saturating_add(count);
     }
 
     /// Buffers an event record (events are not counted as lost).
@@ -609,7 +614,7 @@ impl Recorder {
             // A failed write may have left part of a record, and the buffer holds more.
             StopReason::WriteFailed(_) => {
                 for (topic, count) in std::mem::take(&mut part.unflushed) {
-                    *self.lost.entry(topic).or_default() += count;
+                    self.count_lost(topic, count);
                 }
                 let (mut file, _discarded) = part.writer.into_inner().into_parts();
                 let _ = file.set_len(part.flushed_len);
@@ -912,6 +917,20 @@ mod tests {
             .iter()
             .map(|e| EventKind::from_repr(e.kind))
             .collect()
+    }
+
+    #[test]
+    fn lost_frames_of_huge_sequence_gaps_saturate() {
+        let dir = tempfile::tempdir().expect("dir");
+        let (mut recorder, _) =
+            Recorder::open(&dir.path().join("g.sslog"), false, &LoggerConfig::default())
+                .expect("open");
+        // Twice from 0 to the last sequence number, the publisher restarting between.
+        for (n, sequence) in [0, u64::MAX, 0, u64::MAX].into_iter().enumerate() {
+            let header = frame_header(sequence, 1_000 + n as u64);
+            recorder.offer(TopicId::World, 0, &header, &world(0), 5);
+        }
+        assert_eq!(recorder.lost().get(&TopicId::World), Some(&u64::MAX));
     }
 
     #[test]

@@ -87,11 +87,18 @@ pub fn parse_topics(list: &str) -> Result<Vec<TopicId>> {
         .collect()
 }
 
+/// The longest pause a recorded-speed replay keeps between two frames: a longer gap
+/// (a machine that slept, a damaged time) is shortened to this.
+pub const MAX_PAUSE_NS: u64 = 5_000_000_000;
+
 /// When each frame goes out: the pure timing of a replay.
 #[derive(Clone, Copy, Debug)]
 pub struct Schedule {
     speed: Speed,
     first_publish_ns: Option<u64>,
+    previous_publish_ns: Option<u64>,
+    /// Recorded time left out of the replay: gaps beyond [`MAX_PAUSE_NS`].
+    skipped_ns: u64,
     start_ns: u64,
 }
 
@@ -101,6 +108,8 @@ impl Schedule {
         Self {
             speed,
             first_publish_ns: None,
+            previous_publish_ns: None,
+            skipped_ns: 0,
             start_ns,
         }
     }
@@ -109,9 +118,20 @@ impl Schedule {
     /// once); `None` for a fast replay.
     pub fn due_ns(&mut self, publish_ns: u64) -> Option<u64> {
         let first = *self.first_publish_ns.get_or_insert(publish_ns);
+        let previous = self.previous_publish_ns.replace(publish_ns);
+        let gap = publish_ns.saturating_sub(previous.unwrap_or(publish_ns));
+        self.skipped_ns = self
+            .skipped_ns
+            .saturating_add(gap.saturating_sub(MAX_PAUSE_NS));
         match self.speed {
             Speed::Fast => None,
-            Speed::Recorded => Some(self.start_ns + publish_ns.saturating_sub(first)),
+            Speed::Recorded => Some(
+                self.start_ns.saturating_add(
+                    publish_ns
+                        .saturating_sub(first)
+                        .saturating_sub(self.skipped_ns),
+                ),
+            ),
         }
     }
 
@@ -124,8 +144,10 @@ impl Schedule {
         let capture_time_ns = if recorded.capture_time_ns == 0 {
             0
         } else {
-            (recorded.capture_time_ns as i128 + i128::from(self.start_ns) - i128::from(first))
-                .max(1) as u64
+            (i128::from(recorded.capture_time_ns) + i128::from(self.start_ns)
+                - i128::from(first)
+                - i128::from(self.skipped_ns))
+            .clamp(1, i128::from(u64::MAX)) as u64
         };
         FrameHeader {
             camera_frame_id: recorded.camera_frame_id,
@@ -307,6 +329,24 @@ mod tests {
         assert_eq!(schedule.source(&no_capture).capture_time_ns, 0);
         let mut fast = Schedule::new(Speed::Fast, 10_000);
         assert_eq!(fast.due_ns(500), None);
+    }
+
+    #[test]
+    fn a_huge_gap_in_recorded_times_is_a_short_pause_not_years_or_an_overflow() {
+        let mut schedule = Schedule::new(Speed::Recorded, 10_000);
+        assert_eq!(schedule.due_ns(500), Some(10_000));
+        assert_eq!(schedule.due_ns(u64::MAX), Some(10_000 + MAX_PAUSE_NS));
+        // Later frames keep their spacing after the shortened pause.
+        assert_eq!(schedule.due_ns(u64::MAX), Some(10_000 + MAX_PAUSE_NS));
+        let late = FrameHeader {
+            capture_time_ns: u64::MAX - 10,
+            publish_time_ns: u64::MAX,
+            ..FrameHeader::default()
+        };
+        assert_eq!(
+            schedule.source(&late).capture_time_ns,
+            10_000 + MAX_PAUSE_NS - 10
+        );
     }
 
     #[test]
