@@ -454,3 +454,63 @@ fn vision_calibrate_writes_a_table_the_stage_loads() {
         "stage {seen:?} vs library {expected:?}"
     );
 }
+
+/// `supervisor restart vision` is how a new colour table is deployed: the restarted
+/// stage reads the file again. Here the new table sees nothing, so its detections are
+/// empty where the old one saw the ball and every robot.
+#[test]
+fn pipeline_a_restarted_vision_uses_its_new_colour_table() {
+    let scratch = Scratch::new("vision-new-table");
+    let table = scratch.path("match.table");
+    std::fs::write(&table, vision::builtin::TABLE_FILE).expect("table file");
+    let config = format!(
+        "{}\n[vision]\ncolor_table = {:?}\n",
+        common::TEST_CONFIG,
+        table.display().to_string()
+    );
+    let stack = Stack::start_with("vision-new-table", &config, &[]);
+    let node = stack.prefix.node("table-watch").expect("node");
+    let wakeups = Wakeups::default().on(&node, &topics::DETECTIONS);
+    let mut detections: Input<DetectionFrame> =
+        Input::open(&node, &topics::DETECTIONS).expect("subscribe");
+    let mut seen = |blind: bool| {
+        let mut found = false;
+        detections
+            .drain(|frame| {
+                let empty =
+                    frame.ball_count == 0 && frame.yellow_count == 0 && frame.blue_count == 0;
+                found |= if blind {
+                    empty
+                } else {
+                    frame.ball_count > 0 && frame.yellow_count > 0 && frame.blue_count > 0
+                };
+            })
+            .expect("receive");
+        found
+    };
+    wakeups.until("the ball and both teams seen", START, || seen(false));
+
+    // The new table, written as `vision calibrate` does: whole, then moved in place.
+    let blind = ColorTable::bake_with(TableKind::Rgb, |_| color_samples::ColorClass::Background);
+    let written = scratch.path("match.table.new");
+    blind.write(&written).expect("new table");
+    std::fs::rename(&written, &table).expect("table in place");
+    let out = common::supervisor(&["restart", "vision", "--prefix", stack.prefix.as_str()]);
+    assert!(out.status.success(), "{out:?}");
+    wakeups.until("detections through the new table", START, || seen(true));
+    // And only empty ones from then on: the old table is gone.
+    let mut frames = 0;
+    wakeups.until("more detections", START, || {
+        detections
+            .drain(|frame| {
+                assert_eq!(
+                    (frame.ball_count, frame.yellow_count, frame.blue_count),
+                    (0, 0, 0),
+                    "a frame through the old table"
+                );
+                frames += 1;
+            })
+            .expect("receive");
+        frames >= 30
+    });
+}
