@@ -88,7 +88,9 @@ pub fn network_inputs(settings: &TrackerConfig, config: &MatchConfig) -> Vec<Mat
                 scope.spawn(move || {
                     let mut decoder = RefereeDecoder::new(&field);
                     listen("referee", referee, |bytes, from| {
-                        decoder.decode_from(bytes, from.ip()).map(drop)
+                        decoder
+                            .decode_from(bytes, from, stack::clock::monotonic_ns())
+                            .map(drop)
                     })
                 }),
             ));

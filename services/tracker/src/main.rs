@@ -3,7 +3,7 @@
 //! controller on the network it also publishes its referee state, and with an external
 //! world the geometry it receives.
 
-use std::net::{IpAddr, UdpSocket};
+use std::net::{SocketAddr, UdpSocket};
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
@@ -131,8 +131,8 @@ impl TrackerStage {
                     ("vision", "vision_sources"),
                     |datagram, from| {
                         network
-                            .takes_vision_from(from)
-                            .then(|| decoder.decode(datagram, received_ns))
+                            .takes_vision_from(from.ip())
+                            .then(|| decoder.decode_from(datagram, from, received_ns))
                     },
                 )?;
                 for packet in packets {
@@ -172,7 +172,7 @@ impl TrackerStage {
                     ("tracked", "vision_sources"),
                     |datagram, from| {
                         network
-                            .takes_vision_from(from)
+                            .takes_vision_from(from.ip())
                             .then(|| decoder.decode(datagram, received_ns))
                     },
                 )?;
@@ -222,8 +222,8 @@ impl TrackerStage {
             ("referee", "referee_sources"),
             |datagram, from| {
                 network
-                    .takes_referee_from(from)
-                    .then(|| decoder.decode_from(datagram, from))
+                    .takes_referee_from(from.ip())
+                    .then(|| decoder.decode_from(datagram, from, stack::clock::monotonic_ns()))
             },
         )?;
         for frame in frames {
@@ -246,11 +246,11 @@ fn receive<T>(
     socket: &UdpSocket,
     buffer: &mut [u8],
     (what, sources): (&str, &str),
-    mut decode: impl FnMut(&[u8], IpAddr) -> Option<Result<T, PacketError>>,
+    mut decode: impl FnMut(&[u8], SocketAddr) -> Option<Result<T, PacketError>>,
 ) -> Result<Vec<Result<T>>> {
     let mut packets = Vec::new();
     udp::drain(socket, buffer, udp::DATAGRAMS_PER_WAKE, |datagram, from| {
-        packets.push(match decode(datagram, from.ip()) {
+        packets.push(match decode(datagram, from) {
             Some(packet) => packet.map_err(anyhow::Error::from),
             None => Err(anyhow::anyhow!(
                 "{what} packet from {from}, not a configured source (tracker.network.{sources})"

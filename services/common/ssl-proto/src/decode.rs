@@ -119,12 +119,13 @@ pub enum PacketError {
         /// The latest `t_capture_camera` taken from that camera.
         latest_s: f64,
     },
-    /// A second source (game controller, tracker), after the first was taken.
+    /// A second source (game controller, vision producer, tracker), after the first was
+    /// taken.
     #[error("packet from {from}, not from {taken}, the source taken")]
     ForeignSource {
         /// Where it came from.
         from: String,
-        /// The controller taken.
+        /// The source taken.
         taken: String,
     },
     /// An enum value this version does not know.
@@ -212,6 +213,8 @@ pub struct VisionDecoder {
     dropped: BTreeMap<String, u64>,
     /// The latest `t_capture_camera` taken, by camera id.
     latest_capture_s: [Option<f64>; MAX_CAMERAS],
+    /// The sender taken by [`VisionDecoder::decode_from`] and when it was last heard.
+    source: Option<(std::net::SocketAddr, u64)>,
 }
 
 /// How far back a camera's capture time may jump and still be an overtaken datagram;
@@ -226,7 +229,38 @@ impl VisionDecoder {
             counts: PacketCounts::default(),
             dropped: BTreeMap::new(),
             latest_capture_s: [None; MAX_CAMERAS],
+            source: None,
         }
+    }
+
+    /// One datagram from `from`, received at `receive_time_ns`. The first sender
+    /// (address and port) whose packet is accepted is the vision producer until it is
+    /// silent for [`SOURCE_SILENCE_NS`] (ssl-vision sends every camera from one
+    /// socket; a restarted one is taken again); datagrams of any other sender are
+    /// rejected as foreign before they are decoded, so a flood or a second producer
+    /// on the group costs little and never reaches the tracker.
+    pub fn decode_from(
+        &mut self,
+        bytes: &[u8],
+        from: std::net::SocketAddr,
+        receive_time_ns: u64,
+    ) -> Result<VisionPacket, PacketError> {
+        if let Some((taken, heard_ns)) = self.source
+            && taken != from
+            && receive_time_ns.saturating_sub(heard_ns) < SOURCE_SILENCE_NS
+        {
+            let foreign = Err(PacketError::ForeignSource {
+                from: format!("vision producer {from}"),
+                taken: format!("vision producer {taken}"),
+            });
+            self.counts.count(&foreign);
+            return foreign;
+        }
+        let result = self.decode(bytes, receive_time_ns);
+        if result.is_ok() {
+            self.source = Some((from, receive_time_ns));
+        }
+        result
     }
 
     /// One datagram received at `receive_time_ns` (`CLOCK_MONOTONIC`). Detections are
@@ -299,8 +333,9 @@ impl VisionDecoder {
 pub struct RefereeDecoder {
     field: Field,
     counts: PacketCounts,
-    /// The game controller taken, by address and `source_identifier`: the first one.
-    source: Option<(std::net::IpAddr, Option<String>)>,
+    /// The game controller taken, by address, port and `source_identifier`, and when
+    /// it was last heard.
+    source: Option<(std::net::SocketAddr, Option<String>, u64)>,
 }
 
 impl RefereeDecoder {
@@ -321,28 +356,41 @@ impl RefereeDecoder {
         result
     }
 
-    /// One datagram from `from`. The first game controller whose packet is accepted
-    /// (its address and `source_identifier`) is the one taken; any other is rejected
-    /// as foreign, so a second controller on the network never steers the match.
+    /// One datagram from `from`, received at `receive_time_ns`. The first game
+    /// controller whose packet is accepted (its address, port and `source_identifier`)
+    /// is the one taken until it is silent for [`SOURCE_SILENCE_NS`] (a controller sends
+    /// ten times a second; a restarted one is taken again); any other is rejected as
+    /// foreign, so neither a second controller nor a sender of altered copies ever
+    /// steers the match. Another sender's datagrams are refused before they are decoded.
     pub fn decode_from(
         &mut self,
         bytes: &[u8],
-        from: std::net::IpAddr,
+        from: std::net::SocketAddr,
+        receive_time_ns: u64,
     ) -> Result<RefereeFrame, PacketError> {
-        let result = referee(bytes, &self.field).and_then(|(frame, identifier)| {
-            let source = (from, identifier);
-            match &self.source {
-                None => {
-                    self.source = Some(source);
+        let live = |heard_ns: u64| receive_time_ns.saturating_sub(heard_ns) < SOURCE_SILENCE_NS;
+        let result = match &self.source {
+            Some((address, identifier, heard_ns)) if *address != from && live(*heard_ns) => {
+                Err(PacketError::ForeignSource {
+                    from: from.to_string(),
+                    taken: describe_source(address, identifier.as_deref()),
+                })
+            }
+            _ => referee(bytes, &self.field).and_then(|(frame, identifier)| match &self.source {
+                Some((address, taken, heard_ns))
+                    if live(*heard_ns) && (*address, taken) != (from, &identifier) =>
+                {
+                    Err(PacketError::ForeignSource {
+                        from: describe_source(&from, identifier.as_deref()),
+                        taken: describe_source(address, taken.as_deref()),
+                    })
+                }
+                _ => {
+                    self.source = Some((from, identifier, receive_time_ns));
                     Ok(frame)
                 }
-                Some(locked) if *locked == source => Ok(frame),
-                Some((address, identifier)) => Err(PacketError::ForeignSource {
-                    from: describe_source(&source.0, source.1.as_deref()),
-                    taken: describe_source(address, identifier.as_deref()),
-                }),
-            }
-        });
+            }),
+        };
         self.counts.count(&result);
         result
     }
@@ -399,7 +447,7 @@ pub fn vision_packet(
     })
 }
 
-fn describe_source(address: &std::net::IpAddr, identifier: Option<&str>) -> String {
+fn describe_source(address: &std::net::SocketAddr, identifier: Option<&str>) -> String {
     match identifier {
         Some(identifier) => format!("{address} ({identifier:?})"),
         None => format!("{address} (no source_identifier)"),

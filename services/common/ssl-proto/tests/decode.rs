@@ -719,19 +719,19 @@ fn grsims_simulated_clock_is_a_clock() {
 
 #[test]
 fn the_first_game_controller_heard_is_the_only_one_taken() {
-    use std::net::{IpAddr, Ipv4Addr};
+    use std::net::SocketAddr;
     let mut decoder = RefereeDecoder::new(&field());
-    let here = IpAddr::V4(Ipv4Addr::new(127, 0, 0, 1));
-    let there = IpAddr::V4(Ipv4Addr::new(127, 0, 0, 2));
+    let here: SocketAddr = "127.0.0.1:40000".parse().expect("address");
+    let there: SocketAddr = "127.0.0.2:40000".parse().expect("address");
     let bytes = join(REFEREE);
     decoder
-        .decode_from(&bytes, here)
+        .decode_from(&bytes, here, RECEIVE_NS)
         .expect("the first controller");
     decoder
-        .decode_from(&bytes, here)
+        .decode_from(&bytes, here, RECEIVE_NS)
         .expect("the same controller");
     let error = decoder
-        .decode_from(&bytes, there)
+        .decode_from(&bytes, there, RECEIVE_NS)
         .expect_err("another address");
     assert!(
         matches!(error, PacketError::ForeignSource { .. }),
@@ -743,14 +743,14 @@ fn the_first_game_controller_heard_is_the_only_one_taken() {
     let mut other = bytes.clone();
     other.extend_from_slice(&[0x92, 0x01, 0x01, b'B']);
     let error = decoder
-        .decode_from(&other, here)
+        .decode_from(&other, here, RECEIVE_NS)
         .expect_err("another identifier");
     assert!(error.to_string().contains("\"B\""), "{error}");
     // A bad packet takes no lock.
     let mut fresh = RefereeDecoder::new(&field());
-    assert!(fresh.decode_from(&[], there).is_err());
+    assert!(fresh.decode_from(&[], there, RECEIVE_NS).is_err());
     fresh
-        .decode_from(&bytes, here)
+        .decode_from(&bytes, here, RECEIVE_NS)
         .expect("the first good one is taken");
     assert_eq!(
         decoder.counts(),
@@ -955,4 +955,67 @@ fn game_events_are_lines_naming_the_event_and_its_team() {
         frame.game_event_lines().collect::<Vec<_>>(),
         ["Too many robots (blue)"]
     );
+}
+
+#[test]
+fn a_second_vision_sender_is_foreign_until_the_first_falls_silent() {
+    let mut decoder = VisionDecoder::new(&field());
+    let producer: std::net::SocketAddr = "127.0.0.1:40000".parse().expect("address");
+    let flood: std::net::SocketAddr = "127.0.0.1:40001".parse().expect("address");
+    // Garbage takes nobody.
+    let error = decoder
+        .decode_from(b"\xff\xff\xff", flood, RECEIVE_NS)
+        .expect_err("garbage");
+    assert!(
+        !matches!(error, PacketError::ForeignSource { .. }),
+        "{error}"
+    );
+    decoder
+        .decode_from(&join(VISION), producer, RECEIVE_NS)
+        .expect("the first producer is taken");
+    // Anything else from another sender is refused before it is decoded.
+    for bytes in [join(VISION), b"\xff\xff\xff".to_vec()] {
+        let error = decoder
+            .decode_from(&bytes, flood, RECEIVE_NS + 1)
+            .expect_err("a foreign sender");
+        assert!(
+            matches!(error, PacketError::ForeignSource { .. })
+                && error.to_string().contains("127.0.0.1:40000"),
+            "{error}"
+        );
+    }
+    // The producer silent for a second: another sender may be taken.
+    let later = RECEIVE_NS + ssl_proto::decode::SOURCE_SILENCE_NS + 1;
+    let error = decoder
+        .decode_from(b"\xff\xff\xff", flood, later)
+        .expect_err("garbage");
+    assert!(
+        !matches!(error, PacketError::ForeignSource { .. }),
+        "{error}"
+    );
+}
+
+#[test]
+fn altered_referee_copies_from_another_port_never_steer_the_match() {
+    let mut decoder = RefereeDecoder::new(&field());
+    let controller: std::net::SocketAddr = "127.0.0.1:40000".parse().expect("address");
+    let flood: std::net::SocketAddr = "127.0.0.1:40001".parse().expect("address");
+    let bytes = join(REFEREE);
+    decoder
+        .decode_from(&bytes, controller, RECEIVE_NS)
+        .expect("the controller");
+    // A copy with the same source_identifier from the same machine, another socket.
+    let error = decoder
+        .decode_from(&bytes, flood, RECEIVE_NS + 1)
+        .expect_err("another port");
+    assert!(
+        matches!(error, PacketError::ForeignSource { .. })
+            && error.to_string().contains("127.0.0.1:40000"),
+        "{error}"
+    );
+    // A restarted controller (a new port) is taken once the old one fell silent.
+    let later = RECEIVE_NS + ssl_proto::decode::SOURCE_SILENCE_NS + 1;
+    decoder
+        .decode_from(&bytes, flood, later)
+        .expect("the old controller is silent");
 }
