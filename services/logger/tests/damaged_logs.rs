@@ -310,23 +310,35 @@ proptest! {
     }
 }
 
-/// The sequences of one stream and the lost frames the summary counts in them.
-fn lost_in(sequences: &[u64]) -> (u64, u64) {
-    let records: Vec<(RecordHeader, Vec<u8>)> = sequences
+/// The summary of a log of `records`.
+fn summary_of(records: &[(RecordHeader, Vec<u8>)]) -> Summary {
+    let (log, _) = write_log(&file_header(), records);
+    Summary::of_reader(LogReader::new(Cursor::new(log)).expect("log")).expect("summary")
+}
+
+/// One stream's records of `sequences`, one topic's.
+fn stream(
+    topic: logger::TopicId,
+    sequences: &[u64],
+    publish_time_ns: u64,
+) -> Vec<(RecordHeader, Vec<u8>)> {
+    sequences
         .iter()
         .map(|&sequence| {
             let header = RecordHeader {
-                topic: logger::TopicId::World as u16,
+                topic: topic as u16,
                 sequence,
-                publish_time_ns: 1_000,
+                publish_time_ns,
                 ..RecordHeader::default()
             };
             (header, vec![1])
         })
-        .collect();
-    let (log, _) = write_log(&file_header(), &records);
-    let summary =
-        Summary::of_reader(LogReader::new(Cursor::new(log)).expect("log")).expect("summary");
+        .collect()
+}
+
+/// The sequences of one stream and the lost frames the summary counts in them.
+fn lost_in(sequences: &[u64]) -> (u64, u64) {
+    let summary = summary_of(&stream(logger::TopicId::World, sequences, 1_000));
     let world = &summary.topics[&logger::TopicId::World];
     (world.lost, world.publisher_restarts)
 }
@@ -363,9 +375,7 @@ fn logger_events_counting_past_u64_max_saturate() {
         event(logger::EventKind::Lost, u64::MAX, 0),
         event(logger::EventKind::Lost, 3, 0),
     ];
-    let (log, _) = write_log(&file_header(), &records);
-    let summary =
-        Summary::of_reader(LogReader::new(Cursor::new(log)).expect("log")).expect("summary");
+    let summary = summary_of(&records);
     assert_eq!(
         (summary.resumes, summary.torn_bytes_cut, summary.lost_events),
         (2, u64::MAX, u64::MAX)
@@ -376,20 +386,9 @@ fn logger_events_counting_past_u64_max_saturate() {
 fn lost_frames_over_topics_summing_past_u64_max_saturate() {
     let records: Vec<(RecordHeader, Vec<u8>)> = [logger::TopicId::World, logger::TopicId::Tasks]
         .into_iter()
-        .flat_map(|topic| {
-            [0, u64::MAX - 1].map(|sequence| {
-                let header = RecordHeader {
-                    topic: topic as u16,
-                    sequence,
-                    ..RecordHeader::default()
-                };
-                (header, vec![1])
-            })
-        })
+        .flat_map(|topic| stream(topic, &[0, u64::MAX - 1], 0))
         .collect();
-    let (log, _) = write_log(&file_header(), &records);
-    let summary =
-        Summary::of_reader(LogReader::new(Cursor::new(log)).expect("log")).expect("summary");
+    let summary = summary_of(&records);
     assert_eq!(summary.lost(), u64::MAX);
 }
 

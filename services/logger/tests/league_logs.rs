@@ -247,15 +247,8 @@ proptest! {
         mut times in proptest::collection::vec(any_time(), 1..12),
     ) {
         times.sort_unstable();
-        let records: Vec<Record> = times
-            .iter()
-            .enumerate()
-            .map(|(i, &time)| (time, MessageType::Refbox2013, referee_payload(i as u32)))
-            .collect();
-        let (log, _) = league_log(&records);
-        let (report, out) = import(log.as_slice(), Vec::new(), &field()).expect("valid");
-        prop_assert_eq!(report.referee, records.len() as u64, "{}", report);
-        let published: Vec<u64> = frames(out).iter().map(|(h, _)| h.publish_time_ns).collect();
+        let published = publish_times(&times);
+        prop_assert_eq!(published.len(), times.len());
         prop_assert!(published.windows(2).all(|w| w[0] <= w[1]), "{:?} from {:?}", published, times);
     }
 }
