@@ -12,6 +12,7 @@ mod support;
 use std::time::{Duration, Instant};
 
 use common::{Observer, Stack, all_stages, output_topic, send_signal};
+use ipc_types::StageId;
 use nix::sys::signal::Signal;
 use serde_json::json;
 use stack::stats::{LatencySummary, new_histogram, record};
@@ -37,9 +38,18 @@ fn main() {
             let published = output_topic(stage).map(|topic| observer.seen(topic).len());
             let killed = Instant::now();
             send_signal(old, Signal::SIGKILL);
+            // Where the frames seen stood when the new process was first seen.
+            let mut at_restart = None;
             observer.wait_until(&format!("{stage} to publish again"), TIMEOUT, |o| {
                 let restarted = o.pids(stage).len() > processes;
                 match (output_topic(stage), published) {
+                    // A restarted radio first sends stops, which derive from no camera
+                    // frame and so are not among the frames seen: for it, to its first
+                    // command, the first frame seen after its process appeared.
+                    (Some(topic), Some(_)) if stage == StageId::Radio => {
+                        let seen = o.seen(topic).len();
+                        restarted && *at_restart.get_or_insert(seen) < seen
+                    }
                     // A new publisher numbers its frames from zero.
                     (Some(topic), Some(before)) => {
                         restarted && o.seen(topic)[before..].iter().any(|s| s.sequence == 0)
