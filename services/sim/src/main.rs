@@ -54,6 +54,13 @@ enum Command {
     Samples(samples_command::SamplesArgs),
 }
 
+/// Datagrams taken from each command port a tick. The simulator reads its command
+/// ports once a tick, not when they are readable; a team sends a packet or two a tick,
+/// but under a flood the socket's buffer (a few hundred datagrams) must be emptied each
+/// tick, or the teams' own commands are dropped by the kernel with the flood. Garbage
+/// is refused at the first bytes, so even a full drain costs well under a millisecond.
+const COMMANDS_PER_TICK: usize = 512;
+
 /// The league-protocol mode's sockets.
 struct League {
     config: LeagueConfig,
@@ -112,7 +119,8 @@ impl League {
         })
     }
 
-    /// Applies every command datagram that arrived and answers it as its producer's
+    /// Applies every command datagram that arrived (at most [`COMMANDS_PER_TICK`] a
+    /// port) and answers it as its producer's
     /// simulator does: grSim's robot status to the sender's status ports, a
     /// `RobotControlResponse` to the sender of a `RobotControl`. A bad datagram is
     /// rejected, counted and not answered.
@@ -120,7 +128,7 @@ impl League {
         type Received<T> = (Result<T, CommandError>, SocketAddr);
         let mut grsim: Vec<Received<(TeamColor, Vec<NetworkCommand>)>> = Vec::new();
         let mut control: Vec<(usize, Received<Vec<NetworkCommand>>)> = Vec::new();
-        let most = udp::DATAGRAMS_PER_WAKE;
+        let most = COMMANDS_PER_TICK;
         udp::drain(&self.grsim, &mut self.buffer, most, |datagram, from| {
             grsim.push((robot_commands::grsim_commands(datagram), from));
         })?;
