@@ -300,16 +300,7 @@ impl Recorder {
         }
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         match LogWriter::create(BufWriter::with_capacity(1 << 20, file), &recorder.header) {
-            Ok(writer) => {
-                recorder.start_part(writer, path, number)?;
-                recorder.event(LoggerEvent {
-                    kind: EventKind::Created as u32,
-                    pid,
-                    count: u64::from(number),
-                    ..LoggerEvent::default()
-                });
-                recorder.flush();
-            }
+            Ok(writer) => recorder.begin_part(writer, path, number)?,
             Err(error) => recorder.stop(StopReason::WriteFailed(format!(
                 "writing the header of {}: {error}",
                 path.display()
@@ -348,6 +339,25 @@ impl Recorder {
         }
     }
 
+    /// Starts a new part (`writer` has written its file header) with its
+    /// [`EventKind::Created`] event.
+    fn begin_part(
+        &mut self,
+        writer: LogWriter<BufWriter<File>>,
+        path: &Path,
+        number: u32,
+    ) -> Result<()> {
+        self.start_part(writer, path, number)?;
+        self.event(LoggerEvent {
+            kind: EventKind::Created as u32,
+            pid: self.pid,
+            count: u64::from(number),
+            ..LoggerEvent::default()
+        });
+        self.flush();
+        Ok(())
+    }
+
     fn start_part(
         &mut self,
         writer: LogWriter<BufWriter<File>>,
@@ -375,11 +385,9 @@ impl Recorder {
         Ok(())
     }
 
-    /// Keeps `pointer` at the part being written (it names the first one now).
+    /// Keeps `pointer` at the part being written from the next part on
+    /// ([`choose_file`] pointed it at the file opened).
     pub fn follow_with(&mut self, pointer: Pointer) {
-        if let Some(part) = &self.part {
-            pointer.point_at(&part.path);
-        }
         self.pointer = Some(pointer);
     }
 
@@ -491,13 +499,10 @@ impl Recorder {
         let Some(part) = self.part.as_mut() else {
             return;
         };
-        let now = stack::clock::monotonic_ns();
-        let header = FrameHeader {
-            publish_time_ns: now,
-            ..FrameHeader::default()
-        };
-        let record = RecordHeader::of(TopicId::Event as u16, &header, now);
-        match part.writer.write(&record, bytemuck::bytes_of(&event)) {
+        match part
+            .writer
+            .write(&event_record(), bytemuck::bytes_of(&event))
+        {
             Ok(len) => self.bytes += len,
             Err(error) => self.stop(StopReason::WriteFailed(format!(
                 "writing an event record: {error}"
@@ -565,19 +570,12 @@ impl Recorder {
             .open(&path)
             .and_then(|file| LogWriter::create(BufWriter::with_capacity(1 << 20, file), &header))
             .map_err(anyhow::Error::from)
-            .and_then(|writer| self.start_part(writer, &path, number));
-        match created {
-            Ok(()) => {
-                tracing::info!("logging to {} (part {number})", path.display());
+            .and_then(|writer| {
                 self.header = header;
-                self.event(LoggerEvent {
-                    kind: EventKind::Created as u32,
-                    pid: self.pid,
-                    count: u64::from(number),
-                    ..LoggerEvent::default()
-                });
-                self.flush();
-            }
+                self.begin_part(writer, &path, number)
+            });
+        match created {
+            Ok(()) => tracing::info!("logging to {} (part {number})", path.display()),
             Err(error) => self.stop(StopReason::WriteFailed(format!(
                 "starting part {number}, {}: {error:#}",
                 path.display()
@@ -601,15 +599,7 @@ impl Recorder {
             },
             ..LoggerEvent::default()
         };
-        let now = stack::clock::monotonic_ns();
-        let header = RecordHeader::of(
-            TopicId::Event as u16,
-            &FrameHeader {
-                publish_time_ns: now,
-                ..FrameHeader::default()
-            },
-            now,
-        );
+        let header = event_record();
         let noted = match reason {
             // A failed write may have left part of a record, and the buffer holds more.
             StopReason::WriteFailed(_) => {
@@ -657,6 +647,16 @@ impl Recorder {
     pub fn written(&self) -> (u64, u64) {
         (self.records, self.bytes)
     }
+}
+
+/// The header of an event record written now.
+fn event_record() -> RecordHeader {
+    let now = stack::clock::monotonic_ns();
+    let header = FrameHeader {
+        publish_time_ns: now,
+        ..FrameHeader::default()
+    };
+    RecordHeader::of(TopicId::Event as u16, &header, now)
 }
 
 impl Drop for Recorder {
@@ -803,7 +803,7 @@ pub fn choose_file(directory: &Path, run_dir: &Path, prefix: &str, token: Option
             return Choice {
                 path,
                 append: true,
-                pointer: pointer.clone().into(),
+                pointer: Some(pointer.clone()),
             };
         }
     }

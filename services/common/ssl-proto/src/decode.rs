@@ -376,10 +376,9 @@ impl RefereeDecoder {
                     taken: describe_source(address, identifier.as_deref()),
                 })
             }
+            // Past the check above, a live source taken has this address.
             _ => referee(bytes, &self.field).and_then(|(frame, identifier)| match &self.source {
-                Some((address, taken, heard_ns))
-                    if live(*heard_ns) && (*address, taken) != (from, &identifier) =>
-                {
+                Some((address, taken, heard_ns)) if live(*heard_ns) && *taken != identifier => {
                     Err(PacketError::ForeignSource {
                         from: describe_source(&from, identifier.as_deref()),
                         taken: describe_source(address, taken.as_deref()),
