@@ -74,8 +74,8 @@ pub struct StageStatus {
     pub restarts: u32,
     /// Frames handled per second over the last interval.
     pub rate_hz: f32,
-    /// Keeps the layout free of padding.
-    pub reserved: u32,
+    /// Process id of the stage's warm standby (0 when it has none).
+    pub standby_pid: u32,
     /// Processing time over the last interval, ns.
     pub processing_p50_ns: u64,
     /// Processing time over the last interval, ns.

@@ -84,6 +84,7 @@ pub fn to_json(response: &ControlResponse) -> serde_json::Value {
                 json!({
                     "state": state.to_string(),
                     "pid": status.pid,
+                    "standby_pid": status.standby_pid,
                     "restarts": status.restarts,
                     "rate_hz": status.rate_hz,
                     "processing_p50_ns": status.processing_p50_ns,

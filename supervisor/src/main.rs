@@ -351,7 +351,8 @@ fn check(args: MatchArgs) -> Result<()> {
     let path = dir.join("match.toml");
     let written = std::fs::write(&path, config.to_toml()?)
         .with_context(|| format!("writing {}", path.display()));
-    let launcher = process::Launcher::new(bin_dir, &config.supervisor.prefix, path, None);
+    let snapshot = dir.join("sim-snapshot.bin");
+    let launcher = process::Launcher::new(bin_dir, &config.supervisor.prefix, path, snapshot, None);
     let stages = supervise::match_stages(&config);
     let checked = written
         .and_then(|()| launcher.check_binaries(&stages))

@@ -1,8 +1,11 @@
 //! Stage processes: spawned in their own process group (Ctrl-C reaches only the
 //! supervisor, which stops the stages in order) and tied to the supervisor's life, so
-//! none outlives it, even if the supervisor is killed.
+//! none outlives it, even if the supervisor is killed. Each comes with a pidfd, so the
+//! supervisor's WaitSet wakes the moment one dies instead of finding out by polling.
 
 use std::fs::File;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
+use std::os::unix::fs::MetadataExt;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -12,22 +15,34 @@ use ipc_types::StageId;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 
+/// Whether a process is to be the stage at once or its warm standby.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// Runs the stage.
+    Active,
+    /// Loads, then waits to be promoted (`--standby`; see `runtime::standby`).
+    Standby,
+}
+
 /// Where each stage's binary is and what every one is started with.
 pub struct Launcher {
     bin_dir: PathBuf,
     prefix: String,
     config_path: PathBuf,
     log_dir: Option<PathBuf>,
-    sim_resume: Option<PathBuf>,
+    sim_snapshot: PathBuf,
+    sim_resumes: bool,
 }
 
 impl Launcher {
     /// A launcher for binaries in `bin_dir`; stage output goes to `log_dir/<stage>.log`
-    /// when given, else to the supervisor's own stderr.
+    /// when given, else to the supervisor's own stderr. A restarted simulator resumes
+    /// from `sim_snapshot`.
     pub fn new(
         bin_dir: PathBuf,
         prefix: &str,
         config_path: PathBuf,
+        sim_snapshot: PathBuf,
         log_dir: Option<PathBuf>,
     ) -> Self {
         Self {
@@ -35,13 +50,20 @@ impl Launcher {
             prefix: prefix.to_owned(),
             config_path,
             log_dir,
-            sim_resume: None,
+            sim_snapshot,
+            sim_resumes: false,
         }
     }
 
-    /// From now on the simulator starts by resuming from the snapshot at `path`.
-    pub fn set_resume(&mut self, path: PathBuf) {
-        self.sim_resume = Some(path);
+    /// Where the simulator's snapshot is written for the next simulator.
+    pub fn sim_snapshot(&self) -> &Path {
+        &self.sim_snapshot
+    }
+
+    /// From now on the simulator starts by resuming from the snapshot. A standby
+    /// simulator always reads it, if it exists, when it is promoted.
+    pub fn resume_sim(&mut self) {
+        self.sim_resumes = true;
     }
 
     /// The path of a stage's binary.
@@ -134,9 +156,10 @@ impl Launcher {
             .collect()
     }
 
-    /// Starts `stage`.
-    pub fn spawn(&self, stage: StageId) -> Result<StageProcess> {
+    /// Starts a process of `stage` in `role`.
+    pub fn spawn(&self, stage: StageId, role: Role) -> Result<StageProcess> {
         let binary = self.binary(stage);
+        let stamp = BinaryStamp::of(&binary)?;
         let mut command = Command::new(&binary);
         command
             .arg("--prefix")
@@ -145,8 +168,12 @@ impl Launcher {
             .arg(&self.config_path)
             .stdin(Stdio::null())
             .process_group(0);
-        if let (StageId::Sim, Some(snapshot)) = (stage, &self.sim_resume) {
-            command.arg("--resume").arg(snapshot);
+        let standby = role == Role::Standby;
+        if standby {
+            command.arg("--standby");
+        }
+        if stage == StageId::Sim && (self.sim_resumes || standby) {
+            command.arg("--resume").arg(&self.sim_snapshot);
         }
         if let Some(dir) = &self.log_dir {
             let log = log_file(dir, stage)?;
@@ -154,9 +181,14 @@ impl Launcher {
         }
         let supervisor = std::process::id();
         // SAFETY: the closure runs between fork and exec and only makes async-signal-safe
-        // calls (prctl, getppid).
+        // calls (pthread_sigmask, prctl, getppid).
         unsafe {
             command.pre_exec(move || {
+                // A standby's signals wait for it from before exec: a promotion or the
+                // SIGTERM below arriving while it loads is an order, not a death.
+                if standby {
+                    runtime::standby::block_standby_signals()?;
+                }
                 nix::sys::prctl::set_pdeathsig(Signal::SIGTERM)?;
                 // The supervisor may have died before the line above took effect.
                 if nix::unistd::getppid().as_raw() as u32 != supervisor {
@@ -168,9 +200,45 @@ impl Launcher {
         let child = command
             .spawn()
             .with_context(|| format!("starting {}", binary.display()))?;
+        let pid = child.id();
         Ok(StageProcess {
-            pid: child.id(),
+            pidfd: pidfd_open(pid),
+            pid,
             child,
+            binary: (binary, stamp),
+        })
+    }
+}
+
+/// A pidfd of process `pid`: readable once the process has exited. `None` where the
+/// kernel has none (before Linux 5.3): the supervisor's loop then finds deaths on its
+/// next pass instead.
+fn pidfd_open(pid: u32) -> Option<OwnedFd> {
+    // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+    let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
+    let fd = RawFd::try_from(fd).ok().filter(|&fd| fd >= 0)?;
+    // SAFETY: the descriptor was just returned to us and is owned by nobody else.
+    Some(unsafe { OwnedFd::from_raw_fd(fd) })
+}
+
+/// Which file a binary was: a standby started from an older build is not promoted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct BinaryStamp {
+    device: u64,
+    inode: u64,
+    len: u64,
+    modified_ns: i128,
+}
+
+impl BinaryStamp {
+    fn of(path: &Path) -> Result<Self> {
+        let meta =
+            std::fs::metadata(path).with_context(|| format!("reading {}", path.display()))?;
+        Ok(Self {
+            device: meta.dev(),
+            inode: meta.ino(),
+            len: meta.len(),
+            modified_ns: i128::from(meta.mtime()) * 1_000_000_000 + i128::from(meta.mtime_nsec()),
         })
     }
 }
@@ -190,9 +258,29 @@ pub struct StageProcess {
     child: Child,
     /// Its process id.
     pub pid: u32,
+    pidfd: Option<OwnedFd>,
+    /// The binary it was started from, and which file that was then.
+    binary: (PathBuf, BinaryStamp),
 }
 
 impl StageProcess {
+    /// Its pidfd, readable once it has exited (see [`pidfd_open`]).
+    pub fn pidfd(&self) -> Option<RawFd> {
+        self.pidfd.as_ref().map(AsRawFd::as_raw_fd)
+    }
+
+    /// Whether its binary is still the file it was started from: a rebuilt binary
+    /// means a standby of this process would run old code.
+    pub fn binary_is_current(&self) -> bool {
+        BinaryStamp::of(&self.binary.0).is_ok_and(|now| now == self.binary.1)
+    }
+
+    /// Promotes a standby (see `runtime::standby`); false if the signal could not be
+    /// sent (the process is gone).
+    pub fn promote(&self) -> bool {
+        kill(Pid::from_raw(self.pid as i32), runtime::standby::PROMOTE).is_ok()
+    }
+
     /// Reaps the process if it exited.
     pub fn try_wait(&mut self) -> Option<ExitStatus> {
         self.child.try_wait().ok().flatten()

@@ -1,11 +1,19 @@
 //! A match: start the stages in order, watch them, restart the ones that die or fall
 //! silent, answer `status` and `restart`, and stop everything cleanly at the end.
+//!
+//! Every stage that runs gets a warm standby (`[supervisor] warm_standby`): a spare
+//! process that has loaded and waits. The WaitSet wakes on each child's pidfd, so a
+//! death is seen at once, and the standby is promoted within the same wake-up; a new
+//! standby is started in the background once the promoted process is ready. A
+//! requested restart, a rebuilt binary or a crash loop gets a fresh process instead.
 
 use std::collections::VecDeque;
+use std::os::fd::RawFd;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result, anyhow, bail};
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -14,7 +22,7 @@ use ipc_types::{
     OperatorFrame, RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame,
     TeamLinkFrame, TruthFrame, stats_flags,
 };
-use runtime::{Input, Output, Prefix, topics};
+use runtime::{Descriptor, Input, Output, Prefix, topics};
 use stack::MatchConfig;
 use strum::IntoEnumIterator;
 use tracing::{info, warn};
@@ -24,7 +32,7 @@ use crate::control;
 use crate::policy::{
     ExitDecision, Kill, RestartPolicy, RestartRequest, STARTUP_TIMEOUT, StageHealth,
 };
-use crate::process::{Launcher, StageProcess, describe_exit};
+use crate::process::{Launcher, Role, StageProcess, describe_exit};
 
 /// Stages started before the simulator, downstream first, so the first camera frame
 /// finds every stage listening.
@@ -48,6 +56,13 @@ const DRAIN: Duration = Duration::from_millis(100);
 /// Events kept for the live table.
 const EVENTS_KEPT: usize = 6;
 
+/// Standbys are started one at a time, this far apart, so that their loading (the
+/// simulator's takes tens of milliseconds of a core) never lands all at once.
+const STANDBY_SPACING: Duration = Duration::from_millis(200);
+
+/// A standby that died, or could not be started, is tried again after this long.
+const STANDBY_RETRY: Duration = Duration::from_secs(5);
+
 /// One supervised stage: its process, and what the policy knows about its health.
 struct Slot {
     id: StageId,
@@ -56,6 +71,10 @@ struct Slot {
     last_pid: u32,
     restarts: u32,
     health: StageHealth,
+    /// The warm standby, loaded and waiting to be promoted.
+    standby: Option<StageProcess>,
+    /// No standby is started before this (one died or failed to start).
+    standby_after: Option<Instant>,
 }
 
 impl Slot {
@@ -65,6 +84,8 @@ impl Slot {
             process: None,
             last_pid: 0,
             restarts: 0,
+            standby: None,
+            standby_after: None,
             health: if enabled {
                 StageHealth::new()
             } else {
@@ -85,6 +106,11 @@ pub struct Supervisor {
     prefix: Prefix,
     launcher: Launcher,
     slots: Vec<Slot>,
+    /// Processes sent SIGTERM that are not part of the match any more (replaced
+    /// standbys), and when each is killed if it has not exited.
+    retired: Vec<(StageProcess, Instant)>,
+    /// When the next standby may be started.
+    next_standby_at: Instant,
     accounting: Accounting,
     events: VecDeque<String>,
     started: Instant,
@@ -119,6 +145,56 @@ pub struct Supervisor {
     node: Node<ipc::Service>,
 }
 
+/// What the supervisor's loop sleeps on: stats heartbeats and the children's pidfds,
+/// for at most [`LOOP_PERIOD`] (requests and timers are checked on every pass).
+struct Pump {
+    waitset: WaitSet<ipc::Service>,
+    stats: Listener<ipc::Service>,
+}
+
+impl Pump {
+    fn new(node: &Node<ipc::Service>) -> Result<Self> {
+        Ok(Self {
+            waitset: WaitSetBuilder::new()
+                .create::<ipc::Service>()
+                .map_err(|e| anyhow!("creating the waitset: {e:?}"))?,
+            stats: runtime::open_listener(node, &topics::STATS)?,
+        })
+    }
+
+    /// Sleeps until a heartbeat comes, one of `children` (pidfds) exits, or the loop
+    /// period passes; true on SIGINT or SIGTERM.
+    fn wait(&self, children: &[RawFd]) -> Result<bool> {
+        let _stats = self
+            .waitset
+            .attach_notification(&self.stats)
+            .map_err(|e| anyhow!("attaching the stats listener: {e:?}"))?;
+        let children = children
+            .iter()
+            .map(Descriptor::borrow)
+            .collect::<Result<Vec<_>>>()?;
+        let _children = children
+            .iter()
+            .map(|child| self.waitset.attach_notification(child))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| anyhow!("attaching a child's pidfd: {e:?}"))?;
+        let result = self
+            .waitset
+            .wait_and_process_once_with_timeout(
+                |_| {
+                    let _drained = self.stats.try_wait(|_| {});
+                    CallbackProgression::Continue
+                },
+                LOOP_PERIOD,
+            )
+            .map_err(|e| anyhow!("waiting: {e:?}"))?;
+        Ok(matches!(
+            result,
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
+        ))
+    }
+}
+
 /// The stages a match with `config` runs.
 pub fn match_stages(config: &MatchConfig) -> Vec<StageId> {
     let mut stages = config.game.stages();
@@ -141,7 +217,21 @@ impl Supervisor {
         let prefix = Prefix::new(&config.supervisor.prefix)?;
         let dir = prefix.private_run_dir()?;
         let config_path = dir.join("match.toml");
-        let launcher = Launcher::new(bin_dir, prefix.as_str(), config_path.clone(), log_dir);
+        let snapshot = dir.join("sim-snapshot.bin");
+        // A snapshot left by a match whose supervisor died is not this match's.
+        match std::fs::remove_file(&snapshot) {
+            Err(error) if error.kind() != std::io::ErrorKind::NotFound => {
+                return Err(error).with_context(|| format!("removing {}", snapshot.display()));
+            }
+            _ => {}
+        }
+        let launcher = Launcher::new(
+            bin_dir,
+            prefix.as_str(),
+            config_path.clone(),
+            snapshot,
+            log_dir,
+        );
         let stages = match_stages(&config);
         launcher.check_binaries(&stages)?;
 
@@ -180,6 +270,8 @@ impl Supervisor {
             prefix,
             launcher,
             slots,
+            retired: Vec::new(),
+            next_standby_at: Instant::now(),
             accounting: Accounting::new(deadline_ns, source),
             events: VecDeque::new(),
             started: Instant::now(),
@@ -208,30 +300,9 @@ impl Supervisor {
     /// report. The prefix's shared memory is gone when this returns.
     pub fn run(mut self, mut show: impl FnMut(&ControlResponse, &[String])) -> Result<Report> {
         let played = {
-            let listener = runtime::open_listener(&self.node, &topics::STATS)?;
-            let waitset = WaitSetBuilder::new()
-                .create::<ipc::Service>()
-                .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
-            let _guard = waitset
-                .attach_notification(&listener)
-                .map_err(|e| anyhow!("attaching the stats listener: {e:?}"))?;
-            let mut pump = || -> Result<bool> {
-                let result = waitset
-                    .wait_and_process_once_with_timeout(
-                        |_| {
-                            let _drained = listener.try_wait(|_| {});
-                            CallbackProgression::Continue
-                        },
-                        LOOP_PERIOD,
-                    )
-                    .map_err(|e| anyhow!("waiting: {e:?}"))?;
-                Ok(matches!(
-                    result,
-                    WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-                ))
-            };
-            let played = self.play(&mut pump, &mut show);
-            self.stop(&mut pump);
+            let pump = Pump::new(&self.node)?;
+            let played = self.play(&pump, &mut show);
+            self.stop(&pump);
             played
         };
         let report = self.report();
@@ -246,7 +317,7 @@ impl Supervisor {
 
     fn play(
         &mut self,
-        pump: &mut impl FnMut() -> Result<bool>,
+        pump: &Pump,
         show: &mut impl FnMut(&ControlResponse, &[String]),
     ) -> Result<()> {
         let downstream = self.enabled(&DOWNSTREAM_FIRST);
@@ -264,7 +335,7 @@ impl Supervisor {
         let duration = match_duration(self.config.supervisor.duration_s)?;
         let mut next_show = Instant::now();
         loop {
-            let interrupted = pump()?;
+            let interrupted = self.wait(pump)?;
             self.handle_everything();
             if Instant::now() >= next_show {
                 show(
@@ -283,14 +354,10 @@ impl Supervisor {
 
     /// Waits until every stage in `stages` reported ready; a stage that dies or stays
     /// silent fails the start.
-    fn await_ready(
-        &mut self,
-        stages: &[StageId],
-        pump: &mut impl FnMut() -> Result<bool>,
-    ) -> Result<()> {
+    fn await_ready(&mut self, stages: &[StageId], pump: &Pump) -> Result<()> {
         let deadline = Instant::now() + STARTUP_TIMEOUT;
         loop {
-            if pump()? {
+            if self.wait(pump)? {
                 bail!("interrupted while starting");
             }
             self.receive_stats();
@@ -343,8 +410,21 @@ impl Supervisor {
         self.watch_children();
     }
 
+    /// Waits on `pump` for the next thing to handle.
+    fn wait(&self, pump: &Pump) -> Result<bool> {
+        let children: Vec<RawFd> = self
+            .slots
+            .iter()
+            .flat_map(|slot| [&slot.process, &slot.standby])
+            .flatten()
+            .chain(self.retired.iter().map(|(process, _)| process))
+            .filter_map(StageProcess::pidfd)
+            .collect();
+        pump.wait(&children)
+    }
+
     fn spawn(&mut self, stage: StageId) -> Result<()> {
-        let process = self.launcher.spawn(stage)?;
+        let process = self.launcher.spawn(stage, Role::Active)?;
         info!("started {stage} (pid {})", process.pid);
         let slot = &mut self.slots[stage as usize];
         slot.last_pid = process.pid;
@@ -505,13 +585,104 @@ impl Supervisor {
             }
             RestartRequest::Queued => {}
         }
+        // The restart is to deploy new code or configuration: so is the next standby.
+        self.retire_standby(stage);
         self.event(format!("{stage} restart requested"));
+    }
+
+    /// Stops the stage's standby, if it has one; it is reaped as it exits.
+    fn retire_standby(&mut self, stage: StageId) {
+        if let Some(standby) = self.slots[stage as usize].standby.take() {
+            standby.terminate();
+            self.retired
+                .push((standby, Instant::now() + self.policy.stop_timeout));
+        }
+    }
+
+    /// Promotes the stage's standby in place of its dead process; false if it has no
+    /// standby that runs the current binary.
+    fn promote_standby(&mut self, stage: StageId) -> bool {
+        let slot = &mut self.slots[stage as usize];
+        let Some(standby) = slot.standby.take_if(|s| s.binary_is_current()) else {
+            self.retire_standby(stage);
+            return false;
+        };
+        if !standby.promote() {
+            slot.standby = Some(standby);
+            self.retire_standby(stage);
+            return false;
+        }
+        slot.last_pid = standby.pid;
+        slot.process = Some(standby);
+        slot.restarts += 1;
+        slot.health.started(Instant::now());
+        true
+    }
+
+    /// Starts a standby for one running stage that has none, at most one every
+    /// [`STANDBY_SPACING`].
+    fn keep_standbys(&mut self, now: Instant) {
+        if !self.config.supervisor.warm_standby || self.stopping || now < self.next_standby_at {
+            return;
+        }
+        let Some(slot) = self.slots.iter_mut().find(|slot| {
+            slot.standby.is_none()
+                && slot.health.state() == StageState::Running
+                && slot.standby_after.is_none_or(|at| at <= now)
+        }) else {
+            return;
+        };
+        self.next_standby_at = now + STANDBY_SPACING;
+        match self.launcher.spawn(slot.id, Role::Standby) {
+            Ok(standby) => {
+                info!("standby of {} started (pid {})", slot.id, standby.pid);
+                slot.standby = Some(standby);
+                slot.standby_after = None;
+            }
+            Err(error) => {
+                warn!("{}: no standby: {error:#}", slot.id);
+                slot.standby_after = Some(now + STANDBY_RETRY);
+            }
+        }
+    }
+
+    /// Reaps standbys that died (a new one is started after [`STANDBY_RETRY`]) and
+    /// retired processes that exited, killing those past their stop timeout.
+    fn watch_spares(&mut self, now: Instant) {
+        for slot in &mut self.slots {
+            let Some(standby) = &mut slot.standby else {
+                continue;
+            };
+            if let Some(status) = standby.try_wait() {
+                slot.standby = None;
+                if !self.stopping {
+                    warn!(
+                        "the standby of {} {}; another in {} s",
+                        slot.id,
+                        describe_exit(status),
+                        STANDBY_RETRY.as_secs()
+                    );
+                    slot.standby_after = Some(now + STANDBY_RETRY);
+                }
+            }
+        }
+        self.retired.retain_mut(|(process, kill_at)| {
+            if process.try_wait().is_some() {
+                return false;
+            }
+            if *kill_at <= now {
+                process.kill();
+                return false;
+            }
+            true
+        });
     }
 
     /// Reaps the stages that exited, kills the ones the policy gives up on, and starts
     /// the ones whose restart is due.
     fn watch_children(&mut self) {
         let now = Instant::now();
+        self.watch_spares(now);
         for index in 0..self.slots.len() {
             let slot = &mut self.slots[index];
             let stage = slot.id;
@@ -533,6 +704,7 @@ impl Supervisor {
                 self.on_exit(stage, &how);
             }
         }
+        self.keep_standbys(now);
     }
 
     /// The stage's process is gone (`how` says why): restart it as the policy says.
@@ -544,9 +716,6 @@ impl Supervisor {
                 warn!("the restarted simulator starts anew: {error:#}");
             }
         }
-        if let Err(error) = self.prefix.remove_dead_nodes() {
-            warn!("removing what {stage} left behind: {error:#}");
-        }
         let slot = &mut self.slots[stage as usize];
         slot.process = None;
         match slot.health.exited(&self.policy, Instant::now()) {
@@ -554,6 +723,12 @@ impl Supervisor {
             ExitDecision::RestartNow => {
                 self.event(format!("{stage} {how}; restarting"));
                 self.respawn(stage);
+            }
+            ExitDecision::RestartLater(backoff)
+                if !backoff.crash_loop && self.promote_standby(stage) =>
+            {
+                let pid = self.slots[stage as usize].pid();
+                self.event(format!("{stage} {how}; its standby took over (pid {pid})"));
             }
             ExitDecision::RestartLater(backoff) => {
                 let delay = backoff.delay.as_millis();
@@ -568,6 +743,17 @@ impl Supervisor {
                 };
                 self.event(message);
             }
+        }
+        // After the promotion, which need not wait for it: the promoted process's own
+        // ports clean up after the dead one as they open.
+        if let Err(error) = self.prefix.remove_dead_nodes() {
+            warn!("removing what {stage} left behind: {error:#}");
+        }
+        if self.slots[stage as usize]
+            .health
+            .restart_due(Instant::now())
+        {
+            self.respawn(stage);
         }
     }
 
@@ -593,10 +779,10 @@ impl Supervisor {
             .last_referee
             .as_deref()
             .context("the simulator published truth but no referee state")?;
-        let path = self.prefix.private_run_dir()?.join("sim-snapshot.bin");
-        std::fs::write(&path, bytemuck::bytes_of(&SimSnapshot::new(truth, referee)))
+        let path = self.launcher.sim_snapshot();
+        std::fs::write(path, bytemuck::bytes_of(&SimSnapshot::new(truth, referee)))
             .with_context(|| format!("writing {}", path.display()))?;
-        self.launcher.set_resume(path);
+        self.launcher.resume_sim();
         Ok(())
     }
 
@@ -625,16 +811,19 @@ impl Supervisor {
     }
 
     /// Stops the simulator, lets the frames in flight arrive, then stops the rest.
-    fn stop(&mut self, pump: &mut impl FnMut() -> Result<bool>) {
+    fn stop(&mut self, pump: &Pump) {
         self.stopping = true;
         for slot in &mut self.slots {
             slot.health.end_of_match();
+        }
+        for stage in StageId::iter() {
+            self.retire_standby(stage);
         }
         let timeout = self.policy.stop_timeout;
         self.stop_stages(&[StageId::Sim], timeout, pump);
         let drain_until = Instant::now() + DRAIN;
         while Instant::now() < drain_until {
-            let _ = pump();
+            let _ = self.wait(pump);
             self.receive_stats();
         }
         let rest: Vec<StageId> = DOWNSTREAM_FIRST.to_vec();
@@ -646,12 +835,7 @@ impl Supervisor {
         info!("all stages stopped");
     }
 
-    fn stop_stages(
-        &mut self,
-        stages: &[StageId],
-        timeout: Duration,
-        pump: &mut impl FnMut() -> Result<bool>,
-    ) {
+    fn stop_stages(&mut self, stages: &[StageId], timeout: Duration, pump: &Pump) {
         let deadline = Instant::now() + timeout;
         for &stage in stages {
             let slot = &mut self.slots[stage as usize];
@@ -660,11 +844,12 @@ impl Supervisor {
                 slot.health.terminating(deadline);
             }
         }
-        while stages
-            .iter()
-            .any(|&stage| self.slots[stage as usize].process.is_some())
+        while !self.retired.is_empty()
+            || stages
+                .iter()
+                .any(|&stage| self.slots[stage as usize].process.is_some())
         {
-            let _ = pump();
+            let _ = self.wait(pump);
             self.receive_stats();
             self.watch_children();
         }
@@ -690,6 +875,7 @@ impl Supervisor {
                 stage: slot.id as u32,
                 state: slot.health.state() as u32,
                 pid: slot.pid(),
+                standby_pid: slot.standby.as_ref().map_or(0, |s| s.pid),
                 restarts: slot.restarts,
                 ..StageStatus::default()
             };

@@ -29,17 +29,31 @@ pub fn render(
     }
     let _ = writeln!(
         out,
-        "{:<11} {:<10} {:>7} {:>8} {:>9} {:>9} {:>11} {:>8} {:>8}",
-        "stage", "state", "pid", "rate Hz", "p50 ms", "p99 ms", "age p99 ms", "skipped", "restarts"
+        "{:<11} {:<10} {:>7} {:>7} {:>8} {:>9} {:>9} {:>11} {:>8} {:>8}",
+        "stage",
+        "state",
+        "pid",
+        "standby",
+        "rate Hz",
+        "p50 ms",
+        "p99 ms",
+        "age p99 ms",
+        "skipped",
+        "restarts"
     );
     for stage in status.stages.iter().take(status.stage_count as usize) {
         let name = StageId::from_repr(stage.stage).map_or("?", StageId::name);
         let state = StageState::from_repr(stage.state).unwrap_or_default();
         let _ = writeln!(
             out,
-            "{name:<11} {:<10} {:>7} {:>8.1} {:>9.3} {:>9.3} {:>11.3} {:>8} {:>8}",
+            "{name:<11} {:<10} {:>7} {:>7} {:>8.1} {:>9.3} {:>9.3} {:>11.3} {:>8} {:>8}",
             state.to_string(),
             stage.pid,
+            if stage.standby_pid == 0 {
+                "-".to_owned()
+            } else {
+                stage.standby_pid.to_string()
+            },
             stage.rate_hz,
             ms(stage.processing_p50_ns),
             ms(stage.processing_p99_ns),

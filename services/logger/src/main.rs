@@ -328,43 +328,56 @@ fn match_token(prefix: &runtime::Prefix) -> Option<String> {
 }
 
 fn run_stage(args: &StageArgs) -> ExitCode {
-    runtime::run_stage(StageId::Logger, args, |stage, config: LoggerConfig| {
-        let prefix = stage.prefix().clone();
-        let run_dir = prefix.private_run_dir()?;
-        let directory = config.directory()?;
-        let token = match_token(&prefix);
-        let choice = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
-        let (mut recorder, opened) = Recorder::open(&choice.path, choice.append, &config)?;
-        if let Some(pointer) = choice.pointer {
-            recorder.follow_with(pointer);
-        }
-        if opened.resumed {
-            tracing::info!(
-                "continuing {} ({} records; cut a torn tail of {} bytes)",
-                opened.path.display(),
-                opened.records,
-                opened.torn_bytes
-            );
-        } else {
-            tracing::info!("logging to {}", opened.path.display());
-        }
-        let taps = vec![
-            tap(stage, &topics::CAMERA, TopicId::Camera, no_key)?,
-            tap(stage, &topics::TRUTH, TopicId::Truth, no_key)?,
-            tap(stage, &topics::GEOMETRY, TopicId::Geometry, no_key)?,
-            tap(stage, &topics::DETECTIONS, TopicId::Detections, no_key)?,
-            tap(stage, &topics::WORLD, TopicId::World, no_key)?,
-            tap(stage, &topics::REFEREE, TopicId::Referee, no_key)?,
-            tap(stage, &topics::TASKS, TopicId::Tasks, no_key)?,
-            tap(stage, &topics::COMMANDS, TopicId::Commands, no_key)?,
-            tap(stage, &topics::RADIO, TopicId::Radio, no_key)?,
-            tap(stage, &topics::OPERATOR, TopicId::Operator, no_key)?,
-            tap(stage, &topics::DEBUG, TopicId::Debug, no_key)?,
-            tap(stage, &topics::STATS, TopicId::Stats, |s| s.stage)?,
-            tap(stage, &topics::TEAM_LINK, TopicId::TeamLink, no_key)?,
-            tap(stage, &topics::FEEDBACK, TopicId::Feedback, no_key)?,
-        ];
-        stage.wake_every(std::time::Duration::from_millis(config.flush_interval_ms));
-        Ok(LoggerStage { taps, recorder })
-    })
+    runtime::run_stage(
+        StageId::Logger,
+        args,
+        |_, config: LoggerConfig| {
+            let directory = config.directory()?;
+            Ok((config, directory))
+        },
+        logger_stage,
+    )
+}
+
+/// Opens the log (continuing the one a predecessor of this match left) and the taps.
+fn logger_stage(
+    stage: &mut runtime::Stage,
+    (config, directory): (LoggerConfig, PathBuf),
+) -> Result<LoggerStage> {
+    let prefix = stage.prefix().clone();
+    let run_dir = prefix.private_run_dir()?;
+    let token = match_token(&prefix);
+    let choice = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
+    let (mut recorder, opened) = Recorder::open(&choice.path, choice.append, &config)?;
+    if let Some(pointer) = choice.pointer {
+        recorder.follow_with(pointer);
+    }
+    if opened.resumed {
+        tracing::info!(
+            "continuing {} ({} records; cut a torn tail of {} bytes)",
+            opened.path.display(),
+            opened.records,
+            opened.torn_bytes
+        );
+    } else {
+        tracing::info!("logging to {}", opened.path.display());
+    }
+    let taps = vec![
+        tap(stage, &topics::CAMERA, TopicId::Camera, no_key)?,
+        tap(stage, &topics::TRUTH, TopicId::Truth, no_key)?,
+        tap(stage, &topics::GEOMETRY, TopicId::Geometry, no_key)?,
+        tap(stage, &topics::DETECTIONS, TopicId::Detections, no_key)?,
+        tap(stage, &topics::WORLD, TopicId::World, no_key)?,
+        tap(stage, &topics::REFEREE, TopicId::Referee, no_key)?,
+        tap(stage, &topics::TASKS, TopicId::Tasks, no_key)?,
+        tap(stage, &topics::COMMANDS, TopicId::Commands, no_key)?,
+        tap(stage, &topics::RADIO, TopicId::Radio, no_key)?,
+        tap(stage, &topics::OPERATOR, TopicId::Operator, no_key)?,
+        tap(stage, &topics::DEBUG, TopicId::Debug, no_key)?,
+        tap(stage, &topics::STATS, TopicId::Stats, |s| s.stage)?,
+        tap(stage, &topics::TEAM_LINK, TopicId::TeamLink, no_key)?,
+        tap(stage, &topics::FEEDBACK, TopicId::Feedback, no_key)?,
+    ];
+    stage.wake_every(std::time::Duration::from_millis(config.flush_interval_ms));
+    Ok(LoggerStage { taps, recorder })
 }

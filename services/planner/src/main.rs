@@ -55,6 +55,9 @@ fn main() -> ExitCode {
             let config = stage.config();
             let planner = TeamPlanner::new(settings, config.field.field(), config.robot.clone());
             let period_s = config.camera.deadline_ns() as f64 / 1e9;
+            Ok((planner, period_s))
+        },
+        |stage, (planner, period_s)| {
             stage.wake_on(&topics::TASKS)?;
             Ok(PlannerStage {
                 planner,

@@ -277,39 +277,47 @@ impl Handler for RadioStage {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    runtime::run_stage(StageId::Radio, &args.stage, |stage, config: RadioConfig| {
-        let game = stage.config().game.clone();
-        let mut referee: Input<RefereeFrame> = stage.subscribe(&topics::REFEREE)?;
-        let team_color = game.our_color(referee.latest()?);
-        let link = RadioLink::open(&config, team_color)
-            .with_context(|| format!("opening the {:?} output", config.output))?;
-        // One publisher of feedback: this stage for an external output, else the
-        // built-in simulator.
-        let feedback = if link.has_replies() {
-            Feedback::Replies(Box::new(Replies {
-                output: stage.publish(&topics::FEEDBACK)?,
-                gathered: Gathered::default(),
-            }))
-        } else {
-            Feedback::Topic(stage.subscribe(&topics::FEEDBACK)?)
-        };
-        stage.wake_on(&topics::COMMANDS)?;
-        stage.wake_every(WATCH_PERIOD);
-        Ok(RadioStage {
-            team_color,
-            game,
-            limits: SafetyLimits::new(stage.config().robot.clone()),
-            watchdog: Watchdog::new(config.watchdog_ns()),
-            config,
-            link,
-            last_stop_ns: 0,
-            commands: stage.subscribe(&topics::COMMANDS)?,
-            referee,
-            operator: stage.subscribe(&topics::OPERATOR)?,
-            radio: stage.publish(&topics::RADIO)?,
-            feedback,
-            feedback_watch: FeedbackWatch::default(),
-            silent: 0,
-        })
+    runtime::run_stage(
+        StageId::Radio,
+        &args.stage,
+        |_, config: RadioConfig| Ok(config),
+        radio_stage,
+    )
+}
+
+/// Opens the radio's output (its sockets or serial device) and its topics.
+fn radio_stage(stage: &mut runtime::Stage, config: RadioConfig) -> Result<RadioStage> {
+    let game = stage.config().game.clone();
+    let mut referee: Input<RefereeFrame> = stage.subscribe(&topics::REFEREE)?;
+    let team_color = game.our_color(referee.latest()?);
+    let link = RadioLink::open(&config, team_color)
+        .with_context(|| format!("opening the {:?} output", config.output))?;
+    // One publisher of feedback: this stage for an external output, else the
+    // built-in simulator.
+    let feedback = if link.has_replies() {
+        Feedback::Replies(Box::new(Replies {
+            output: stage.publish(&topics::FEEDBACK)?,
+            gathered: Gathered::default(),
+        }))
+    } else {
+        Feedback::Topic(stage.subscribe(&topics::FEEDBACK)?)
+    };
+    stage.wake_on(&topics::COMMANDS)?;
+    stage.wake_every(WATCH_PERIOD);
+    Ok(RadioStage {
+        team_color,
+        game,
+        limits: SafetyLimits::new(stage.config().robot.clone()),
+        watchdog: Watchdog::new(config.watchdog_ns()),
+        config,
+        link,
+        last_stop_ns: 0,
+        commands: stage.subscribe(&topics::COMMANDS)?,
+        referee,
+        operator: stage.subscribe(&topics::OPERATOR)?,
+        radio: stage.publish(&topics::RADIO)?,
+        feedback,
+        feedback_watch: FeedbackWatch::default(),
+        silent: 0,
     })
 }

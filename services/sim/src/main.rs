@@ -401,87 +401,123 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> ExitCode {
-    runtime::run_stage(StageId::Sim, &args.stage, |stage, settings: SimConfig| {
-        let config = stage.config().clone();
-        let setup = setup(&config, settings);
-        let simulation = match &args.resume {
-            Some(path) => {
-                let snapshot = load_snapshot(path)?;
-                let simulation = Simulation::resume(setup, &snapshot.truth, &snapshot.referee);
-                tracing::info!(
-                    "resuming after camera frame {}",
-                    simulation.last_frame_id().unwrap_or_default()
-                );
-                simulation
-            }
-            None => Simulation::new(setup, stack::clock::unix_us()),
-        };
-        let camera = &config.camera;
-        let cameras = CameraModel::layout(
-            &simulation.setup().field,
-            camera.count,
-            camera.width,
-            camera.height,
-            camera.height_m,
-        );
-        let patterns = config.game.patterns.table();
-        // With network vision there is no camera: nobody would look at its frames.
-        let camera_frames = config.game.vision == VisionSource::Camera;
-        let renderers = cameras
-            .iter()
-            .filter(|_| camera_frames)
-            .map(|camera| {
-                Renderer::new(
-                    &simulation.setup().field,
-                    camera,
-                    &simulation.setup().robot,
-                    &patterns,
-                    &simulation.setup().config.camera,
-                )
-            })
-            .collect::<Result<Vec<_>, String>>()
-            .map_err(|e| anyhow::anyhow!("in section [sim.camera]: {e}"))?;
-        let mut geometry = stage.publish(&topics::GEOMETRY)?;
-        geometry.send(FrameHeader::default(), |frame| {
-            simulation.write_geometry(frame, &cameras)
-        })?;
-        stage.wake_every(Duration::from_nanos(camera.deadline_ns()));
-        let league_config = &simulation.setup().config.league;
-        let network = config.game.vision != VisionSource::Camera
-            || config.game.referee == RefereeInput::Network;
-        let league = (league_config.enabled || network)
-            .then(|| League::open(league_config, simulation.setup().config.seed))
-            .transpose()?;
-        let referee = (config.game.referee == RefereeInput::Sim)
-            .then(|| stage.publish(&topics::REFEREE))
-            .transpose()?;
-        let team_server = open_team_server(&simulation);
-        let mut operator: Input<OperatorFrame> = stage.subscribe(&topics::OPERATOR)?;
-        // A restarted simulator does not carry out its predecessor's substitutions again.
-        let (substitutions_done, cards_done) = operator
-            .latest()?
-            .map_or((0, [0; 2]), |o| (o.substitutions, o.yellow_cards));
-        Ok(SimStage {
-            simulation,
-            league,
-            cameras,
-            renderers,
-            radio: stage.subscribe(&topics::RADIO)?,
-            last_radio: None,
-            camera: camera_frames
-                .then(|| stage.publish(&topics::CAMERA))
-                .transpose()?,
-            truth: stage.publish(&topics::TRUTH)?,
-            referee,
-            geometry,
-            team_server,
-            feedback: radio_is_built_in(&config)
-                .then(|| stage.publish(&topics::FEEDBACK))
-                .transpose()?,
-            operator,
-            substitutions_done,
-            cards_done,
+    runtime::run_stage(
+        StageId::Sim,
+        &args.stage,
+        |stage, settings: SimConfig| load_world(stage.config(), settings),
+        |stage, world| sim_stage(stage, world, args),
+    )
+}
+
+/// What the simulator loads before it opens a port: the setup, the cameras and their
+/// renderers.
+struct LoadedWorld {
+    setup: Setup,
+    cameras: Vec<CameraModel>,
+    renderers: Vec<Renderer>,
+}
+
+fn load_world(config: &MatchConfig, settings: SimConfig) -> Result<LoadedWorld> {
+    let setup = setup(config, settings);
+    let camera = &config.camera;
+    let cameras = CameraModel::layout(
+        &setup.field,
+        camera.count,
+        camera.width,
+        camera.height,
+        camera.height_m,
+    );
+    let patterns = config.game.patterns.table();
+    // With network vision there is no camera: nobody would look at its frames.
+    let camera_frames = config.game.vision == VisionSource::Camera;
+    let renderers = cameras
+        .iter()
+        .filter(|_| camera_frames)
+        .map(|camera| {
+            Renderer::new(
+                &setup.field,
+                camera,
+                &setup.robot,
+                &patterns,
+                &setup.config.camera,
+            )
         })
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(|e| anyhow::anyhow!("in section [sim.camera]: {e}"))?;
+    Ok(LoadedWorld {
+        setup,
+        cameras,
+        renderers,
+    })
+}
+
+/// Starts the world (resumed from the snapshot `--resume` names, if any: a standby
+/// reads it when promoted, after the supervisor wrote it) and opens the ports.
+fn sim_stage(stage: &mut runtime::Stage, world: LoadedWorld, args: &Args) -> Result<SimStage> {
+    let LoadedWorld {
+        setup,
+        cameras,
+        renderers,
+    } = world;
+    let config = stage.config().clone();
+    let camera = &config.camera;
+    let camera_frames = config.game.vision == VisionSource::Camera;
+    let resume = args
+        .resume
+        .as_deref()
+        .filter(|path| !args.stage.standby || path.exists());
+    let simulation = match resume {
+        Some(path) => {
+            let snapshot = load_snapshot(path)?;
+            let simulation = Simulation::resume(setup, &snapshot.truth, &snapshot.referee);
+            tracing::info!(
+                "resuming after camera frame {}",
+                simulation.last_frame_id().unwrap_or_default()
+            );
+            simulation
+        }
+        None => Simulation::new(setup, stack::clock::unix_us()),
+    };
+    let mut geometry = stage.publish(&topics::GEOMETRY)?;
+    geometry.send(FrameHeader::default(), |frame| {
+        simulation.write_geometry(frame, &cameras)
+    })?;
+    stage.wake_every(Duration::from_nanos(camera.deadline_ns()));
+    let league_config = &simulation.setup().config.league;
+    let network =
+        config.game.vision != VisionSource::Camera || config.game.referee == RefereeInput::Network;
+    let league = (league_config.enabled || network)
+        .then(|| League::open(league_config, simulation.setup().config.seed))
+        .transpose()?;
+    let referee = (config.game.referee == RefereeInput::Sim)
+        .then(|| stage.publish(&topics::REFEREE))
+        .transpose()?;
+    let team_server = open_team_server(&simulation);
+    let mut operator: Input<OperatorFrame> = stage.subscribe(&topics::OPERATOR)?;
+    // A restarted simulator does not carry out its predecessor's substitutions again.
+    let (substitutions_done, cards_done) = operator
+        .latest()?
+        .map_or((0, [0; 2]), |o| (o.substitutions, o.yellow_cards));
+    Ok(SimStage {
+        simulation,
+        league,
+        cameras,
+        renderers,
+        radio: stage.subscribe(&topics::RADIO)?,
+        last_radio: None,
+        camera: camera_frames
+            .then(|| stage.publish(&topics::CAMERA))
+            .transpose()?,
+        truth: stage.publish(&topics::TRUTH)?,
+        referee,
+        geometry,
+        team_server,
+        feedback: radio_is_built_in(&config)
+            .then(|| stage.publish(&topics::FEEDBACK))
+            .transpose()?,
+        operator,
+        substitutions_done,
+        cards_done,
     })
 }
 

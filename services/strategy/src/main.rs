@@ -56,12 +56,14 @@ fn main() -> ExitCode {
         &args.stage,
         |stage, settings: StrategyConfig| {
             let config = stage.config();
-            let strategy = Strategy::new(
+            Ok(Strategy::new(
                 settings,
                 config.field.field(),
                 config.robot.clone(),
                 &config.field.ball,
-            );
+            ))
+        },
+        |stage, strategy| {
             stage.wake_on(&topics::WORLD)?;
             Ok(StrategyStage {
                 strategy,

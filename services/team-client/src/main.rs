@@ -180,13 +180,16 @@ fn main() -> ExitCode {
     runtime::run_stage(
         StageId::TeamClient,
         &args.stage,
-        |stage, settings: TeamClientConfig| {
-            let game = stage.config().game.clone();
+        |_, settings: TeamClientConfig| {
             let key = settings
                 .private_key
                 .as_deref()
                 .map(ssl_proto::team::TeamKey::read)
                 .transpose()?;
+            Ok((settings, key))
+        },
+        |stage, (settings, key)| {
+            let game = stage.config().game.clone();
             let mut referee: Input<RefereeFrame> = stage.subscribe(&topics::REFEREE)?;
             // Both teams under our name (a team against itself): claim our colour.
             let team = referee

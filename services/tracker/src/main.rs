@@ -277,9 +277,13 @@ fn main() -> ExitCode {
         StageId::Tracker,
         &args.stage,
         |stage, settings: TrackerConfig| {
+            let config = stage.config();
+            let tracker = Tracker::new(&settings, &config.field.field(), &config.field.ball)?;
+            Ok((tracker, settings))
+        },
+        |stage, (tracker, settings)| {
             let config = stage.config().clone();
             let field = config.field.field();
-            let tracker = Tracker::new(&settings, &field, &config.field.ball)?;
             let network = &settings.network;
             let interface = network.interface;
             let game = &config.game;

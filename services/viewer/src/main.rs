@@ -141,7 +141,16 @@ fn main() -> ExitCode {
     runtime::run_stage(
         StageId::Viewer,
         &args.stage,
-        |stage, viewer: ViewerConfig| {
+        |_, viewer: ViewerConfig| {
+            let server = ServerConfig {
+                address: viewer.socket_address()?,
+                max_rate_hz: viewer.max_rate_hz,
+                allowed_hosts: viewer.allowed_hosts()?,
+                ..ServerConfig::default()
+            };
+            Ok((viewer, server))
+        },
+        |stage, (viewer, server)| {
             let config = stage.config();
             let board = LatencyBoard::new(
                 config.camera.deadline_ns(),
@@ -149,15 +158,7 @@ fn main() -> ExitCode {
                 monotonic_ns(),
             );
             let hub = Hub::new(viewer.max_clients);
-            viewer::server::spawn(
-                ServerConfig {
-                    address: viewer.socket_address()?,
-                    max_rate_hz: viewer.max_rate_hz,
-                    allowed_hosts: viewer.allowed_hosts()?,
-                    ..ServerConfig::default()
-                },
-                std::sync::Arc::clone(&hub),
-            )?;
+            viewer::server::spawn(server, std::sync::Arc::clone(&hub))?;
             stage.wake_on(&topics::WORLD)?;
             stage.wake_every(TICK);
             Ok(ViewerStage {

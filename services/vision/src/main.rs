@@ -218,6 +218,9 @@ fn run(args: &Args) -> ExitCode {
                 &config.robot,
                 &config.field.field(),
             )?;
+            Ok((vision, settings, geometry))
+        },
+        |stage, (vision, settings, geometry)| {
             let ssl = settings
                 .ssl_output
                 .enabled

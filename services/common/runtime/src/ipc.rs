@@ -52,6 +52,11 @@ impl Prefix {
             &iceoryx2::prelude::Path::new(root.as_bytes())
                 .map_err(|e| anyhow!("root path {root}: {e:?}"))?,
         );
+        // Checking every node of a service for death on each open cost a restarted stage
+        // about 1 ms a port. The supervisor removes a dead stage's resources as soon as
+        // its pidfd says it died, and a port that finds its slots held by a dead node
+        // removes them itself ([`retry_after_removing_dead_nodes`]).
+        config.global.service.cleanup_dead_nodes_on_open = false;
         Ok(config)
     }
 
@@ -159,22 +164,8 @@ impl Prefix {
 
     /// Removes the resources of this stack's dead nodes; returns how many were removed.
     pub fn remove_dead_nodes(&self) -> Result<u64> {
-        let config = self.iceoryx_config()?;
-        let mut dead = Vec::new();
-        Node::<ipc::Service>::list(&config, |state| {
-            if let NodeState::Dead(view) = state {
-                dead.push(view);
-            }
-            CallbackProgression::Continue
-        })
-        .map_err(|e| anyhow!("listing nodes under prefix {}: {e:?}", self.0))?;
-        let mut removed = 0;
-        for view in dead {
-            if view.try_remove_stale_resources().is_ok() {
-                removed += 1;
-            }
-        }
-        Ok(removed)
+        remove_dead_nodes(&self.iceoryx_config()?)
+            .map_err(|e| anyhow!("listing nodes under prefix {}: {e}", self.0))
     }
 
     fn file_prefix(&self) -> String {
@@ -187,6 +178,51 @@ impl std::fmt::Display for Prefix {
         f.write_str(&self.0)
     }
 }
+
+/// Removes the resources of the dead nodes under `config`; how many were removed.
+fn remove_dead_nodes(config: &Config) -> Result<u64> {
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow!("{e:?}"))?;
+    let mut removed = 0;
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// Creates a port with `create`. If that fails, its slots may be held by a dead
+/// process's ports that nothing removed yet, or that another process is removing right
+/// now (the supervisor, a new node): removes the dead nodes of `node`'s stack and tries
+/// again, for up to [`PORT_RETRY`].
+pub(crate) fn retry_after_removing_dead_nodes<P, E>(
+    node: &Node<ipc::Service>,
+    mut create: impl FnMut() -> Result<P, E>,
+) -> Result<P, E> {
+    let started = std::time::Instant::now();
+    loop {
+        match create() {
+            Ok(port) => return Ok(port),
+            Err(error) if started.elapsed() >= PORT_RETRY => return Err(error),
+            Err(_) => {
+                // The last try's error says what is wrong if nothing is found to remove.
+                if remove_dead_nodes(node.config()).is_ok_and(|removed| removed == 0) {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+        }
+    }
+}
+
+/// How long a port's creation is retried while dead nodes' resources are removed.
+const PORT_RETRY: std::time::Duration = std::time::Duration::from_millis(500);
 
 /// The service name of a topic: the layout version keeps incompatible binaries apart.
 pub fn service_name(topic: &str) -> Result<ServiceName> {

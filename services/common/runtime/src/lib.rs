@@ -13,12 +13,13 @@
 pub mod ipc;
 mod ports;
 mod stage;
+pub mod standby;
 pub mod topics;
 
 pub use ipc::Prefix;
 pub use ports::{Input, Output, open_listener};
 pub use stage::{
-    Context, Handler, Stage, StageArgs, Wake, init_logging, init_logging_with, run_stage,
-    run_stage_without_section,
+    Context, Descriptor, Handler, Stage, StageArgs, Wake, init_logging, init_logging_with,
+    run_stage, run_stage_without_section,
 };
 pub use topics::Topic;

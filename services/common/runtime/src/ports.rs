@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use ipc_types::{Frame, FrameHeader};
 
-use crate::ipc::service_name;
+use crate::ipc::{retry_after_removing_dead_nodes, service_name};
 use crate::stage::Context;
 use crate::topics::Topic;
 use stack::clock::monotonic_ns;
@@ -44,12 +44,15 @@ impl<T: Frame> Input<T> {
         buffer: usize,
         history: usize,
     ) -> Result<Self> {
-        let subscriber = pubsub_service(node, topic)?
-            .subscriber_builder()
-            .buffer_size(buffer)
-            .history_request(history)
-            .create()
-            .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
+        let service = pubsub_service(node, topic)?;
+        let subscriber = retry_after_removing_dead_nodes(node, || {
+            service
+                .subscriber_builder()
+                .buffer_size(buffer)
+                .history_request(history)
+                .create()
+        })
+        .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
         Ok(Self {
             topic: topic.name,
             subscriber,
@@ -186,14 +189,13 @@ pub struct Output<T: Frame> {
 impl<T: Frame> Output<T> {
     /// Opens `topic` for publishing through `node`.
     pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
-        let publisher = pubsub_service(node, topic)?
-            .publisher_builder()
-            .max_loaned_samples(1)
-            .create()
-            .map_err(|e| anyhow!("publishing to {}: {e:?}", topic.name))?;
-        let notifier = event_service(node, topic)?
-            .notifier_builder()
-            .create()
+        let service = pubsub_service(node, topic)?;
+        let publisher = retry_after_removing_dead_nodes(node, || {
+            service.publisher_builder().max_loaned_samples(1).create()
+        })
+        .map_err(|e| anyhow!("publishing to {}: {e:?}", topic.name))?;
+        let events = event_service(node, topic)?;
+        let notifier = retry_after_removing_dead_nodes(node, || events.notifier_builder().create())
             .map_err(|e| anyhow!("notifying on {}: {e:?}", topic.name))?;
         Ok(Self {
             topic: topic.name,
@@ -261,9 +263,8 @@ pub fn open_listener<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
 ) -> Result<Listener<ipc::Service>> {
-    event_service(node, topic)?
-        .listener_builder()
-        .create()
+    let events = event_service(node, topic)?;
+    retry_after_removing_dead_nodes(node, || events.listener_builder().create())
         .map_err(|e| anyhow!("listening on {}: {e:?}", topic.name))
 }
 

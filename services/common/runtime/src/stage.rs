@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Result, anyhow};
+use anyhow::{Context as _, Result, anyhow};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
@@ -17,6 +17,7 @@ use stack::stats::{IntervalStats, record};
 
 use crate::ipc::Prefix;
 use crate::ports::{Input, Output, open_listener};
+use crate::standby::{self, Order};
 use crate::topics::{self, Topic};
 
 /// How often a stage publishes its stats heartbeat.
@@ -40,6 +41,11 @@ pub struct StageArgs {
     /// exit: status 0 if every check holds, else 1.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["config", "check_config"])]
     pub check_match: Option<PathBuf>,
+    /// Start as a warm standby: read the configuration, load what the stage needs and
+    /// create its node, then wait for SIGUSR1 (from the supervisor, when the running
+    /// process of this stage dies) before opening any port; SIGTERM ends it.
+    #[arg(long, conflicts_with_all = ["check_config", "check_match"])]
+    pub standby: bool,
 }
 
 impl StageArgs {
@@ -50,6 +56,7 @@ impl StageArgs {
             config: None,
             check_config: None,
             check_match: None,
+            standby: false,
         }
     }
 }
@@ -77,24 +84,34 @@ pub trait Handler {
     }
 }
 
-/// A socket the loop waits on, by its file descriptor.
+/// A file descriptor a WaitSet waits on (a socket, a pidfd), borrowed: whoever owns the
+/// descriptor keeps it open while the WaitSet waits on it.
 #[derive(Debug)]
-struct SocketTrigger(FileDescriptor);
+pub struct Descriptor(FileDescriptor);
 
-impl FileDescriptorBased for SocketTrigger {
+impl Descriptor {
+    /// Borrows `fd`; fails if it is not an open descriptor.
+    pub fn borrow(fd: &impl std::os::fd::AsRawFd) -> Result<Self> {
+        FileDescriptor::non_owning_new(fd.as_raw_fd())
+            .map(Self)
+            .ok_or_else(|| anyhow!("not an open file descriptor"))
+    }
+}
+
+impl FileDescriptorBased for Descriptor {
     fn file_descriptor(&self) -> &FileDescriptor {
         &self.0
     }
 }
 
-impl SynchronousMultiplexing for SocketTrigger {}
+impl SynchronousMultiplexing for Descriptor {}
 
 /// Something that wakes the stage.
 enum Trigger {
     /// A topic's event listener; the loop drains its notifications.
     Topic(Box<Listener<ipc::Service>>),
     /// A socket; the handler drains its datagrams.
-    Socket(SocketTrigger),
+    Socket(Descriptor),
 }
 
 /// A stage process: its node, its wake-up sources and its stats heartbeat.
@@ -105,11 +122,12 @@ pub struct Stage {
     node: Node<ipc::Service>,
     triggers: Vec<Trigger>,
     tick: Option<Duration>,
-    stats: Output<StatsFrame>,
 }
 
 impl Stage {
-    /// Sets up stage `id`: reads its configuration and creates its node and heartbeat.
+    /// Sets up stage `id`: reads its configuration and creates its node. No port is
+    /// open yet (a standby has none until it is promoted); the heartbeat opens with
+    /// [`Stage::run`].
     pub fn new(id: StageId, args: &StageArgs) -> Result<Self> {
         let prefix = Prefix::new(&args.prefix)?;
         let config = match &args.config {
@@ -117,7 +135,6 @@ impl Stage {
             None => MatchConfig::default(),
         };
         let node = prefix.node(id.name())?;
-        let stats = Output::open(&node, &topics::STATS)?;
         Ok(Self {
             id,
             prefix,
@@ -125,7 +142,6 @@ impl Stage {
             node,
             triggers: Vec::new(),
             tick: None,
-            stats,
         })
     }
 
@@ -172,14 +188,13 @@ impl Stage {
     /// datagram when woken (or it is woken again at once).
     /// Returns the trigger's index in [`Wake::Input`].
     pub fn wake_on_socket(&mut self, socket: &impl std::os::fd::AsRawFd) -> Result<usize> {
-        let descriptor = FileDescriptor::non_owning_new(socket.as_raw_fd())
-            .ok_or_else(|| anyhow!("not an open socket"))?;
-        self.triggers
-            .push(Trigger::Socket(SocketTrigger(descriptor)));
+        let descriptor = Descriptor::borrow(socket).context("not an open socket")?;
+        self.triggers.push(Trigger::Socket(descriptor));
         Ok(self.triggers.len() - 1)
     }
 
-    /// Wakes the handler with [`Wake::Tick`] every `period`.
+    /// Wakes the handler with [`Wake::Tick`] every `period`, the first time as the loop
+    /// starts.
     pub fn wake_every(&mut self, period: Duration) {
         self.tick = Some(period);
     }
@@ -192,9 +207,9 @@ impl Stage {
             node,
             triggers,
             tick,
-            stats,
             ..
         } = self;
+        let stats = Output::open(&node, &topics::STATS)?;
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
@@ -222,6 +237,14 @@ impl Stage {
         };
         heartbeat.publish(&mut ctx, stats_flags::READY)?;
         info!("ready");
+        // The first tick comes at once, not a period late: a simulator that replaced a
+        // dead one publishes its first frame as soon as it is ready.
+        if tick.is_some() {
+            if let Err(error) = handler.on_wake(&mut ctx, Wake::Tick) {
+                ctx.reject(&error);
+            }
+            ctx.finish_wake();
+        }
 
         let mut wakes = Vec::with_capacity(triggers.len() + 1);
         loop {
@@ -469,14 +492,18 @@ where
     tracing::info_span!("stage", name).entered()
 }
 
-/// The `main` of a stage binary: logging, setup by `setup` with the stage's own
-/// section `C` (read and checked), the loop, and an exit code with the error chain
-/// printed when setup or the loop fails. With `--check-config FILE` it only reads and
-/// checks the file as this stage would, prints what is wrong and exits.
-pub fn run_stage<C: StageConfig, H: Handler>(
+/// The `main` of a stage binary: logging, then the stage in two steps with its own
+/// section `C` (read and checked): `load` does what needs no port (tables, models,
+/// anything slow), `open` opens the ports and returns the handler; then the loop, and
+/// an exit code with the error chain printed when a step or the loop fails. With
+/// `--standby` the process waits between the two steps until it is promoted
+/// ([`crate::standby`]). With `--check-config FILE` it only reads and checks the file as
+/// this stage would, prints what is wrong and exits.
+pub fn run_stage<C: StageConfig, L, H: Handler>(
     id: StageId,
     args: &StageArgs,
-    setup: impl FnOnce(&mut Stage, C) -> Result<H>,
+    load: impl FnOnce(&Stage, C) -> Result<L>,
+    open: impl FnOnce(&mut Stage, L) -> Result<H>,
 ) -> std::process::ExitCode {
     if let Some(path) = &args.check_match {
         return check_match::<C>(path);
@@ -487,8 +514,9 @@ pub fn run_stage<C: StageConfig, H: Handler>(
         |config| config.stage::<C>().map(drop),
         |stage| {
             let section = stage.config().stage::<C>()?;
-            setup(stage, section)
+            load(stage, section)
         },
+        open,
     )
 }
 
@@ -525,16 +553,17 @@ fn check_match<C: StageConfig>(path: &std::path::Path) -> std::process::ExitCode
 pub fn run_stage_without_section<H: Handler>(
     id: StageId,
     args: &StageArgs,
-    setup: impl FnOnce(&mut Stage) -> Result<H>,
+    open: impl FnOnce(&mut Stage) -> Result<H>,
 ) -> std::process::ExitCode {
-    run(id, args, |_| Ok(()), setup)
+    run(id, args, |_| Ok(()), |_| Ok(()), |stage, ()| open(stage))
 }
 
-fn run<H: Handler>(
+fn run<L, H: Handler>(
     id: StageId,
     args: &StageArgs,
     check: impl FnOnce(&MatchConfig) -> Result<()>,
-    setup: impl FnOnce(&mut Stage) -> Result<H>,
+    load: impl FnOnce(&Stage) -> Result<L>,
+    open: impl FnOnce(&mut Stage, L) -> Result<H>,
 ) -> std::process::ExitCode {
     if let Some(path) = &args.check_config {
         return match MatchConfig::load(path).and_then(|config| check(&config)) {
@@ -547,7 +576,16 @@ fn run<H: Handler>(
     }
     let _span = init_logging(id.name());
     let result = Stage::new(id, args).and_then(|mut stage| {
-        let mut handler = setup(&mut stage)?;
+        let loaded = load(&stage)?;
+        if args.standby {
+            info!("standing by");
+            if standby::wait_for_order()? == Order::Stop {
+                info!("stopped without being promoted");
+                return Ok(());
+            }
+            info!("promoted");
+        }
+        let mut handler = open(&mut stage, loaded)?;
         stage.run(&mut handler)
     });
     match result {

@@ -44,7 +44,8 @@ pub const LOGGER_CATCH_UP: usize = 60;
 pub const STATS_CATCH_UP: usize = 4;
 
 impl<T: Frame> Topic<T> {
-    /// A topic with one publisher, no history ([`LOGGER_CATCH_UP`] frames for a
+    /// A topic with one publisher (and a slot for its successor, while a dead one's
+    /// port is still being removed), no history ([`LOGGER_CATCH_UP`] frames for a
     /// logger), a buffer of 2 and room for 4 subscribers.
     const fn new(name: &'static str) -> Self {
         Self {
@@ -54,7 +55,7 @@ impl<T: Frame> Topic<T> {
             buffer: 2,
             borrowed: 2,
             max_subscribers: 4,
-            max_publishers: 1,
+            max_publishers: 2,
             frame: PhantomData,
         }
     }

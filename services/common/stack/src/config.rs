@@ -314,6 +314,10 @@ pub struct SupervisorConfig {
     /// two phases (the simulator, then the rest), so Ctrl-C ends the match within
     /// twice this plus 0.1 s.
     pub stop_timeout_ms: u64,
+    /// Keeps a warm standby of every stage: a spare process, loaded and waiting, that
+    /// replaces a stage which dies within a frame, with no backoff (outside a crash
+    /// loop). `supervisor restart STAGE` still starts a fresh process.
+    pub warm_standby: bool,
 }
 
 impl Default for SupervisorConfig {
@@ -331,6 +335,7 @@ impl Default for SupervisorConfig {
             crash_loop_window_s: 30,
             realtime_priority: 0,
             stop_timeout_ms: 900,
+            warm_standby: true,
         }
     }
 }
