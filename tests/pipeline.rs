@@ -216,6 +216,77 @@ fn pipeline_hot_restart_of_every_stage() {
     assert!(stack.prefix.leftovers().is_empty());
 }
 
+/// The stage's standby, once the supervisor reports one.
+fn standby_of(stack: &Stack, stage: StageId) -> u32 {
+    let deadline = Instant::now() + RESTART;
+    loop {
+        let status = stack.status();
+        let pid = status["stages"][stage.name()]["standby_pid"]
+            .as_u64()
+            .unwrap_or(0);
+        if pid != 0 {
+            return pid as u32;
+        }
+        assert!(Instant::now() < deadline, "no standby of {stage}: {status}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is_fresh() {
+    let mut stack = Stack::start("standby", &[]);
+    let mut observer = Observer::new(&stack.prefix);
+    wait_for_flow(&mut observer);
+
+    // A death: the standby that was waiting takes over, and a new one is started.
+    let standby = standby_of(&stack, StageId::Tracker);
+    let old = *observer.pids(StageId::Tracker).last().expect("tracker");
+    send_signal(old, Signal::SIGKILL);
+    observer.wait_until("the tracker to be replaced", RESTART, |o| {
+        o.pids(StageId::Tracker).len() == 2
+    });
+    assert_eq!(observer.pids(StageId::Tracker)[1], standby);
+    let published = observer.newest_id("world").unwrap_or(0);
+    observer.wait_until("the promoted tracker to publish", RESTART, |o| {
+        o.newest_id("world") > Some(published)
+    });
+    let next = standby_of(&stack, StageId::Tracker);
+    assert_ne!(next, standby);
+
+    // A requested restart (new code or configuration): a fresh process, not the
+    // standby, and the standby is replaced too.
+    let output = supervisor(&["restart", "tracker", "--prefix", stack.prefix.as_str()]);
+    assert!(output.status.success(), "{output:?}");
+    observer.wait_until("the tracker to restart on request", RESTART, |o| {
+        o.pids(StageId::Tracker).len() == 3
+    });
+    assert_ne!(observer.pids(StageId::Tracker)[2], next);
+    let deadline = Instant::now() + RESTART;
+    while alive(next) {
+        assert!(
+            Instant::now() < deadline,
+            "the old standby {next} still runs"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let fresh = standby_of(&stack, StageId::Tracker);
+    drop(observer);
+
+    // No standby outlives the match.
+    let standbys: Vec<u32> = all_stages()
+        .into_iter()
+        .map(|stage| standby_of(&stack, stage))
+        .chain([fresh])
+        .collect();
+    stack.signal(Signal::SIGTERM);
+    assert!(stack.wait(START).success());
+    for pid in standbys {
+        assert!(!alive(pid), "standby {pid} outlived its supervisor");
+    }
+    assert!(stack.prefix.leftovers().is_empty());
+    assert_eq!(stack.report()["stages"]["tracker"]["restarts"], 2);
+}
+
 #[test]
 fn pipeline_a_requested_simulator_restart_resumes_the_game() {
     // A simulator stopped cleanly (`supervisor restart sim`) takes its shared memory

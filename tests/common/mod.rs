@@ -193,6 +193,7 @@ pub fn alive(pid: u32) -> bool {
 pub struct Seen {
     pub camera_frame_id: u64,
     pub capture_time_ns: u64,
+    pub publish_time_ns: u64,
     pub sequence: u64,
 }
 
@@ -275,6 +276,7 @@ impl<T: Frame> Drain for Watched<T> {
                 list.push(Seen {
                     camera_frame_id: header.camera_frame_id,
                     capture_time_ns: header.capture_time_ns,
+                    publish_time_ns: header.publish_time_ns,
                     sequence: header.sequence,
                 });
             })

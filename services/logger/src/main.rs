@@ -289,7 +289,7 @@ fn tap<T: Frame>(
     stage.wake_on(topic)?;
     Ok(Box::new(Tapped {
         topic: id,
-        input: Input::open_catching_up(stage.node(), topic)?,
+        input: stage.subscribe_catching_up(topic)?,
         key,
     }))
 }

@@ -1,7 +1,11 @@
 //! Typed ends of a topic: [`Input`] takes the newest frame, [`Output`] fills a frame in
-//! place in shared memory, stamps its header and wakes the subscribers.
+//! place in shared memory, stamps its header and wakes the subscribers; and the
+//! [`Services`] a process opened, which ports are created from.
 
+use std::any::Any;
+use std::cell::RefCell;
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 
 use anyhow::{Result, anyhow};
 use iceoryx2::identifiers::UniquePublisherId;
@@ -11,6 +15,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
 use ipc_types::{Frame, FrameHeader};
 
 use crate::ipc::{retry_after_removing_dead_nodes, service_name};
@@ -29,22 +34,23 @@ pub struct Input<T: Frame> {
 impl<T: Frame> Input<T> {
     /// Subscribes to `topic` through `node`.
     pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
-        Self::subscribe(node, topic, topic.buffer.max(topic.history), topic.history)
+        Self::subscribe(node, &pubsub_service(node, topic)?, topic, false)
     }
 
-    /// Subscribes to `topic` asking for its logger catch-up ([`Topic::catch_up`]) rather
-    /// than its history: a restarted logger gets the frames it missed.
-    pub fn open_catching_up(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
-        Self::subscribe(node, topic, topic.max_buffer(), topic.kept())
-    }
-
-    fn subscribe(
+    /// Subscribes to `topic` of `service`, asking for its logger catch-up
+    /// ([`Topic::catch_up`]) rather than its history when `catching_up`: a restarted
+    /// logger gets the frames it missed.
+    pub(crate) fn subscribe(
         node: &Node<ipc::Service>,
+        service: &PubSubService<T>,
         topic: &Topic<T>,
-        buffer: usize,
-        history: usize,
+        catching_up: bool,
     ) -> Result<Self> {
-        let service = pubsub_service(node, topic)?;
+        let (buffer, history) = if catching_up {
+            (topic.max_buffer(), topic.kept())
+        } else {
+            (topic.buffer.max(topic.history), topic.history)
+        };
         let subscriber = retry_after_removing_dead_nodes(node, || {
             service
                 .subscriber_builder()
@@ -189,12 +195,25 @@ pub struct Output<T: Frame> {
 impl<T: Frame> Output<T> {
     /// Opens `topic` for publishing through `node`.
     pub fn open(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
-        let service = pubsub_service(node, topic)?;
+        Self::create(
+            node,
+            &pubsub_service(node, topic)?,
+            &event_service(node, topic)?,
+            topic,
+        )
+    }
+
+    /// Publishes to `topic` of `service`, waking the listeners of `events`.
+    pub(crate) fn create(
+        node: &Node<ipc::Service>,
+        service: &PubSubService<T>,
+        events: &EventService,
+        topic: &Topic<T>,
+    ) -> Result<Self> {
         let publisher = retry_after_removing_dead_nodes(node, || {
             service.publisher_builder().max_loaned_samples(1).create()
         })
         .map_err(|e| anyhow!("publishing to {}: {e:?}", topic.name))?;
-        let events = event_service(node, topic)?;
         let notifier = retry_after_removing_dead_nodes(node, || events.notifier_builder().create())
             .map_err(|e| anyhow!("notifying on {}: {e:?}", topic.name))?;
         Ok(Self {
@@ -263,15 +282,83 @@ pub fn open_listener<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
 ) -> Result<Listener<ipc::Service>> {
-    let events = event_service(node, topic)?;
+    listener(node, &event_service(node, topic)?, topic)
+}
+
+/// A listener on `events`, the event service of `topic`.
+pub(crate) fn listener<T: Frame>(
+    node: &Node<ipc::Service>,
+    events: &EventService,
+    topic: &Topic<T>,
+) -> Result<Listener<ipc::Service>> {
     retry_after_removing_dead_nodes(node, || events.listener_builder().create())
         .map_err(|e| anyhow!("listening on {}: {e:?}", topic.name))
 }
 
+/// A topic's publish-subscribe service.
+pub(crate) type PubSubService<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+/// A topic's event service.
+pub(crate) type EventService = event::PortFactory<ipc::Service>;
+
+/// The services a process opened, by topic name, opened on first use. A standby opens
+/// all of them while it loads ([`crate::topics::each`]), so that its promotion only
+/// creates ports: opening a service costs about as much again as the port.
+#[derive(Default)]
+pub(crate) struct Services {
+    pubsub: RefCell<HashMap<&'static str, Box<dyn Any>>>,
+    events: RefCell<HashMap<&'static str, EventService>>,
+}
+
+impl Services {
+    /// Calls `use_service` with the publish-subscribe service of `topic`.
+    pub(crate) fn pubsub<T: Frame, R>(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: &Topic<T>,
+        use_service: impl FnOnce(&PubSubService<T>) -> Result<R>,
+    ) -> Result<R> {
+        let mut opened = self.pubsub.borrow_mut();
+        let service = match opened.entry(topic.name) {
+            Entry::Occupied(entry) => entry.into_mut(),
+            Entry::Vacant(entry) => entry.insert(Box::new(pubsub_service(node, topic)?)),
+        };
+        let service = service
+            .downcast_ref::<PubSubService<T>>()
+            .ok_or_else(|| anyhow!("topic {} was opened with another frame type", topic.name))?;
+        use_service(service)
+    }
+
+    /// Calls `use_service` with the event service of `topic`.
+    pub(crate) fn events<T: Frame, R>(
+        &self,
+        node: &Node<ipc::Service>,
+        topic: &Topic<T>,
+        use_service: impl FnOnce(&EventService) -> Result<R>,
+    ) -> Result<R> {
+        let mut opened = self.events.borrow_mut();
+        let service = match opened.entry(topic.name) {
+            Entry::Occupied(entry) => entry.into_mut(),
+            Entry::Vacant(entry) => entry.insert(event_service(node, topic)?),
+        };
+        use_service(service)
+    }
+
+    /// Opens both services of `topic`, if not open yet.
+    pub(crate) fn open<T: Frame>(&self, node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<()> {
+        self.pubsub(node, topic, |_| Ok(()))?;
+        self.events(node, topic, |_| Ok(()))
+    }
+}
+
+/// Processes that may have a service open at once: every stage and its standby (which
+/// opens every topic), the supervisor, and tools, tests and viewers beside them.
+const MAX_NODES: usize = 48;
+
 fn pubsub_service<T: Frame>(
     node: &Node<ipc::Service>,
     topic: &Topic<T>,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>> {
+) -> Result<PubSubService<T>> {
     node.service_builder(&service_name(topic.name)?)
         .publish_subscribe::<T>()
         .history_size(topic.kept())
@@ -279,18 +366,17 @@ fn pubsub_service<T: Frame>(
         .subscriber_max_borrowed_samples(topic.borrowed)
         .max_subscribers(topic.max_subscribers)
         .max_publishers(topic.max_publishers)
+        .max_nodes(MAX_NODES)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| anyhow!("opening topic {}: {e:?}", topic.name))
 }
 
-fn event_service<T: Frame>(
-    node: &Node<ipc::Service>,
-    topic: &Topic<T>,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+fn event_service<T: Frame>(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<EventService> {
     node.service_builder(&service_name(topic.name)?)
         .event()
         .max_notifiers(topic.max_publishers)
+        .max_nodes(MAX_NODES)
         .max_listeners(topic.max_subscribers)
         .open_or_create()
         .map_err(|e| anyhow!("opening events of {}: {e:?}", topic.name))

@@ -16,7 +16,7 @@ use stack::config::{DEFAULT_PREFIX, MatchConfig, PREFIX_ENV, StageConfig};
 use stack::stats::{IntervalStats, record};
 
 use crate::ipc::Prefix;
-use crate::ports::{Input, Output, open_listener};
+use crate::ports::{Input, Output, Services, listener};
 use crate::standby::{self, Order};
 use crate::topics::{self, Topic};
 
@@ -119,6 +119,8 @@ pub struct Stage {
     id: StageId,
     prefix: Prefix,
     config: MatchConfig,
+    /// Declared before the node, so that they drop before it.
+    services: Services,
     node: Node<ipc::Service>,
     triggers: Vec<Trigger>,
     tick: Option<Duration>,
@@ -139,10 +141,27 @@ impl Stage {
             id,
             prefix,
             config,
+            services: Services::default(),
             node,
             triggers: Vec::new(),
             tick: None,
         })
+    }
+
+    /// Opens the services of every topic of the stack, so that ports are created from
+    /// them later without opening them (a standby does this while it loads).
+    pub fn open_all_services(&self) -> Result<()> {
+        struct Opener<'a>(&'a Stage, Result<()>);
+        impl topics::Visit for Opener<'_> {
+            fn topic<T: Frame>(&mut self, topic: &Topic<T>) {
+                if self.1.is_ok() {
+                    self.1 = self.0.services.open(&self.0.node, topic);
+                }
+            }
+        }
+        let mut opener = Opener(self, Ok(()));
+        topics::each(&mut opener);
+        opener.1
     }
 
     /// Which stage this is.
@@ -167,19 +186,35 @@ impl Stage {
 
     /// Subscribes to `topic`.
     pub fn subscribe<T: Frame>(&self, topic: &Topic<T>) -> Result<Input<T>> {
-        Input::open(&self.node, topic)
+        self.services.pubsub(&self.node, topic, |service| {
+            Input::subscribe(&self.node, service, topic, false)
+        })
+    }
+
+    /// Subscribes to `topic` asking for its logger catch-up ([`Topic::catch_up`]) rather
+    /// than its history: a restarted logger gets the frames it missed.
+    pub fn subscribe_catching_up<T: Frame>(&self, topic: &Topic<T>) -> Result<Input<T>> {
+        self.services.pubsub(&self.node, topic, |service| {
+            Input::subscribe(&self.node, service, topic, true)
+        })
     }
 
     /// Opens `topic` for publishing.
     pub fn publish<T: Frame>(&self, topic: &Topic<T>) -> Result<Output<T>> {
-        Output::open(&self.node, topic)
+        self.services.pubsub(&self.node, topic, |service| {
+            self.services.events(&self.node, topic, |events| {
+                Output::create(&self.node, service, events, topic)
+            })
+        })
     }
 
     /// Wakes the handler with [`Wake::Input`] whenever `topic` has a new frame; returns
     /// the trigger's index in [`Wake::Input`].
     pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<usize> {
-        self.triggers
-            .push(Trigger::Topic(Box::new(open_listener(&self.node, topic)?)));
+        let listener = self.services.events(&self.node, topic, |events| {
+            listener(&self.node, events, topic)
+        })?;
+        self.triggers.push(Trigger::Topic(Box::new(listener)));
         Ok(self.triggers.len() - 1)
     }
 
@@ -204,12 +239,17 @@ impl Stage {
         let Self {
             id,
             config,
+            services,
             node,
             triggers,
             tick,
             ..
         } = self;
-        let stats = Output::open(&node, &topics::STATS)?;
+        let stats = services.pubsub(&node, &topics::STATS, |service| {
+            services.events(&node, &topics::STATS, |events| {
+                Output::create(&node, service, events, &topics::STATS)
+            })
+        })?;
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
@@ -297,6 +337,7 @@ impl Stage {
         say_last_word(handler);
         heartbeat.publish(&mut ctx, stats_flags::FINAL)?;
         info!("stopped");
+        drop(services);
         drop(node);
         Ok(())
     }
@@ -578,6 +619,7 @@ fn run<L, H: Handler>(
     let result = Stage::new(id, args).and_then(|mut stage| {
         let loaded = load(&stage)?;
         if args.standby {
+            stage.open_all_services()?;
             info!("standing by");
             if standby::wait_for_order()? == Order::Stop {
                 info!("stopped without being promoted");

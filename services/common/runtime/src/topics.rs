@@ -172,9 +172,54 @@ pub const STATS: Topic<StatsFrame> = Topic::new("stats")
     .publishers(2 * ipc_types::StageId::COUNT + 2)
     .subscribers(6);
 
+/// What [`each`] calls with every topic.
+pub trait Visit {
+    /// Called once per topic.
+    fn topic<T: Frame>(&mut self, topic: &Topic<T>);
+}
+
+/// Calls `visit` with every topic of the stack.
+pub fn each(visit: &mut impl Visit) {
+    visit.topic(&CAMERA);
+    visit.topic(&TRUTH);
+    visit.topic(&GEOMETRY);
+    visit.topic(&DETECTIONS);
+    visit.topic(&WORLD);
+    visit.topic(&REFEREE);
+    visit.topic(&TEAM_LINK);
+    visit.topic(&TASKS);
+    visit.topic(&COMMANDS);
+    visit.topic(&RADIO);
+    visit.topic(&FEEDBACK);
+    visit.topic(&OPERATOR);
+    visit.topic(&DEBUG);
+    visit.topic(&STATS);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_visits_every_declared_topic_once() {
+        struct Names(Vec<&'static str>);
+        impl Visit for Names {
+            fn topic<T: Frame>(&mut self, topic: &Topic<T>) {
+                self.0.push(topic.name);
+            }
+        }
+        let mut names = Names(Vec::new());
+        each(&mut names);
+        let declared = include_str!("topics.rs")
+            .lines()
+            .filter(|line| line.starts_with("pub const ") && line.contains(": Topic<"))
+            .count();
+        let mut unique = names.0.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), names.0.len(), "{:?}", names.0);
+        assert_eq!(names.0.len(), declared, "{:?}", names.0);
+    }
 
     #[test]
     fn camera_topic_stays_small() {

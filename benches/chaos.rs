@@ -1,0 +1,184 @@
+//! A match under fire: every 2 s a random stage is killed with SIGKILL (a stage is
+//! spared while it has had 4 kills in the last 30 s, so that none reaches the
+//! supervisor's crash-loop threshold of 5), with warm standbys and the default
+//! configuration. The match is cut into 60 Hz wall-clock ticks; a tick is lost when no
+//! command derived from a camera frame captured in it left the radio within the
+//! deadline (a killed simulator captures nothing, so its missing ticks count). Each
+//! lost tick is put down to the last kill within 2 s before it, else to the baseline
+//! (no kill). Then the logger's files are checked for lost records and the prefix for
+//! leftover files.
+//!
+//! `cargo bench --bench chaos` (10 minutes; `SSL_BENCH_SECONDS` to change).
+//! Results: `target/bench/chaos.json`.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+mod support;
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::{Duration, Instant};
+
+use common::{Observer, Stack, all_stages, send_signal};
+use ipc_types::StageId;
+use logger::Summary;
+use nix::sys::signal::Signal;
+use rand::{RngExt as _, SeedableRng};
+use serde_json::json;
+use support::{seconds_from_env, write_json};
+
+const KILL_EVERY: Duration = Duration::from_secs(2);
+/// Kills a stage may have had within [`WINDOW`] and still be chosen.
+const KILLS_IN_WINDOW: usize = 4;
+const WINDOW: Duration = Duration::from_secs(30);
+/// Lost ticks this long after a kill are put down to it.
+const BLAME: Duration = Duration::from_secs(2);
+const TIMEOUT: Duration = Duration::from_secs(30);
+const CONFIG: &str = "[supervisor]\nwarm_standby = true\n";
+
+fn main() {
+    let seconds = seconds_from_env("SSL_BENCH_SECONDS", 600.0);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
+    let mut stack = Stack::start_with("bench-chaos", CONFIG, &[]);
+    let mut observer = Observer::new(&stack.prefix);
+    observer.wait_until("the pipeline to flow", TIMEOUT, |o| {
+        o.seen("radio").len() >= 10 && all_stages().iter().all(|&s| !o.pids(s).is_empty())
+    });
+    let deadline_ns = stack::MatchConfig::default().camera.deadline_ns();
+    let start_ns = stack::clock::monotonic_ns();
+    let start = Instant::now();
+    let mut kills: Vec<(u64, StageId)> = Vec::new();
+    let mut recent: BTreeMap<StageId, VecDeque<Instant>> = BTreeMap::new();
+    let mut next_kill = start + KILL_EVERY;
+    while start.elapsed().as_secs_f64() < seconds {
+        observer.wait_until("the next kill", TIMEOUT, |_| Instant::now() >= next_kill);
+        next_kill += KILL_EVERY;
+        let now = Instant::now();
+        let choices: Vec<StageId> = all_stages()
+            .into_iter()
+            .filter(|stage| {
+                let times = recent.entry(*stage).or_default();
+                times.retain(|&t| now.duration_since(t) < WINDOW);
+                times.len() < KILLS_IN_WINDOW
+            })
+            .collect();
+        let stage = choices[rng.random_range(0..choices.len())];
+        let Some(&pid) = observer.pids(stage).last() else {
+            continue;
+        };
+        send_signal(pid, Signal::SIGKILL);
+        kills.push((stack::clock::monotonic_ns(), stage));
+        recent.entry(stage).or_default().push_back(now);
+    }
+    let end_ns = stack::clock::monotonic_ns();
+    let status = stack.status();
+    observer.wait_until("the last frames", TIMEOUT, |_| true);
+    let radio = observer.seen("radio").to_vec();
+    drop(observer);
+    stack.signal(Signal::SIGTERM);
+    assert!(stack.wait(TIMEOUT).success());
+
+    // Ticks served on time, by wall-clock tick index.
+    let ticks = (end_ns - start_ns) / deadline_ns;
+    let mut served = vec![false; ticks as usize];
+    for frame in &radio {
+        let on_time = frame.publish_time_ns.saturating_sub(frame.capture_time_ns) <= deadline_ns;
+        if on_time && frame.capture_time_ns >= start_ns {
+            if let Some(tick) =
+                served.get_mut(((frame.capture_time_ns - start_ns) / deadline_ns) as usize)
+            {
+                *tick = true;
+            }
+        }
+    }
+    let mut lost_by_stage: BTreeMap<StageId, Vec<u64>> = BTreeMap::new();
+    let mut per_kill = vec![0u64; kills.len()];
+    let mut baseline = 0u64;
+    for (tick, _) in served.iter().enumerate().filter(|(_, served)| !**served) {
+        let at = start_ns + tick as u64 * deadline_ns;
+        let blamed = kills.iter().rposition(|&(killed, _)| {
+            killed <= at + deadline_ns && at < killed + BLAME.as_nanos() as u64
+        });
+        match blamed {
+            Some(kill) => per_kill[kill] += 1,
+            None => baseline += 1,
+        }
+    }
+    for (&(_, stage), &lost) in kills.iter().zip(&per_kill) {
+        lost_by_stage.entry(stage).or_default().push(lost);
+    }
+
+    println!(
+        "{:.0} s, {ticks} ticks, {} kills; lost ticks with no kill in the 2 s before: {baseline}",
+        seconds,
+        kills.len()
+    );
+    println!(
+        "{:<12} {:>6} {:>12} {:>10} {:>8}",
+        "stage", "kills", "lost ticks", "per kill", "max"
+    );
+    let mut stages = serde_json::Map::new();
+    for (stage, lost) in &lost_by_stage {
+        let total: u64 = lost.iter().sum();
+        let mean = total as f64 / lost.len() as f64;
+        let max = lost.iter().copied().max().unwrap_or(0);
+        println!(
+            "{:<12} {:>6} {total:>12} {mean:>10.2} {max:>8}",
+            stage.name(),
+            lost.len()
+        );
+        stages.insert(
+            stage.name().to_owned(),
+            json!({ "kills": lost.len(), "lost_ticks": total, "lost_per_kill": mean, "max_per_kill": max }),
+        );
+    }
+    let restarts: serde_json::Map<String, serde_json::Value> = all_stages()
+        .iter()
+        .map(|s| {
+            (
+                s.name().to_owned(),
+                status["stages"][s.name()]["restarts"].clone(),
+            )
+        })
+        .collect();
+
+    let recording = recording_check(&stack);
+    println!("logger: {recording}");
+    let leftovers = stack.prefix.leftovers();
+    println!("leftover files of the prefix: {}", leftovers.len());
+    write_json(
+        "chaos",
+        &json!({
+            "seconds": seconds,
+            "ticks": ticks,
+            "kills": kills.len(),
+            "baseline_lost_ticks": baseline,
+            "by_stage": stages,
+            "restarts": restarts,
+            "logger": recording,
+            "leftover_files": leftovers.len(),
+        }),
+    );
+}
+
+/// The recording's records lost across the logger's kills, and its damage.
+fn recording_check(stack: &Stack) -> serde_json::Value {
+    let Some(first) = std::fs::read_dir(stack.recordings())
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|e| e == "sslog"))
+    else {
+        return json!({ "error": "no recording" });
+    };
+    match logger::parts::log_set(&first).and_then(|set| Summary::of_set(&set)) {
+        Ok(summary) => json!({
+            "records": summary.records,
+            "lost_records": summary.lost(),
+            "lost_events": summary.lost_events,
+            "resumes": summary.resumes,
+            "damage": summary.damage,
+            "parts": summary.parts,
+        }),
+        Err(error) => json!({ "error": format!("{error:#}") }),
+    }
+}
