@@ -4,7 +4,10 @@
 //! first with warm standbys (each kill waits until the stage's standby is loaded and
 //! waiting), then cold, in a second stack of the same run with `warm_standby = false`.
 //! The restart backoff is 0 in both, so the cold figure is detection, process start,
-//! set-up and first publish. Also the idle standbys' CPU and memory over a quiet spell.
+//! set-up and first publish. Each kill waits a random fraction of a frame first, so that
+//! kills fall at every phase of the 60 Hz frames (a stage's first publish waits for the
+//! next frame that reaches it after its ports are open). Also the idle standbys' CPU
+//! and memory over a quiet spell.
 //!
 //! `cargo bench --bench restart`. Results: `target/bench/restart.json`.
 
@@ -17,6 +20,7 @@ use std::time::{Duration, Instant};
 use common::{Observer, Stack, all_stages, output_topic, send_signal};
 use ipc_types::StageId;
 use nix::sys::signal::Signal;
+use rand::{RngExt as _, SeedableRng};
 use serde_json::json;
 use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
@@ -35,6 +39,7 @@ fn config(warm: bool) -> String {
 
 fn main() {
     let mut results = serde_json::Map::new();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
     for warm in [true, false] {
         let kind = if warm { "warm" } else { "cold" };
         let mut stack = Stack::start_with(&format!("bench-restart-{kind}"), &config(warm), &[]);
@@ -52,6 +57,7 @@ fn main() {
             let mut histogram = new_histogram();
             for _ in 0..KILLS {
                 let standby = warm.then(|| waiting_standby(&stack, stage));
+                std::thread::sleep(Duration::from_micros(rng.random_range(0..16_667)));
                 let killed = kill_and_wait(&mut observer, stage);
                 record(&mut histogram, killed.as_nanos() as u64);
                 let new = observer.pids(stage).last().copied();

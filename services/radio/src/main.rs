@@ -287,6 +287,10 @@ fn main() -> ExitCode {
 
 /// Opens the radio's output (its sockets or serial device) and its topics.
 fn radio_stage(stage: &mut runtime::Stage, config: RadioConfig) -> Result<RadioStage> {
+    // The commands first: a replacement's first command is the first frame published
+    // after this subscription.
+    stage.wake_on(&topics::COMMANDS)?;
+    let commands = stage.subscribe(&topics::COMMANDS)?;
     let game = stage.config().game.clone();
     let mut referee: Input<RefereeFrame> = stage.subscribe(&topics::REFEREE)?;
     let team_color = game.our_color(referee.latest()?);
@@ -302,7 +306,6 @@ fn radio_stage(stage: &mut runtime::Stage, config: RadioConfig) -> Result<RadioS
     } else {
         Feedback::Topic(stage.subscribe(&topics::FEEDBACK)?)
     };
-    stage.wake_on(&topics::COMMANDS)?;
     stage.wake_every(WATCH_PERIOD);
     Ok(RadioStage {
         team_color,
@@ -312,7 +315,7 @@ fn radio_stage(stage: &mut runtime::Stage, config: RadioConfig) -> Result<RadioS
         config,
         link,
         last_stop_ns: 0,
-        commands: stage.subscribe(&topics::COMMANDS)?,
+        commands,
         referee,
         operator: stage.subscribe(&topics::OPERATOR)?,
         radio: stage.publish(&topics::RADIO)?,
