@@ -5,7 +5,8 @@
 //! command derived from a camera frame captured in it left the radio within the
 //! deadline (a killed simulator captures nothing, so its missing ticks count). Each
 //! lost tick is put down to the last kill within 2 s before it, else to the baseline
-//! (no kill). Then the logger's files are checked for lost records and the prefix for
+//! (no kill); the kills that lost more than 2 are listed with when their ticks were
+//! lost. Then the logger's files are checked for lost records and the prefix for
 //! leftover files.
 //!
 //! `cargo bench --bench chaos` (10 minutes; `SSL_BENCH_SECONDS` to change).
@@ -82,16 +83,17 @@ fn main() {
     let mut served = vec![false; ticks as usize];
     for frame in &radio {
         let on_time = frame.publish_time_ns.saturating_sub(frame.capture_time_ns) <= deadline_ns;
-        if on_time && frame.capture_time_ns >= start_ns {
-            if let Some(tick) =
+        if on_time
+            && frame.capture_time_ns >= start_ns
+            && let Some(tick) =
                 served.get_mut(((frame.capture_time_ns - start_ns) / deadline_ns) as usize)
-            {
-                *tick = true;
-            }
+        {
+            *tick = true;
         }
     }
     let mut lost_by_stage: BTreeMap<StageId, Vec<u64>> = BTreeMap::new();
     let mut per_kill = vec![0u64; kills.len()];
+    let mut offsets: Vec<Vec<i64>> = vec![Vec::new(); kills.len()];
     let mut baseline = 0u64;
     for (tick, _) in served.iter().enumerate().filter(|(_, served)| !**served) {
         let at = start_ns + tick as u64 * deadline_ns;
@@ -99,8 +101,23 @@ fn main() {
             killed <= at + deadline_ns && at < killed + BLAME.as_nanos() as u64
         });
         match blamed {
-            Some(kill) => per_kill[kill] += 1,
+            Some(kill) => {
+                per_kill[kill] += 1;
+                offsets[kill].push((at.saturating_sub(kills[kill].0) / 1_000_000) as i64);
+            }
             None => baseline += 1,
+        }
+    }
+    // The kills that cost most, and when after the kill their ticks were lost.
+    let mut worst: Vec<serde_json::Value> = Vec::new();
+    for (i, &(killed, stage)) in kills.iter().enumerate() {
+        if per_kill[i] > 2 {
+            let at_s = (killed - start_ns) as f64 / 1e9;
+            println!(
+                "kill at {at_s:.1} s of {stage} lost {} ticks, at {:?} ms after it",
+                per_kill[i], offsets[i]
+            );
+            worst.push(json!({ "at_s": at_s, "stage": stage.name(), "lost_ticks": per_kill[i], "lost_at_ms": offsets[i] }));
         }
     }
     for (&(_, stage), &lost) in kills.iter().zip(&per_kill) {
@@ -153,6 +170,7 @@ fn main() {
             "kills": kills.len(),
             "baseline_lost_ticks": baseline,
             "by_stage": stages,
+            "kills_that_lost_more_than_2": worst,
             "restarts": restarts,
             "logger": recording,
             "leftover_files": leftovers.len(),
