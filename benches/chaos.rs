@@ -1,11 +1,13 @@
-//! A match under fire: every 2 s a random stage is killed with SIGKILL (a stage is
+//! A match under fire: after a quiet spell (a tenth of the run, no kills: the baseline),
+//! every 2 s a random stage is killed with SIGKILL (a stage is
 //! spared while it has had 4 kills in the last 30 s, so that none reaches the
 //! supervisor's crash-loop threshold of 5), with warm standbys and the default
 //! configuration. The match is cut into 60 Hz wall-clock ticks; a tick is lost when no
 //! command derived from a camera frame captured in it left the radio within the
 //! deadline (a killed simulator captures nothing, so its missing ticks count). Each
 //! lost tick is put down to the last kill within 2 s before it, else to the baseline
-//! (no kill); the kills that lost more than 2 are listed with when their ticks were
+//! (no kill), and set beside the quiet spell's lost ticks per 2 s; the kills that lost
+//! more than 2 are listed with when their ticks were
 //! lost. Then the logger's files are checked for lost records and the prefix for
 //! leftover files.
 //!
@@ -46,6 +48,11 @@ fn main() {
     });
     let deadline_ns = stack::MatchConfig::default().camera.deadline_ns();
     let start_ns = stack::clock::monotonic_ns();
+    let quiet = Duration::from_secs_f64(seconds / 10.0);
+    observer.wait_until("the end of the quiet spell", quiet + TIMEOUT, |_| {
+        stack::clock::monotonic_ns() >= start_ns + quiet.as_nanos() as u64
+    });
+    let chaos_ns = stack::clock::monotonic_ns();
     let start = Instant::now();
     let mut kills: Vec<(u64, StageId)> = Vec::new();
     let mut recent: BTreeMap<StageId, VecDeque<Instant>> = BTreeMap::new();
@@ -95,8 +102,13 @@ fn main() {
     let mut per_kill = vec![0u64; kills.len()];
     let mut offsets: Vec<Vec<i64>> = vec![Vec::new(); kills.len()];
     let mut baseline = 0u64;
+    let mut quiet_lost = 0u64;
     for (tick, _) in served.iter().enumerate().filter(|(_, served)| !**served) {
         let at = start_ns + tick as u64 * deadline_ns;
+        if at + deadline_ns <= chaos_ns {
+            quiet_lost += 1;
+            continue;
+        }
         let blamed = kills.iter().rposition(|&(killed, _)| {
             killed <= at + deadline_ns && at < killed + BLAME.as_nanos() as u64
         });
@@ -124,8 +136,13 @@ fn main() {
         lost_by_stage.entry(stage).or_default().push(lost);
     }
 
+    let quiet_s = (chaos_ns - start_ns) as f64 / 1e9;
+    let quiet_per_window = quiet_lost as f64 / (quiet_s / KILL_EVERY.as_secs_f64());
     println!(
-        "{:.0} s, {ticks} ticks, {} kills; lost ticks with no kill in the 2 s before: {baseline}",
+        "quiet {quiet_s:.0} s: {quiet_lost} lost ticks, {quiet_per_window:.2} per 2 s (what a kill's figure compares with)"
+    );
+    println!(
+        "under fire {:.0} s: {} kills; lost ticks with no kill in the 2 s before: {baseline}",
         seconds,
         kills.len()
     );
@@ -166,6 +183,9 @@ fn main() {
         "chaos",
         &json!({
             "seconds": seconds,
+            "quiet_seconds": quiet_s,
+            "quiet_lost_ticks": quiet_lost,
+            "quiet_lost_per_2_s": quiet_per_window,
             "ticks": ticks,
             "kills": kills.len(),
             "baseline_lost_ticks": baseline,

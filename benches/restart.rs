@@ -1,6 +1,6 @@
 //! Restart time of every stage: from SIGKILL to the first frame the new process
 //! publishes (the logger publishes only its stats, so for it: to its first stats
-//! frame; the radio: to its first command), 20 kills of each stage, p50, p99 and max;
+//! frame; the radio: to its first command), 40 kills of each stage, p50, p99 and max;
 //! first with warm standbys (each kill waits until the stage's standby is loaded and
 //! waiting), then cold, in a second stack of the same run with `warm_standby = false`.
 //! The restart backoff is 0 in both, so the cold figure is detection, process start,
@@ -25,7 +25,7 @@ use serde_json::json;
 use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
 
-const KILLS: usize = 20;
+const KILLS: usize = 40;
 const TIMEOUT: Duration = Duration::from_secs(20);
 /// How long the idle standbys' CPU time is measured.
 const QUIET: Duration = Duration::from_secs(5);
