@@ -104,24 +104,22 @@ fn main() {
 fn kill_and_wait(observer: &mut Observer, stage: StageId) -> Duration {
     let processes = observer.pids(stage).len();
     let old = *observer.pids(stage).last().expect("stage running");
-    let published = output_topic(stage).map(|topic| observer.seen(topic).len());
+    // How far the frames seen went, and the sequence number of the last one.
+    let published = output_topic(stage).map(|topic| {
+        let seen = observer.seen(topic);
+        (seen.len(), seen.last().map_or(0, |s| s.sequence))
+    });
     let killed = Instant::now();
     send_signal(old, Signal::SIGKILL);
-    // Where the frames seen stood when the new process was first seen.
-    let mut at_restart = None;
     observer.wait_until(&format!("{stage} to publish again"), TIMEOUT, |o| {
         let restarted = o.pids(stage).len() > processes;
         match (output_topic(stage), published) {
-            // A restarted radio first sends stops, which derive from no camera frame
-            // and so are not among the frames seen: for it, to its first command, the
-            // first frame seen after its process appeared.
-            (Some(topic), Some(_)) if stage == StageId::Radio => {
-                let seen = o.seen(topic).len();
-                restarted && *at_restart.get_or_insert(seen) < seen
-            }
-            // A new publisher numbers its frames from zero.
-            (Some(topic), Some(before)) => {
-                restarted && o.seen(topic)[before..].iter().any(|s| s.sequence == 0)
+            // A new publisher numbers its frames from zero: its first frame is the first
+            // one numbered lower than the last before the kill (a restarted radio sends
+            // stops first, which derive from no camera frame and are not among the frames
+            // seen, so its first command is numbered after them).
+            (Some(topic), Some((before, last))) => {
+                restarted && o.seen(topic)[before..].iter().any(|s| s.sequence < last)
             }
             _ => restarted,
         }
