@@ -104,22 +104,23 @@ fn main() {
 fn kill_and_wait(observer: &mut Observer, stage: StageId) -> Duration {
     let processes = observer.pids(stage).len();
     let old = *observer.pids(stage).last().expect("stage running");
-    // How far the frames seen went, and the sequence number of the last one.
-    let published = output_topic(stage).map(|topic| {
-        let seen = observer.seen(topic);
-        (seen.len(), seen.last().map_or(0, |s| s.sequence))
-    });
+    // Everything published so far, seen: then the frames after `before` are new.
+    observer.wait_until("the frames so far", TIMEOUT, |_| true);
+    let published = output_topic(stage).map(|topic| observer.seen(topic).len());
     let killed = Instant::now();
     send_signal(old, Signal::SIGKILL);
     observer.wait_until(&format!("{stage} to publish again"), TIMEOUT, |o| {
         let restarted = o.pids(stage).len() > processes;
         match (output_topic(stage), published) {
-            // A new publisher numbers its frames from zero: its first frame is the first
-            // one numbered lower than the last before the kill (a restarted radio sends
-            // stops first, which derive from no camera frame and are not among the frames
-            // seen, so its first command is numbered after them).
-            (Some(topic), Some((before, last))) => {
-                restarted && o.seen(topic)[before..].iter().any(|s| s.sequence < last)
+            // A new publisher numbers its frames from zero: its first frame is numbered
+            // no higher than the one before it. (A restarted radio sends stops first, which
+            // derive from no camera frame and are not among the frames seen, so its
+            // first command is numbered after them, still far below its predecessor's.)
+            (Some(topic), Some(before)) => {
+                restarted
+                    && o.seen(topic)[before.saturating_sub(1)..]
+                        .windows(2)
+                        .any(|pair| pair[1].sequence <= pair[0].sequence)
             }
             _ => restarted,
         }
