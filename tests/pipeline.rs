@@ -232,9 +232,30 @@ fn standby_of(stack: &Stack, stage: StageId) -> u32 {
     }
 }
 
+/// A directory of links to the stage binaries, for a test that replaces one.
+fn linked_bin_dir() -> tempfile::TempDir {
+    let bins = tempfile::tempdir().expect("temporary bin dir");
+    for stage in all_stages().iter().map(|s| s.name()).chain(["supervisor"]) {
+        std::os::unix::fs::symlink(common::bin_dir().join(stage), bins.path().join(stage))
+            .expect("link binary");
+    }
+    bins
+}
+
+/// Waits until `pid` is gone.
+fn wait_gone(pid: u32, what: &str) {
+    let deadline = Instant::now() + RESTART;
+    while alive(pid) {
+        assert!(Instant::now() < deadline, "{what} {pid} still runs");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 #[test]
 fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is_fresh() {
-    let mut stack = Stack::start("standby", &[]);
+    let bins = linked_bin_dir();
+    let bin_dir = bins.path().to_str().expect("utf-8 path");
+    let mut stack = Stack::start("standby", &["--bin-dir", bin_dir]);
     let mut observer = Observer::new(&stack.prefix);
     wait_for_flow(&mut observer);
 
@@ -261,22 +282,28 @@ fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is
         o.pids(StageId::Tracker).len() == 3
     });
     assert_ne!(observer.pids(StageId::Tracker)[2], next);
-    let deadline = Instant::now() + RESTART;
-    while alive(next) {
-        assert!(
-            Instant::now() < deadline,
-            "the old standby {next} still runs"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_gone(next, "the old standby");
     let fresh = standby_of(&stack, StageId::Tracker);
+
+    // A rebuilt binary: the standby runs the old one, so a death gets a fresh process.
+    let tracker = bins.path().join("tracker");
+    std::fs::remove_file(&tracker).expect("unlink tracker");
+    std::fs::copy(common::bin_dir().join("tracker"), &tracker).expect("a new tracker binary");
+    let old = *observer.pids(StageId::Tracker).last().expect("tracker");
+    send_signal(old, Signal::SIGKILL);
+    observer.wait_until("the tracker to start from its new binary", RESTART, |o| {
+        o.pids(StageId::Tracker).len() == 4
+    });
+    assert_ne!(observer.pids(StageId::Tracker)[3], fresh);
+    wait_gone(fresh, "the standby of the old binary");
+    let rebuilt = standby_of(&stack, StageId::Tracker);
     drop(observer);
 
     // No standby outlives the match.
     let standbys: Vec<u32> = all_stages()
         .into_iter()
         .map(|stage| standby_of(&stack, stage))
-        .chain([fresh])
+        .chain([rebuilt])
         .collect();
     stack.signal(Signal::SIGTERM);
     assert!(stack.wait(START).success());
@@ -284,7 +311,7 @@ fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is
         assert!(!alive(pid), "standby {pid} outlived its supervisor");
     }
     assert!(stack.prefix.leftovers().is_empty());
-    assert_eq!(stack.report()["stages"]["tracker"]["restarts"], 2);
+    assert_eq!(stack.report()["stages"]["tracker"]["restarts"], 3);
 }
 
 #[test]
@@ -345,11 +372,7 @@ fn pipeline_silent_stage_is_killed_and_restarted() {
 
 #[test]
 fn pipeline_crash_loop_is_reported_and_recovers() {
-    let bins = tempfile::tempdir().expect("temporary bin dir");
-    for stage in all_stages().iter().map(|s| s.name()).chain(["supervisor"]) {
-        std::os::unix::fs::symlink(common::bin_dir().join(stage), bins.path().join(stage))
-            .expect("link binary");
-    }
+    let bins = linked_bin_dir();
     let bin_dir = bins.path().to_str().expect("utf-8 path");
     let stack = Stack::start("crashloop", &["--bin-dir", bin_dir]);
     let mut observer = Observer::new(&stack.prefix);
