@@ -2,9 +2,9 @@
 //! every 2 s a random stage is killed with SIGKILL (a stage is
 //! spared while it has had 4 kills in the last 30 s, so that none reaches the
 //! supervisor's crash-loop threshold of 5), with warm standbys and the default
-//! configuration. The match is cut into 60 Hz wall-clock ticks; a tick is lost when no
-//! command derived from a camera frame captured in it left the radio within the
-//! deadline (a killed simulator captures nothing, so its missing ticks count). Each
+//! configuration. A tick is lost when the commands derived from the camera frame captured
+//! in it did not leave the radio within the deadline, or when no frame was captured in
+//! it at all (a killed simulator's missing ticks count against 60 Hz wall-clock time). Each
 //! lost tick is put down to the last kill within 2 s before it, else to the baseline
 //! (no kill), and set beside the quiet spell's lost ticks per 2 s; the kills that lost
 //! more than 2 are listed with when their ticks were
@@ -18,10 +18,10 @@
 mod common;
 mod support;
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
-use common::{Observer, Stack, all_stages, send_signal};
+use common::{Observer, Seen, Stack, all_stages, send_signal};
 use ipc_types::StageId;
 use logger::Summary;
 use nix::sys::signal::Signal;
@@ -81,30 +81,19 @@ fn main() {
     let status = stack.status();
     observer.wait_until("the last frames", TIMEOUT, |_| true);
     let radio = observer.seen("radio").to_vec();
+    let truth = observer.seen("truth").to_vec();
     drop(observer);
     stack.signal(Signal::SIGTERM);
     assert!(stack.wait(TIMEOUT).success());
 
-    // Ticks served on time, by wall-clock tick index.
     let ticks = (end_ns - start_ns) / deadline_ns;
-    let mut served = vec![false; ticks as usize];
-    for frame in &radio {
-        let on_time = frame.publish_time_ns.saturating_sub(frame.capture_time_ns) <= deadline_ns;
-        if on_time
-            && frame.capture_time_ns >= start_ns
-            && let Some(tick) =
-                served.get_mut(((frame.capture_time_ns - start_ns) / deadline_ns) as usize)
-        {
-            *tick = true;
-        }
-    }
+    let lost = lost_ticks(&truth, &radio, deadline_ns, start_ns);
     let mut lost_by_stage: BTreeMap<StageId, Vec<u64>> = BTreeMap::new();
     let mut per_kill = vec![0u64; kills.len()];
     let mut offsets: Vec<Vec<i64>> = vec![Vec::new(); kills.len()];
     let mut baseline = 0u64;
     let mut quiet_lost = 0u64;
-    for (tick, _) in served.iter().enumerate().filter(|(_, served)| !**served) {
-        let at = start_ns + tick as u64 * deadline_ns;
+    for &at in &lost {
         if at + deadline_ns <= chaos_ns {
             quiet_lost += 1;
             continue;
@@ -196,6 +185,47 @@ fn main() {
             "leftover_files": leftovers.len(),
         }),
     );
+}
+
+/// When each lost tick was, from `start_ns` on: a camera frame whose commands did not
+/// leave the radio within the deadline, or a tick in which the simulator captured
+/// nothing (it was dead: the capture times of two frames with consecutive ids lie more
+/// than a tick apart). Ticks are counted from the simulator's captures rather than on a
+/// fixed grid, whose boundaries the captures' jitter would cross.
+fn lost_ticks(truth: &[Seen], radio: &[Seen], deadline_ns: u64, start_ns: u64) -> Vec<u64> {
+    let on_time: HashSet<u64> = radio
+        .iter()
+        .filter(|f| f.publish_time_ns.saturating_sub(f.capture_time_ns) <= deadline_ns)
+        .map(|f| f.camera_frame_id)
+        .collect();
+    let mut captures: Vec<(u64, u64)> = truth
+        .iter()
+        .filter(|f| f.capture_time_ns >= start_ns)
+        .map(|f| (f.camera_frame_id, f.capture_time_ns))
+        .collect();
+    captures.sort_unstable();
+    captures.dedup_by_key(|c| c.0);
+    let mut lost = Vec::new();
+    for pair in captures.windows(2) {
+        let ((id, at), (next_id, next_at)) = (pair[0], pair[1]);
+        if !on_time.contains(&id) {
+            lost.push(at);
+        }
+        // Frames between two seen ones that the observer missed: judged by the radio.
+        let span = next_id - id;
+        for missed in 1..span {
+            if !on_time.contains(&(id + missed)) {
+                lost.push(at + missed * deadline_ns);
+            }
+        }
+        // Ticks with no capture at all: the simulator was down.
+        let wall_ticks = (next_at - at + deadline_ns / 2) / deadline_ns;
+        for empty in span..wall_ticks {
+            lost.push(at + empty * deadline_ns);
+        }
+    }
+    lost.sort_unstable();
+    lost
 }
 
 /// The recording's records lost across the logger's kills, and its damage.
