@@ -236,6 +236,7 @@ impl Stage {
 
     /// Runs the loop until SIGTERM or SIGINT, then publishes a final heartbeat.
     pub fn run(self, handler: &mut impl Handler) -> Result<()> {
+        let stats = self.publish(&topics::STATS)?;
         let Self {
             id,
             config,
@@ -245,11 +246,6 @@ impl Stage {
             tick,
             ..
         } = self;
-        let stats = services.pubsub(&node, &topics::STATS, |service| {
-            services.events(&node, &topics::STATS, |events| {
-                Output::create(&node, service, events, &topics::STATS)
-            })
-        })?;
         let waitset = WaitSetBuilder::new()
             .create::<ipc::Service>()
             .map_err(|e| anyhow!("creating the waitset: {e:?}"))?;
