@@ -6,8 +6,7 @@
 //! long; the path then replaced by the fewest straight lines that avoid the obstacles.
 
 use ipc_types::{HEURISTIC_MAP_HEIGHT, HEURISTIC_MAP_WIDTH, HeuristicMap};
-use kiddo::leaf_strategies::VecOfArrays;
-use kiddo::{Eytzinger, KdTree, SquaredEuclidean};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -122,67 +121,106 @@ impl Sampler {
     }
 }
 
-/// Points a leaf of the nearest-node KD-tree holds.
-const LEAF_POINTS: usize = 64;
+/// Nodes compared one by one before they go into a KD-tree.
+const RECENT_NODES: usize = 64;
 
-/// kiddo's mutable KD-tree (its `MutableKdTree` but for the leaves' size).
-type NodeTree = KdTree<f64, u32, Eytzinger, VecOfArrays<f64, u32, 2, LEAF_POINTS>, 2, LEAF_POINTS>;
+/// An immutable KD-tree of nodes (kiddo 6.3.0's recommended immutable layout).
+type NodeTree = ImmutableKdTree<f64, 2>;
 
-/// The tree's nearest-node search: a mutable KD-tree of the nodes, and the few nodes it
-/// refused compared one by one.
+/// The tree's nearest-node search over a set of nodes that only grows, by the
+/// logarithmic method (Bentley and Saxe, "Decomposable searching problems I", 1980):
+/// the nodes sit in balanced immutable KD-trees of 64, 128, 256, ... nodes, at most one
+/// of each size, and the newest (fewer than 64) are compared one by one. When the
+/// newest fill up, they and every smaller tree are built into one tree, as a binary
+/// counter carries; a search asks each tree, a handful at most.
 ///
-/// Leaves of 64 points rather than kiddo's 32 (kiddo 6.3.0 throughout): a mutable tree
-/// splits a full leaf at its median and never rebalances, and an ERRT adds its nodes in
-/// the order it spreads from the robot, so the first splits sit around the robot and
-/// the growing side's leaf splits again and again, one level deeper each time. Past the
-/// sparsity bound of `src/stem_strategy/eytzinger/mod.rs:203` `add` rebuilds the whole
-/// tree (`src/kd_tree/construction/mod.rs:85`), and building a mutable tree logs "Leaf
-/// array should be contiguous. Construction invariant failed" (`mod.rs:1165`, for any
-/// Eytzinger tree of more than one leaf). With 32-point leaves a search that spreads
-/// over the field (a boxed-in goal, 2000 extensions) crossed that bound in about half
-/// the plans; with 64 each split takes twice the nodes, and the same searches stay
-/// within it.
-///
-/// A leaf cannot split when its points share the split coordinate (`UnsplittableBucket`,
-/// `src/leaf_strategy/vec_of_arrays.rs:587`): such a node is kept aside instead.
+/// kiddo's mutable tree is not used: it splits a full leaf at its median and never
+/// rebalances, and an ERRT adds its nodes in the order it spreads from the robot, so
+/// one side's leaf splits again and again, one level deeper each time, until `add`
+/// rebuilds the whole tree (`src/stem_strategy/eytzinger/mod.rs:203`,
+/// `src/kd_tree/construction/mod.rs:85`), and each such rebuild logs "Leaf array should
+/// be contiguous. Construction invariant failed" (`mod.rs:1165`). Immutable trees are
+/// built balanced from the whole slice and never take that path.
 #[derive(Default)]
 pub struct NodeSearch {
-    tree: NodeTree,
-    /// Nodes in `tree`.
-    stored: usize,
-    /// Nodes `tree` refused, with their indices.
-    refused: Vec<(usize, [f64; 2])>,
+    /// Every node, in the order added; a node's index is its place here.
+    points: Vec<[f64; 2]>,
+    /// Trees over consecutive runs of `points`, oldest and largest first.
+    trees: Vec<Run>,
+}
+
+/// A run of consecutive nodes and their KD-tree (none if kiddo could not build one:
+/// then the run is compared one by one).
+struct Run {
+    start: usize,
+    len: usize,
+    tree: Option<NodeTree>,
+}
+
+impl Run {
+    fn build(points: &[[f64; 2]], start: usize) -> Self {
+        Self {
+            start,
+            len: points.len(),
+            tree: NodeTree::new_from_slice(points).ok(),
+        }
+    }
 }
 
 impl NodeSearch {
     /// Adds the next node; its index is the number of nodes before it.
     pub fn push(&mut self, point: Point2<f64>) {
-        let index = self.stored + self.refused.len();
-        let coordinates = [point.x, point.y];
-        match self.tree.add(&coordinates, index as u32) {
-            Ok(()) => self.stored += 1,
-            Err(_) => self.refused.push((index, coordinates)),
+        self.points.push([point.x, point.y]);
+        let mut len = self.points.len() - self.indexed();
+        if len < RECENT_NODES {
+            return;
         }
+        while self.trees.last().is_some_and(|run| run.len <= len) {
+            len += self.trees.pop().map_or(0, |run| run.len);
+        }
+        let start = self.points.len() - len;
+        self.trees.push(Run::build(&self.points[start..], start));
     }
 
     /// The index of the node nearest `target`, if there is any node.
     pub fn nearest(&self, target: Point2<f64>) -> Option<usize> {
         let query = [target.x, target.y];
-        let mut best = (self.stored > 0).then(|| {
-            let found = self
-                .tree
-                .query(&query)
-                .nearest_one::<SquaredEuclidean<f64>>()
-                .execute();
-            (found.item as usize, found.distance)
-        });
-        for &(index, point) in &self.refused {
-            let distance = (point[0] - query[0]).powi(2) + (point[1] - query[1]).powi(2);
+        let indexed = self.indexed();
+        let newest = Run {
+            start: indexed,
+            len: self.points.len() - indexed,
+            tree: None,
+        };
+        let mut best: Option<(usize, f64)> = None;
+        let mut consider = |index: usize, distance: f64| {
             if best.is_none_or(|(_, nearest)| distance < nearest) {
                 best = Some((index, distance));
             }
+        };
+        for run in self.trees.iter().chain([&newest]) {
+            match &run.tree {
+                Some(tree) => {
+                    let found = tree
+                        .query(&query)
+                        .nearest_one::<SquaredEuclidean<f64>>()
+                        .execute();
+                    consider(run.start + found.item as usize, found.distance);
+                }
+                None => {
+                    for (offset, point) in self.points[run.start..][..run.len].iter().enumerate() {
+                        let distance =
+                            (point[0] - query[0]).powi(2) + (point[1] - query[1]).powi(2);
+                        consider(run.start + offset, distance);
+                    }
+                }
+            }
         }
         best.map(|(index, _)| index)
+    }
+
+    /// Nodes in a tree; the rest are the newest.
+    fn indexed(&self) -> usize {
+        self.trees.last().map_or(0, |run| run.start + run.len)
     }
 }
 

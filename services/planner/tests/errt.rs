@@ -359,3 +359,26 @@ fn the_nearest_node_is_the_one_a_full_scan_finds() {
         }
     }
 }
+
+/// Nodes added along a sweep, the way a tree grows from the robot toward one side, split
+/// one leaf of a mutable KD-tree again and again until kiddo rebuilt it (12 warnings for
+/// these two sweeps with kiddo's mutable tree): the search must never take that path.
+#[test]
+fn nodes_added_along_a_sweep_raise_no_kd_tree_warning() {
+    use tracing_subscriber::layer::SubscriberExt;
+
+    let warnings = Arc::new(AtomicUsize::new(0));
+    let subscriber = tracing_subscriber::registry().with(KiddoWarnings(warnings.clone()));
+    tracing::subscriber::with_default(subscriber, || {
+        let wavy = |i: f64| Point2::new(-3.0 + i * 0.002, (i * 0.37).sin() * 0.1);
+        let diagonal = |i: f64| Point2::new(-3.0 + i * 0.002, i * 0.001);
+        for sweep in [&wavy as &dyn Fn(f64) -> Point2<f64>, &diagonal] {
+            let mut search = NodeSearch::default();
+            for i in 0..3_000 {
+                search.push(sweep(f64::from(i)));
+            }
+            assert_eq!(search.nearest(sweep(3_000.0)), Some(2_999));
+        }
+    });
+    assert_eq!(warnings.load(Ordering::Relaxed), 0, "kiddo warned");
+}
