@@ -3,8 +3,10 @@
 //! **Runtime files** (a match's resolved configuration, the iceoryx2 node and service
 //! records, the logger's file pointer, the simulator's snapshot) steer the processes of
 //! a match, so no other user of the machine may plant or replace them. They live in a
-//! private directory, `$XDG_RUNTIME_DIR/ssl` or else `/tmp/ssl-<uid>` ([`runtime_root`]),
-//! created with mode 0700. A directory found there that is a symbolic link, belongs to
+//! private directory, `$XDG_RUNTIME_DIR/ssl`, else `/dev/shm/ssl-<uid>`, else
+//! `/tmp/ssl-<uid>` ([`runtime_root`]), created with mode 0700. Memory before disk:
+//! iceoryx2 creates and fsyncs a file for every port, and on a disk each fsync took
+//! 0.2 to 1.6 ms, most of what a promoted standby spent opening its ports. A directory found there that is a symbolic link, belongs to
 //! another user or is open to others is refused with an error naming it, never used.
 //!
 //! **Data** (recordings, stage logs) must survive a reboot and can be large (a camera
@@ -31,24 +33,35 @@ const STACK_DIR: &str = "ssl-stack";
 /// bytes: 107 - (1 + 20 + 1 + 21 + 39 + 6) with the longest prefix and id.
 pub const MAX_RUNTIME_ROOT_LEN: usize = 107 - (2 * crate::config::MAX_PREFIX_LEN + 48);
 
+/// The machine's shared-memory directory, in RAM: iceoryx2's segments are there too.
+const MEMORY_DIR: &str = "/dev/shm";
+
 /// The private directory of all runtime files of this user's stacks (not created).
 pub fn runtime_root() -> PathBuf {
+    let memory = Path::new(MEMORY_DIR);
     runtime_root_in(
         std::env::var_os(RUNTIME_ENV).map(PathBuf::from).as_deref(),
+        memory.is_dir().then_some(memory),
         &std::env::temp_dir(),
     )
 }
 
 /// [`runtime_root`] for a given `$XDG_RUNTIME_DIR` (ignored unless absolute, as the
-/// XDG specification says) and temporary directory: the first of
-/// `$XDG_RUNTIME_DIR/ssl`, `$TMPDIR/ssl-<uid>` and `/tmp/ssl-<uid>` short enough for
-/// the socket paths ([`MAX_RUNTIME_ROOT_LEN`]).
-pub fn runtime_root_in(xdg_runtime_dir: Option<&Path>, temp_dir: &Path) -> PathBuf {
+/// XDG specification says), shared-memory directory (if the machine has one) and
+/// temporary directory: the first of `$XDG_RUNTIME_DIR/ssl`, `/dev/shm/ssl-<uid>`,
+/// `$TMPDIR/ssl-<uid>` and `/tmp/ssl-<uid>` short enough for the socket paths
+/// ([`MAX_RUNTIME_ROOT_LEN`]).
+pub fn runtime_root_in(
+    xdg_runtime_dir: Option<&Path>,
+    memory_dir: Option<&Path>,
+    temp_dir: &Path,
+) -> PathBuf {
     let own = format!("ssl-{}", nix::unistd::geteuid());
     let xdg = xdg_runtime_dir
         .filter(|dir| dir.is_absolute())
         .map(|dir| dir.join("ssl"));
     xdg.into_iter()
+        .chain(memory_dir.map(|dir| dir.join(&own)))
         .chain([temp_dir.join(&own)])
         .find(|root| root.as_os_str().len() <= MAX_RUNTIME_ROOT_LEN)
         .unwrap_or_else(|| Path::new("/tmp").join(own))
@@ -156,21 +169,26 @@ mod tests {
 
     #[test]
     fn the_runtime_root_is_the_xdg_directory_else_a_directory_of_the_user() {
-        let tmp = Path::new("/tmp");
+        let (tmp, shm) = (Path::new("/tmp"), Some(Path::new("/dev/shm")));
         assert_eq!(
-            runtime_root_in(Some(Path::new("/run/user/1000")), tmp),
+            runtime_root_in(Some(Path::new("/run/user/1000")), shm, tmp),
             Path::new("/run/user/1000/ssl")
         );
-        let own = format!("/tmp/ssl-{}", nix::unistd::geteuid());
-        assert_eq!(runtime_root_in(None, tmp), Path::new(&own));
+        let uid = nix::unistd::geteuid();
+        let (in_memory, own) = (format!("/dev/shm/ssl-{uid}"), format!("/tmp/ssl-{uid}"));
+        assert_eq!(runtime_root_in(None, shm, tmp), Path::new(&in_memory));
+        assert_eq!(runtime_root_in(None, None, tmp), Path::new(&own));
         // The XDG specification: a relative value is ignored.
         assert_eq!(
-            runtime_root_in(Some(Path::new("run")), tmp),
+            runtime_root_in(Some(Path::new("run")), None, tmp),
             Path::new(&own)
         );
         // Too long for a socket path: the next that fits.
         let deep = Path::new("/home/someone/a/rather/deep/place");
-        assert_eq!(runtime_root_in(Some(deep), deep), Path::new(&own));
+        assert_eq!(
+            runtime_root_in(Some(deep), Some(deep), deep),
+            Path::new(&own)
+        );
         assert!(MAX_RUNTIME_ROOT_LEN >= "/run/user/10000/ssl".len());
     }
 
