@@ -56,7 +56,7 @@ fn main() {
         for stage in all_stages() {
             let mut histogram = new_histogram();
             for _ in 0..KILLS {
-                let standby = warm.then(|| waiting_standby(&stack, stage));
+                let standby = warm.then(|| stack.waiting_standby(stage, TIMEOUT));
                 std::thread::sleep(Duration::from_micros(rng.random_range(0..16_667)));
                 let killed = kill_and_wait(&mut observer, stage);
                 record(&mut histogram, killed.as_nanos() as u64);
@@ -128,26 +128,6 @@ fn kill_and_wait(observer: &mut Observer, stage: StageId) -> Duration {
     killed.elapsed()
 }
 
-/// Waits until `stage` has a standby that finished loading (it sleeps in `sigwait`);
-/// its pid.
-fn waiting_standby(stack: &Stack, stage: StageId) -> u32 {
-    let deadline = Instant::now() + TIMEOUT;
-    loop {
-        let pid = stack.status()["stages"][stage.name()]["standby_pid"]
-            .as_u64()
-            .unwrap_or(0) as u32;
-        if pid != 0 && waits_for_a_signal(pid) {
-            return pid;
-        }
-        assert!(Instant::now() < deadline, "{stage} has no waiting standby");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn waits_for_a_signal(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/wchan")).is_ok_and(|w| w.contains("sigtimedwait"))
-}
-
 struct Idle {
     processes: usize,
     cpu_percent: f64,
@@ -158,7 +138,7 @@ struct Idle {
 fn idle_standbys(stack: &Stack) -> Idle {
     let pids: Vec<u32> = all_stages()
         .iter()
-        .map(|&stage| waiting_standby(stack, stage))
+        .map(|&stage| stack.waiting_standby(stage, TIMEOUT))
         .collect();
     let before: u64 = pids.iter().map(|&pid| cpu_ticks(pid)).sum();
     std::thread::sleep(QUIET);

@@ -216,19 +216,12 @@ fn pipeline_hot_restart_of_every_stage() {
     assert!(stack.prefix.leftovers().is_empty());
 }
 
-/// The stage's standby, once the supervisor reports one.
-fn standby_of(stack: &Stack, stage: StageId) -> u32 {
+/// Waits until the supervisor reports `pid` as `stage`'s process.
+fn wait_promoted(stack: &Stack, stage: StageId, pid: u32) {
     let deadline = Instant::now() + RESTART;
-    loop {
-        let status = stack.status();
-        let pid = status["stages"][stage.name()]["standby_pid"]
-            .as_u64()
-            .unwrap_or(0);
-        if pid != 0 {
-            return pid as u32;
-        }
-        assert!(Instant::now() < deadline, "no standby of {stage}: {status}");
-        std::thread::sleep(Duration::from_millis(50));
+    while stack.status()["stages"][stage.name()]["pid"].as_u64() != Some(u64::from(pid)) {
+        assert!(Instant::now() < deadline, "{stage} {pid} was not promoted");
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 
@@ -255,35 +248,64 @@ fn wait_gone(pid: u32, what: &str) {
 fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is_fresh() {
     let bins = linked_bin_dir();
     let bin_dir = bins.path().to_str().expect("utf-8 path");
-    let mut stack = Stack::start("standby", &["--bin-dir", bin_dir]);
+    // Five restarts in a few seconds, none of them a crash loop.
+    let config =
+        common::TEST_CONFIG.replace("[supervisor]\n", "[supervisor]\ncrash_loop_restarts = 20\n");
+    let mut stack = Stack::start_with("standby", &config, &["--bin-dir", bin_dir]);
     let mut observer = Observer::new(&stack.prefix);
     wait_for_flow(&mut observer);
 
-    // A death: the standby that was waiting takes over, and a new one is started.
-    let standby = standby_of(&stack, StageId::Tracker);
-    let old = *observer.pids(StageId::Tracker).last().expect("tracker");
-    send_signal(old, Signal::SIGKILL);
-    observer.wait_until("the tracker to be replaced", RESTART, |o| {
-        o.pids(StageId::Tracker).len() == 2
-    });
-    assert_eq!(observer.pids(StageId::Tracker)[1], standby);
-    let published = observer.newest_id("world").unwrap_or(0);
-    observer.wait_until("the promoted tracker to publish", RESTART, |o| {
-        o.newest_id("world") > Some(published)
-    });
-    let next = standby_of(&stack, StageId::Tracker);
-    assert_ne!(next, standby);
+    // Deaths: the standby that was waiting takes over, and a new one is started. Each
+    // takes the frame in flight from its predecessor, and no more: every camera frame
+    // reaches the world once.
+    let mut standby = stack.waiting_standby(StageId::Tracker, RESTART);
+    for deaths in 1..=3 {
+        let old = *observer.pids(StageId::Tracker).last().expect("tracker");
+        // The last standby is slow to wake (a busy machine): the supervisor has long
+        // promoted it and removed what the dead one left when it takes over.
+        let slow = deaths == 3;
+        if slow {
+            send_signal(standby, Signal::SIGSTOP);
+        }
+        send_signal(old, Signal::SIGKILL);
+        if slow {
+            wait_promoted(&stack, StageId::Tracker, standby);
+            send_signal(standby, Signal::SIGCONT);
+        }
+        observer.wait_until("the tracker to be replaced", RESTART, |o| {
+            o.pids(StageId::Tracker).len() == deaths + 1
+        });
+        assert_eq!(observer.pids(StageId::Tracker)[deaths], standby);
+        let published = observer.newest_id("world").unwrap_or(0);
+        observer.wait_until("the promoted tracker to publish", RESTART, |o| {
+            o.newest_id("world") > Some(published)
+        });
+        let next = stack.waiting_standby(StageId::Tracker, RESTART);
+        assert_ne!(next, standby);
+        standby = next;
+    }
+    let ids: Vec<u64> = observer
+        .seen("world")
+        .iter()
+        .map(|w| w.camera_frame_id)
+        .collect();
+    let again: Vec<&[u64]> = ids.windows(2).filter(|pair| pair[1] <= pair[0]).collect();
+    assert!(
+        again.is_empty(),
+        "camera frames reached the world twice: {again:?}"
+    );
+    let next = standby;
 
     // A requested restart (new code or configuration): a fresh process, not the
     // standby, and the standby is replaced too.
     let output = supervisor(&["restart", "tracker", "--prefix", stack.prefix.as_str()]);
     assert!(output.status.success(), "{output:?}");
     observer.wait_until("the tracker to restart on request", RESTART, |o| {
-        o.pids(StageId::Tracker).len() == 3
+        o.pids(StageId::Tracker).len() == 5
     });
-    assert_ne!(observer.pids(StageId::Tracker)[2], next);
+    assert_ne!(observer.pids(StageId::Tracker)[4], next);
     wait_gone(next, "the old standby");
-    let fresh = standby_of(&stack, StageId::Tracker);
+    let fresh = stack.waiting_standby(StageId::Tracker, RESTART);
 
     // A rebuilt binary: the standby runs the old one, so a death gets a fresh process.
     let tracker = bins.path().join("tracker");
@@ -292,17 +314,17 @@ fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is
     let old = *observer.pids(StageId::Tracker).last().expect("tracker");
     send_signal(old, Signal::SIGKILL);
     observer.wait_until("the tracker to start from its new binary", RESTART, |o| {
-        o.pids(StageId::Tracker).len() == 4
+        o.pids(StageId::Tracker).len() == 6
     });
-    assert_ne!(observer.pids(StageId::Tracker)[3], fresh);
+    assert_ne!(observer.pids(StageId::Tracker)[5], fresh);
     wait_gone(fresh, "the standby of the old binary");
-    let rebuilt = standby_of(&stack, StageId::Tracker);
+    let rebuilt = stack.waiting_standby(StageId::Tracker, RESTART);
     drop(observer);
 
     // No standby outlives the match.
     let standbys: Vec<u32> = all_stages()
         .into_iter()
-        .map(|stage| standby_of(&stack, stage))
+        .map(|stage| stack.waiting_standby(stage, RESTART))
         .chain([rebuilt])
         .collect();
     stack.signal(Signal::SIGTERM);
@@ -311,7 +333,7 @@ fn pipeline_a_killed_stage_is_replaced_by_its_standby_and_a_requested_restart_is
         assert!(!alive(pid), "standby {pid} outlived its supervisor");
     }
     assert!(stack.prefix.leftovers().is_empty());
-    assert_eq!(stack.report()["stages"]["tracker"]["restarts"], 3);
+    assert_eq!(stack.report()["stages"]["tracker"]["restarts"], 5);
 }
 
 #[test]

@@ -150,6 +150,28 @@ impl Stack {
         assert!(output.status.success(), "status failed: {output:?}");
         serde_json::from_slice(&output.stdout).expect("status is JSON")
     }
+
+    /// The pid of `stage`'s standby once it has loaded and waits for its promotion
+    /// (asleep in `sigwait`); fails the test after `timeout`.
+    pub fn waiting_standby(&self, stage: StageId, timeout: Duration) -> u32 {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let status = self.status();
+            let pid = status["stages"][stage.name()]["standby_pid"]
+                .as_u64()
+                .unwrap_or(0) as u32;
+            let waiting = std::fs::read_to_string(format!("/proc/{pid}/wchan"))
+                .is_ok_and(|wchan| wchan.contains("sigtimedwait"));
+            if pid != 0 && waiting {
+                return pid;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{stage} has no waiting standby: {status}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
 }
 
 impl Drop for Stack {

@@ -52,6 +52,7 @@ fn main() -> ExitCode {
         StageId::Planner,
         &args.stage,
         |stage, settings: PlannerConfig| {
+            stage.hold_trigger(&topics::TASKS, &topics::COMMANDS)?;
             let config = stage.config();
             let planner = TeamPlanner::new(settings, config.field.field(), config.robot.clone());
             let period_s = config.camera.deadline_ns() as f64 / 1e9;

@@ -280,15 +280,18 @@ fn main() -> ExitCode {
     runtime::run_stage(
         StageId::Radio,
         &args.stage,
-        |_, config: RadioConfig| Ok(config),
+        |stage, config: RadioConfig| {
+            stage.hold_trigger(&topics::COMMANDS, &topics::RADIO)?;
+            Ok(config)
+        },
         radio_stage,
     )
 }
 
 /// Opens the radio's output (its sockets or serial device) and its topics.
 fn radio_stage(stage: &mut runtime::Stage, config: RadioConfig) -> Result<RadioStage> {
-    // The commands first: a replacement's first command is the first frame published
-    // after this subscription.
+    // Held since the load step: a replacement's first command is the one its
+    // predecessor did not send.
     stage.wake_on(&topics::COMMANDS)?;
     let commands = stage.subscribe(&topics::COMMANDS)?;
     let game = stage.config().game.clone();

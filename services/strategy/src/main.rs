@@ -55,6 +55,7 @@ fn main() -> ExitCode {
         StageId::Strategy,
         &args.stage,
         |stage, settings: StrategyConfig| {
+            stage.hold_trigger(&topics::WORLD, &topics::TASKS)?;
             let config = stage.config();
             Ok(Strategy::new(
                 settings,

@@ -278,6 +278,9 @@ fn main() -> ExitCode {
         &args.stage,
         |stage, settings: TrackerConfig| {
             let config = stage.config();
+            if config.game.vision == VisionSource::Camera {
+                stage.hold_trigger(&topics::DETECTIONS, &topics::WORLD)?;
+            }
             let tracker = Tracker::new(&settings, &config.field.field(), &config.field.ball)?;
             Ok((tracker, settings))
         },

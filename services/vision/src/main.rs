@@ -206,6 +206,7 @@ fn run(args: &Args) -> ExitCode {
         StageId::Vision,
         &args.stage,
         |stage, settings: VisionConfig| {
+            stage.hold_trigger(&topics::CAMERA, &topics::DETECTIONS)?;
             let config = stage.config().clone();
             let table = load_table(&settings)?;
             let cameras = cameras(&config);

@@ -10,6 +10,7 @@
 //! about once a second whether or not input arrives, and a clean exit on SIGTERM or
 //! SIGINT. What is not IPC (configuration, clock, stats) is the `stack` crate's.
 
+mod handover;
 pub mod ipc;
 mod ports;
 mod stage;

@@ -29,6 +29,9 @@ pub struct Input<T: Frame> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     newest: Option<Sample<ipc::Service, T, ()>>,
     sequences: SequenceGaps,
+    /// Frames of camera frames up to this one were handled by the stage's previous
+    /// process: skipped among those queued when it took over ([`crate::handover`]).
+    handled_through: Option<u64>,
 }
 
 impl<T: Frame> Input<T> {
@@ -59,12 +62,31 @@ impl<T: Frame> Input<T> {
                 .create()
         })
         .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
-        Ok(Self {
+        Ok(Self::from_subscriber(topic, subscriber))
+    }
+
+    pub(crate) fn from_subscriber(
+        topic: &Topic<T>,
+        subscriber: Subscriber<ipc::Service, T, ()>,
+    ) -> Self {
+        Self {
             topic: topic.name,
             subscriber,
             newest: None,
             sequences: SequenceGaps::default(),
-        })
+            handled_through: None,
+        }
+    }
+
+    /// The topic's name.
+    pub(crate) fn topic(&self) -> &'static str {
+        self.topic
+    }
+
+    /// Skips, among the frames queued now, those of camera frames up to
+    /// `camera_frame_id`: the stage's previous process handled them.
+    pub(crate) fn skip_handled_through(&mut self, camera_frame_id: Option<u64>) {
+        self.handled_through = camera_frame_id;
     }
 
     /// Takes the newest frame that arrived since the last call, for a trigger topic.
@@ -76,6 +98,15 @@ impl<T: Frame> Input<T> {
     /// its age and processing time.
     pub fn take(&mut self, ctx: &mut Context) -> Result<Option<&T>> {
         if !self.receive_newest()? {
+            return Ok(None);
+        }
+        // Only the frames queued at the take-over can have been handled before.
+        let handled_through = self.handled_through.take();
+        if self
+            .newest
+            .take_if(|sample| handled_before(handled_through, sample.payload().header()))
+            .is_some()
+        {
             return Ok(None);
         }
         let Some(sample) = &self.newest else {
@@ -97,8 +128,12 @@ impl<T: Frame> Input<T> {
     ) -> Result<usize> {
         self.newest = None;
         let mut failed = None;
+        let handled_through = self.handled_through.take();
         let count = self.drain_samples(|sample, sequences| {
             let header = *sample.payload().header();
+            if handled_before(handled_through, &header) {
+                return;
+            }
             ctx.count_skipped(sequences.gap(sample.origin(), header.sequence));
             ctx.begin(&header);
             if let Err(error) = each(ctx, sample.payload()) {
@@ -159,6 +194,13 @@ impl<T: Frame> Input<T> {
         }
         Ok(self.newest.is_some())
     }
+}
+
+/// Whether `header`'s frame derives from a camera frame up to `handled_through`, which
+/// the stage's previous process handled.
+fn handled_before(handled_through: Option<u64>, header: &FrameHeader) -> bool {
+    handled_through
+        .is_some_and(|through| header.capture_time_ns != 0 && header.camera_frame_id <= through)
 }
 
 /// Finds the frames a subscriber never saw from the gaps in each publisher's sequence

@@ -1,6 +1,7 @@
 //! The stage loop: set up ports, then block on a WaitSet and hand each wake-up to the
 //! stage's [`Handler`], recording what every frame cost.
 
+use std::cell::RefCell;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -15,6 +16,7 @@ use stack::clock::monotonic_ns;
 use stack::config::{DEFAULT_PREFIX, MatchConfig, PREFIX_ENV, StageConfig};
 use stack::stats::{IntervalStats, record};
 
+use crate::handover::Handover;
 use crate::ipc::Prefix;
 use crate::ports::{Input, Output, Services, listener};
 use crate::standby::{self, Order};
@@ -41,9 +43,10 @@ pub struct StageArgs {
     /// exit: status 0 if every check holds, else 1.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["config", "check_config"])]
     pub check_match: Option<PathBuf>,
-    /// Start as a warm standby: read the configuration, load what the stage needs and
-    /// create its node, then wait for SIGUSR1 (from the supervisor, when the running
-    /// process of this stage dies) before opening any port; SIGTERM ends it.
+    /// Start as a warm standby: read the configuration, load what the stage needs,
+    /// create its node and hold its trigger, then wait for SIGUSR1 (from the
+    /// supervisor, when the running process of this stage dies) before opening any
+    /// other port; SIGTERM ends it.
     #[arg(long, conflicts_with_all = ["check_config", "check_match"])]
     pub standby: bool,
 }
@@ -121,6 +124,7 @@ pub struct Stage {
     config: MatchConfig,
     /// Declared before the node, so that they drop before it.
     services: Services,
+    handover: RefCell<Handover>,
     node: Node<ipc::Service>,
     triggers: Vec<Trigger>,
     tick: Option<Duration>,
@@ -128,8 +132,7 @@ pub struct Stage {
 
 impl Stage {
     /// Sets up stage `id`: reads its configuration and creates its node. No port is
-    /// open yet (a standby has none until it is promoted); the heartbeat opens with
-    /// [`Stage::run`].
+    /// open yet; the heartbeat opens with [`Stage::run`].
     pub fn new(id: StageId, args: &StageArgs) -> Result<Self> {
         let prefix = Prefix::new(&args.prefix)?;
         let config = match &args.config {
@@ -142,6 +145,7 @@ impl Stage {
             prefix,
             config,
             services: Services::default(),
+            handover: RefCell::default(),
             node,
             triggers: Vec::new(),
             tick: None,
@@ -184,8 +188,39 @@ impl Stage {
         &self.node
     }
 
-    /// Subscribes to `topic`.
+    /// Holds `trigger` from now on, for the stage's open step to take
+    /// ([`Stage::subscribe`], [`Stage::wake_on`]): the stage's frames in flight when its
+    /// previous process died are handed over ([`crate::handover`]). `output` is the
+    /// topic the stage publishes what it makes of each trigger frame on. Called from a
+    /// stage's load step, so that a standby holds the trigger while it waits.
+    pub fn hold_trigger<I: Frame, O: Frame>(
+        &self,
+        trigger: &Topic<I>,
+        output: &Topic<O>,
+    ) -> Result<()> {
+        let input = self.subscribe(trigger)?;
+        let listener = self.services.events(&self.node, trigger, |events| {
+            listener(&self.node, events, trigger)
+        })?;
+        self.services.pubsub(&self.node, output, |service| {
+            self.handover
+                .borrow_mut()
+                .hold(&self.node, (input, listener), (service, output))
+        })
+    }
+
+    /// Takes over from the stage's previous process, gone by now: the held triggers
+    /// skip what it handled ([`crate::handover`]).
+    pub(crate) fn take_over(&mut self) -> Result<()> {
+        self.handover.get_mut().take_over()
+    }
+
+    /// Subscribes to `topic` (the input held since the load step, if it is a held
+    /// trigger).
     pub fn subscribe<T: Frame>(&self, topic: &Topic<T>) -> Result<Input<T>> {
+        if let Some(input) = self.handover.borrow_mut().input(topic) {
+            return Ok(input);
+        }
         self.services.pubsub(&self.node, topic, |service| {
             Input::subscribe(&self.node, service, topic, false)
         })
@@ -211,9 +246,13 @@ impl Stage {
     /// Wakes the handler with [`Wake::Input`] whenever `topic` has a new frame; returns
     /// the trigger's index in [`Wake::Input`].
     pub fn wake_on<T: Frame>(&mut self, topic: &Topic<T>) -> Result<usize> {
-        let listener = self.services.events(&self.node, topic, |events| {
-            listener(&self.node, events, topic)
-        })?;
+        let held = self.handover.get_mut().listener(topic);
+        let listener = match held {
+            Some(listener) => listener,
+            None => self.services.events(&self.node, topic, |events| {
+                listener(&self.node, events, topic)
+            })?,
+        };
         self.triggers.push(Trigger::Topic(Box::new(listener)));
         Ok(self.triggers.len() - 1)
     }
@@ -531,7 +570,8 @@ where
 
 /// The `main` of a stage binary: logging, then the stage in two steps with its own
 /// section `C` (read and checked): `load` does what needs no port (tables, models,
-/// anything slow), `open` opens the ports and returns the handler; then the loop, and
+/// anything slow) and holds the stage's trigger ([`Stage::hold_trigger`]), `open` opens
+/// the ports and returns the handler; then the loop, and
 /// an exit code with the error chain printed when a step or the loop fails. With
 /// `--standby` the process waits between the two steps until it is promoted
 /// ([`crate::standby`]). With `--check-config FILE` it only reads and checks the file as
@@ -623,6 +663,7 @@ fn run<L, H: Handler>(
             }
             info!("promoted");
         }
+        stage.take_over()?;
         let mut handler = open(&mut stage, loaded)?;
         stage.run(&mut handler)
     });

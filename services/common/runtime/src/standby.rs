@@ -1,7 +1,7 @@
 //! Warm standbys: a spare stage process that has read its configuration, loaded its
-//! tables and created its node, then sleeps until the supervisor promotes it. A
-//! promotion only opens the ports, so a stage that dies is replaced within a frame
-//! instead of after a whole process start.
+//! tables, created its node and holds its trigger ([`crate::handover`]), then sleeps
+//! until the supervisor promotes it. A promotion only opens the other ports, so a stage
+//! that dies is replaced within a frame instead of after a whole process start.
 //!
 //! A standby waits for a signal: [`PROMOTE`] makes it the stage, SIGTERM or SIGINT ends
 //! it without it ever having opened a port. The three are blocked from before `exec`

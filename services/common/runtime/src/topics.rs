@@ -115,14 +115,14 @@ impl<T: Frame> Topic<T> {
     }
 }
 
-/// Images from the camera: vision and the logger read them, plus one spare reader (a
-/// viewer or a test). Buffer 1: a stage that falls behind only ever wants the newest.
-/// No history: 3.9 MB a frame (the logger logs it decimated anyway).
+/// Images from the camera: vision, its standby and the logger read them, plus one
+/// spare reader (a viewer or a test). Buffer 1: a stage that falls behind only ever
+/// wants the newest. No history: 3.9 MB a frame (the logger logs it decimated anyway).
 pub const CAMERA: Topic<CameraFrame> = Topic::new("camera")
     .catch_up(0)
     .buffer(1)
     .borrowed(1)
-    .subscribers(3);
+    .subscribers(4);
 
 /// The simulator's ground truth, for tests and experiments only. They judge every
 /// frame, so a reader may queue a few.
@@ -131,12 +131,13 @@ pub const TRUTH: Topic<TruthFrame> = Topic::new("truth").history(1).buffer(8);
 /// Field and camera geometry; late joiners get the last one.
 pub const GEOMETRY: Topic<GeometryFrame> = Topic::new("geometry").history(1).subscribers(8);
 
-/// What vision saw.
-pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections");
+/// What vision saw: the tracker, the logger, the standbys of both (the tracker's holds
+/// its trigger, vision's watches its output: [`crate::handover`]) and spare readers.
+pub const DETECTIONS: Topic<DetectionFrame> = Topic::new("detections").subscribers(6);
 
-/// The tracked world: strategy, planner, logger, viewer, team client, and spare readers
-/// (tests).
-pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(8);
+/// The tracked world: strategy, planner, logger, viewer, team client, the standbys of
+/// the strategy and the tracker, and spare readers (tests).
+pub const WORLD: Topic<WorldFrame> = Topic::new("world").subscribers(10);
 
 /// The referee's state; exactly one publisher per stack, late joiners get the last one.
 pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscribers(10);
@@ -145,20 +146,26 @@ pub const REFEREE: Topic<RefereeFrame> = Topic::new("referee").history(1).subscr
 /// spare readers; late joiners get the last one.
 pub const TEAM_LINK: Topic<TeamLinkFrame> = Topic::new("team_link").history(1).subscribers(4);
 
-/// The strategy's tasks: planner, logger, viewer, and a spare reader.
-pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(5);
+/// The strategy's tasks: planner, logger, viewer, the standbys of the planner and the
+/// strategy, and a spare reader.
+pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(7);
 
-/// The planner's robot commands.
-pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands");
+/// The planner's robot commands: the radio, the logger, the standbys of both and spare
+/// readers.
+pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands").subscribers(6);
 
-/// What the radio sent; the built-in simulator obeys it.
-pub const RADIO: Topic<RadioFrame> = Topic::new("radio");
+/// What the radio sent; the built-in simulator obeys it. Also read by the logger, the
+/// radio's standby and spare readers.
+pub const RADIO: Topic<RadioFrame> = Topic::new("radio").subscribers(5);
 
 /// Our robots' feedback: the radio, the strategy, the viewer and spare readers.
 pub const FEEDBACK: Topic<RobotFeedbackFrame> = Topic::new("feedback").history(1).subscribers(6);
 
-/// The operator's stop from the supervisor; a restarted radio gets the last one.
-pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1);
+/// The operator's stop from the supervisor, read by the radio, the simulator, the team
+/// client and the logger, with room for a restarted one's successor (while the dead
+/// one's port is still being removed) and a spare reader; a restarted radio gets the
+/// last one.
+pub const OPERATOR: Topic<OperatorFrame> = Topic::new("operator").history(1).subscribers(6);
 
 /// Paths and trees for viewers.
 pub const DEBUG: Topic<DebugFrame> = Topic::new("debug");
