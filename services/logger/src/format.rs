@@ -500,6 +500,17 @@ impl<R: Read + Seek> LogReader<R> {
         self.offset
     }
 
+    /// Goes on reading at `offset`, which must be where a record starts (the file's
+    /// length at a flush: [`crate::recorder::Checkpoint`]).
+    pub fn seek_to(&mut self, offset: u64) -> Result<(), LogError> {
+        self.inner
+            .seek(SeekFrom::Start(offset))
+            .map_err(io_at(offset))?;
+        self.offset = offset;
+        self.tail = None;
+        Ok(())
+    }
+
     /// How the file ends; `None` until the reader got there.
     pub fn tail(&self) -> Option<Tail> {
         self.tail

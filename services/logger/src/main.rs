@@ -348,15 +348,21 @@ fn logger_stage(
     let run_dir = prefix.private_run_dir()?;
     let token = match_token(&prefix);
     let choice = choose_file(&directory, &run_dir, prefix.as_str(), token.as_deref());
-    let (mut recorder, opened) = Recorder::open(&choice.path, choice.append, &config)?;
+    let (mut recorder, opened) = Recorder::open_after(
+        &choice.path,
+        choice.append,
+        choice.checkpoint.as_ref(),
+        &config,
+    )?;
     if let Some(pointer) = choice.pointer {
         recorder.follow_with(pointer);
     }
     if opened.resumed {
         tracing::info!(
-            "continuing {} ({} records; cut a torn tail of {} bytes)",
+            "continuing {} ({} records, read from byte {}; cut a torn tail of {} bytes)",
             opened.path.display(),
             opened.records,
+            opened.read_from,
             opened.torn_bytes
         );
     } else {

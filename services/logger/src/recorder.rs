@@ -8,6 +8,8 @@
 //! predecessor's file; otherwise it starts a new one. Before appending it walks the
 //! record headers, cuts off a torn tail (noting the bytes in a [`EventKind::Resumed`]
 //! event), and remembers the newest publish time and sequence number of every topic.
+//! The walk starts at the predecessor's last [`Checkpoint`], saved with the pointer at
+//! every flush, so a restart reads a tenth of a second of records, not the whole part.
 //!
 //! **The restart window.** The topics keep their last frames as iceoryx2 history
 //! ([`runtime::topics::LOGGER_CATCH_UP`] frames, one second at 60 Hz; stats: the last
@@ -30,7 +32,7 @@ use ipc_types::FrameHeader;
 use serde::{Deserialize, Serialize};
 
 use crate::disk::Syncer;
-use crate::format::{Entry, FileHeader, LogReader, LogWriter, RecordHeader, Tail};
+use crate::format::{Entry, FILE_HEADER_LEN, FileHeader, LogReader, LogWriter, RecordHeader, Tail};
 use crate::payload::{EventKind, LoggerEvent, TopicId, encode};
 
 /// The `[logger]` section of the match configuration.
@@ -134,6 +136,9 @@ pub struct Opened {
     pub torn_bytes: u64,
     /// Records it held.
     pub records: u64,
+    /// Where the walk over its records began: after the file header, or at the
+    /// predecessor's last [`Checkpoint`].
+    pub read_from: u64,
 }
 
 /// A part with fewer records than this (a few seconds of a match) was begun just
@@ -176,7 +181,8 @@ impl std::fmt::Display for StopReason {
 }
 
 /// Where a restarted logger finds the file to continue: a small file in the stack's
-/// run directory naming the match and the part being written.
+/// run directory naming the match, the part being written and, after its first flush,
+/// where that part stood ([`Checkpoint`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Pointer {
     /// The pointer file.
@@ -186,16 +192,68 @@ pub struct Pointer {
 }
 
 impl Pointer {
-    /// Points at `log`; a failure only means a restart starts a new file.
-    pub fn point_at(&self, log: &Path) {
+    /// Points at `log`, flushed as far as `checkpoint` says; a failure only means a
+    /// restart starts a new file. Replaced whole (written beside, then renamed), so a
+    /// logger killed while writing it leaves the last one.
+    pub fn point_at(&self, log: &Path, checkpoint: Option<&Checkpoint>) {
+        let mut text = format!("{}\n{}\n", self.token, log.display());
+        if let Some(checkpoint) = checkpoint.and_then(|c| serde_json::to_string(c).ok()) {
+            text.push_str(&checkpoint);
+            text.push('\n');
+        }
+        let beside = self.file.with_extension("new");
         if let Err(error) =
-            std::fs::write(&self.file, format!("{}\n{}\n", self.token, log.display()))
+            std::fs::write(&beside, text).and_then(|()| std::fs::rename(&beside, &self.file))
         {
             tracing::warn!(
                 "a restarted logger will start a new file: writing {}: {error}",
                 self.file.display()
             );
         }
+    }
+}
+
+/// Where the part being written stood at the recorder's last flush, saved with the
+/// [`Pointer`]: a restarted logger reads only the records written after it instead of
+/// the whole part (a 2 GB part holds about a million records, 50 ms or more to walk).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The part's inode: a checkpoint of another file is not used.
+    inode: u64,
+    /// Bytes flushed; complete records end there.
+    len: u64,
+    /// Records in those bytes.
+    records: u64,
+    /// The newest frame of each stream: topic, key, sequence number, publish time.
+    newest: Vec<(u16, u32, u64, u64)>,
+}
+
+impl Checkpoint {
+    /// Whether this checkpoint describes the part at `path` as it is now: the same
+    /// file, at least as long.
+    fn describes(&self, path: &Path) -> bool {
+        use std::os::unix::fs::MetadataExt as _;
+        std::fs::metadata(path).is_ok_and(|meta| {
+            meta.ino() == self.inode
+                && meta.len() >= self.len
+                && self.len >= crate::format::FILE_HEADER_LEN as u64
+        })
+    }
+
+    fn newest(&self) -> BTreeMap<StreamKey, Newest> {
+        self.newest
+            .iter()
+            .filter_map(|&(topic, key, sequence, publish_time_ns)| {
+                let topic = TopicId::from_u16(topic)?;
+                Some((
+                    (topic, key),
+                    Newest {
+                        sequence,
+                        publish_time_ns,
+                    },
+                ))
+            })
+            .collect()
     }
 }
 
@@ -210,6 +268,10 @@ struct Part {
     /// Frames buffered since, by topic: lost if the next flush fails.
     unflushed: BTreeMap<TopicId, u64>,
     syncer: Syncer,
+    /// Records in the part (found there and written since).
+    records: u64,
+    /// Its inode, for the [`Checkpoint`].
+    inode: u64,
 }
 
 /// Writes frames to a log file, cut into parts of at most `max_file_mb`.
@@ -240,6 +302,17 @@ impl Recorder {
     /// error; one that cannot be written gives a recorder that has stopped
     /// ([`Recorder::stopped`]).
     pub fn open(path: &Path, append: bool, config: &LoggerConfig) -> Result<(Self, Opened)> {
+        Self::open_after(path, append, None, config)
+    }
+
+    /// [`Recorder::open`], continuing from `checkpoint` where it describes the file:
+    /// only the records after it are read.
+    pub fn open_after(
+        path: &Path,
+        append: bool,
+        checkpoint: Option<&Checkpoint>,
+        config: &LoggerConfig,
+    ) -> Result<(Self, Opened)> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
@@ -262,7 +335,7 @@ impl Recorder {
         };
         let number = crate::parts::part_of(path).map_or(1, |(_, n)| n);
         if append && path.is_file() {
-            let scan = Scan::of(path)?;
+            let scan = Scan::of(path, checkpoint)?;
             if scan.header.camera_every == config.camera_every
                 && scan.header.layout_version == ipc_types::LAYOUT_VERSION
             {
@@ -276,12 +349,13 @@ impl Recorder {
                     .with_context(|| format!("seeking in {}", path.display()))?;
                 recorder.header = scan.header;
                 recorder.newest = scan.newest;
-                if scan.records < FEW_RECORDS {
+                // A checkpoint carries the newest frames of the parts before too.
+                if scan.records < FEW_RECORDS && scan.read_from == FILE_HEADER_LEN as u64 {
                     recorder.remember_previous_part(path, number);
                 }
                 let writer =
                     LogWriter::append(BufWriter::with_capacity(1 << 20, file), scan.valid_len);
-                recorder.start_part(writer, path, number)?;
+                recorder.start_part(writer, path, number, scan.records)?;
                 recorder.event(LoggerEvent {
                     kind: EventKind::Resumed as u32,
                     pid,
@@ -294,6 +368,7 @@ impl Recorder {
                     resumed: true,
                     torn_bytes: scan.torn_bytes,
                     records: scan.records,
+                    read_from: scan.read_from,
                 };
                 return Ok((recorder, opened));
             }
@@ -311,6 +386,7 @@ impl Recorder {
             resumed: false,
             torn_bytes: 0,
             records: 0,
+            read_from: 0,
         };
         Ok((recorder, opened))
     }
@@ -325,7 +401,7 @@ impl Recorder {
             return;
         }
         let previous = crate::parts::part_path(dir, &base, number - 1);
-        if let Ok(scan) = Scan::of(&previous) {
+        if let Ok(scan) = Scan::of(&previous, None) {
             for (stream, newest) in scan.newest {
                 self.newest
                     .entry(stream)
@@ -347,7 +423,7 @@ impl Recorder {
         path: &Path,
         number: u32,
     ) -> Result<()> {
-        self.start_part(writer, path, number)?;
+        self.start_part(writer, path, number, 0)?;
         self.event(LoggerEvent {
             kind: EventKind::Created as u32,
             pid: self.pid,
@@ -358,17 +434,24 @@ impl Recorder {
         Ok(())
     }
 
+    /// Writes on from `writer`, at the end of the part at `path`, which holds `records`.
     fn start_part(
         &mut self,
         writer: LogWriter<BufWriter<File>>,
         path: &Path,
         number: u32,
+        records: u64,
     ) -> Result<()> {
+        use std::os::unix::fs::MetadataExt as _;
         let handle = writer
             .get_ref()
             .get_ref()
             .try_clone()
             .with_context(|| format!("a second handle of {}", path.display()))?;
+        let inode = handle
+            .metadata()
+            .with_context(|| format!("reading the metadata of {}", path.display()))?
+            .ino();
         let syncer =
             Syncer::start(handle, path).with_context(|| format!("syncing {}", path.display()))?;
         self.part = Some(Part {
@@ -378,9 +461,11 @@ impl Recorder {
             number,
             unflushed: BTreeMap::new(),
             syncer,
+            records,
+            inode,
         });
         if let Some(pointer) = &self.pointer {
-            pointer.point_at(path);
+            pointer.point_at(path, None);
         }
         Ok(())
     }
@@ -467,6 +552,7 @@ impl Recorder {
             Ok(len) => {
                 self.bytes += len;
                 self.records += 1;
+                part.records += 1;
                 *part.unflushed.entry(topic).or_default() += 1;
             }
             Err(error) => {
@@ -503,7 +589,10 @@ impl Recorder {
             .writer
             .write(&event_record(), bytemuck::bytes_of(&event))
         {
-            Ok(len) => self.bytes += len,
+            Ok(len) => {
+                self.bytes += len;
+                part.records += 1;
+            }
             Err(error) => self.stop(StopReason::WriteFailed(format!(
                 "writing an event record: {error}"
             ))),
@@ -530,6 +619,21 @@ impl Recorder {
         }
         part.flushed_len = part.writer.offset();
         part.unflushed.clear();
+        if let Some(pointer) = &self.pointer {
+            let checkpoint = Checkpoint {
+                inode: part.inode,
+                len: part.flushed_len,
+                records: part.records,
+                newest: self
+                    .newest
+                    .iter()
+                    .map(|(&(topic, key), newest)| {
+                        (topic as u16, key, newest.sequence, newest.publish_time_ns)
+                    })
+                    .collect(),
+            };
+            pointer.point_at(&part.path, Some(&checkpoint));
+        }
         if let Some(error) = part.syncer.take_error() {
             tracing::error!("{error}");
         }
@@ -681,14 +785,24 @@ struct Scan {
     torn_bytes: u64,
     records: u64,
     newest: BTreeMap<StreamKey, Newest>,
+    /// Where the walk began.
+    read_from: u64,
 }
 
 impl Scan {
-    fn of(path: &Path) -> Result<Self> {
+    /// Walks the log at `path`, from `checkpoint` on if it describes the file.
+    fn of(path: &Path, checkpoint: Option<&Checkpoint>) -> Result<Self> {
         let mut reader = LogReader::open(path)?;
         let header = *reader.header();
-        let mut newest = BTreeMap::new();
-        let mut records = 0;
+        let (mut newest, mut records) = (BTreeMap::new(), 0);
+        if let Some(checkpoint) = checkpoint.filter(|c| c.describes(path)) {
+            reader
+                .seek_to(checkpoint.len)
+                .with_context(|| format!("reading {}", path.display()))?;
+            newest = checkpoint.newest();
+            records = checkpoint.records;
+        }
+        let read_from = reader.offset();
         let mut end = reader.offset();
         let mut stats_keys: Vec<(u64, u64)> = Vec::new();
         while let Some(entry) = reader
@@ -728,7 +842,10 @@ impl Scan {
             .map(|(offset, _)| *offset)
             .collect();
         if !recent.is_empty() {
-            read_stats_keys(path, &recent, &mut newest)?;
+            // Newer than any a checkpoint has.
+            let mut stats = BTreeMap::new();
+            read_stats_keys(path, &recent, &mut stats)?;
+            newest.extend(stats);
         }
         Ok(Self {
             header,
@@ -736,6 +853,7 @@ impl Scan {
             torn_bytes,
             records,
             newest,
+            read_from,
         })
     }
 }
@@ -783,6 +901,8 @@ pub struct Choice {
     pub append: bool,
     /// Where a restarted logger will look for it (with a match only).
     pub pointer: Option<Pointer>,
+    /// Where the predecessor's part stood at its last flush, when continuing it.
+    pub checkpoint: Option<Checkpoint>,
 }
 
 /// Where the logger of the stack under `prefix` writes, and whether it continues a file:
@@ -795,17 +915,21 @@ pub fn choose_file(directory: &Path, run_dir: &Path, prefix: &str, token: Option
     });
     if let Some(pointer) = &pointer
         && let Ok(text) = std::fs::read_to_string(&pointer.file)
-        && let Some((saved, path)) = text.split_once('\n')
-        && saved == pointer.token
+        && let mut lines = text.lines()
+        && lines.next() == Some(pointer.token.as_str())
+        && let Some(path) = lines.next().map(PathBuf::from)
+        && path.is_file()
     {
-        let path = PathBuf::from(path.trim_end());
-        if path.is_file() {
-            return Choice {
-                path,
-                append: true,
-                pointer: Some(pointer.clone()),
-            };
-        }
+        // A checkpoint that does not parse is only a slower restart.
+        let checkpoint = lines
+            .next()
+            .and_then(|line| serde_json::from_str(line).ok());
+        return Choice {
+            path,
+            append: true,
+            pointer: Some(pointer.clone()),
+            checkpoint,
+        };
     }
     let stamp = stack::clock::utc_stamp();
     let mut path = directory.join(format!("{prefix}-{stamp}.sslog"));
@@ -816,12 +940,13 @@ pub fn choose_file(directory: &Path, run_dir: &Path, prefix: &str, token: Option
     }
     if let Some(pointer) = &pointer {
         let _ = std::fs::create_dir_all(run_dir);
-        pointer.point_at(&path);
+        pointer.point_at(&path, None);
     }
     Choice {
         path,
         append: false,
         pointer,
+        checkpoint: None,
     }
 }
 
@@ -931,6 +1056,77 @@ mod tests {
             recorder.offer(TopicId::World, 0, &header, &world(0), 5);
         }
         assert_eq!(recorder.lost().get(&TopicId::World), Some(&u64::MAX));
+    }
+
+    /// Writes worlds `0..flushed` and flushes (a checkpoint), then worlds up to
+    /// `written`, which reach the file as the recorder closes but no checkpoint does.
+    fn log_of_a_match(logs: &Path, run: &Path, flushed: u64, written: u64) -> PathBuf {
+        let choice = choose_file(logs, run, "c", Some("match"));
+        let (mut recorder, _) =
+            Recorder::open(&choice.path, false, &LoggerConfig::default()).expect("open");
+        recorder.follow_with(choice.pointer.clone().expect("a match"));
+        for n in 0..written {
+            if n == flushed {
+                recorder.flush();
+            }
+            let offer =
+                recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 5);
+            assert_eq!(offer, Offer::Written);
+        }
+        choice.path
+    }
+
+    #[test]
+    fn a_restarted_logger_reads_only_what_followed_the_last_flush() {
+        let dir = tempfile::tempdir().expect("dir");
+        let (logs, run) = (dir.path().join("logs"), dir.path().join("run"));
+        let path = log_of_a_match(&logs, &run, 50, 60);
+        let full = Scan::of(&path, None).expect("full walk");
+
+        let again = choose_file(&logs, &run, "c", Some("match"));
+        assert!(again.append);
+        let checkpoint = again.checkpoint.clone().expect("a checkpoint");
+        let (mut recorder, opened) = Recorder::open_after(
+            &again.path,
+            true,
+            Some(&checkpoint),
+            &LoggerConfig::default(),
+        )
+        .expect("resume");
+        assert_eq!(opened.read_from, checkpoint.len);
+        assert!(opened.read_from > full.read_from);
+        assert_eq!(opened.records, full.records);
+        // Frames from before the checkpoint and after it are both known.
+        for (n, offer) in [
+            (45, Offer::Duplicate),
+            (59, Offer::Duplicate),
+            (60, Offer::Written),
+        ] {
+            let got = recorder.offer(TopicId::World, 0, &frame_header(n, 1_000 + n), &world(n), 6);
+            assert_eq!(got, offer, "world {n}");
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_file_is_not_used() {
+        let dir = tempfile::tempdir().expect("dir");
+        let (logs, run) = (dir.path().join("logs"), dir.path().join("run"));
+        let path = log_of_a_match(&logs, &run, 50, 60);
+        // The same bytes in another file (a copy put back): walked from the start.
+        let copy = path.with_extension("copy");
+        std::fs::copy(&path, &copy).expect("copy");
+        std::fs::rename(&copy, &path).expect("put back");
+        let full = Scan::of(&path, None).expect("full walk");
+        let again = choose_file(&logs, &run, "c", Some("match"));
+        let (_, opened) = Recorder::open_after(
+            &again.path,
+            true,
+            again.checkpoint.as_ref(),
+            &LoggerConfig::default(),
+        )
+        .expect("resume");
+        assert_eq!(opened.read_from, FILE_HEADER_LEN as u64);
+        assert_eq!(opened.records, full.records);
     }
 
     #[test]
