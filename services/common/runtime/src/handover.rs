@@ -9,7 +9,8 @@
 //! waited for the next frame, most of a frame period. The process also watches its own
 //! output topic, so at the take-over it knows the last frame its predecessor published
 //! and skips the queued frames that were handled already: downstream gets each frame
-//! once.
+//! once. (The cameras of one tick share its camera frame id, so with two cameras the
+//! second camera's frame of the tick the predecessor had begun is skipped too.)
 
 use std::any::Any;
 use std::collections::HashMap;
@@ -37,8 +38,8 @@ struct Held {
 }
 
 impl Handover {
-    /// Subscribes to and listens on `input` (of `input_service`, with `listener`), and
-    /// watches `output` (of `output_service`).
+    /// Holds a trigger's input and listener, and watches `output` through its
+    /// `service`.
     pub(crate) fn hold<I: Frame, O: Frame>(
         &mut self,
         node: &Node<ipc::Service>,
