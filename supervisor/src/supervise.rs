@@ -19,8 +19,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use ipc_types::{
     ControlCommand, ControlOutcome, ControlRequest, ControlResponse, FrameHeader, NO_KEEPER,
-    OperatorFrame, RefereeFrame, SimSnapshot, StageId, StageState, StageStatus, StatsFrame,
-    TeamLinkFrame, TruthFrame, stats_flags,
+    OperatorFrame, RadioFrame, RefereeFrame, SimSnapshot, StageId, StageState, StageStatus,
+    StatsFrame, TeamLinkFrame, TruthFrame, stats_flags,
 };
 use runtime::{Descriptor, Input, Output, Prefix, topics};
 use stack::MatchConfig;
@@ -120,6 +120,8 @@ pub struct Supervisor {
     // iceoryx2 ports, declared before the node so that they drop before it.
     server: Server<ipc::Service, ControlRequest, (), ControlResponse, ()>,
     stats: Input<StatsFrame>,
+    /// What the radio sent: the deadline is judged from it ([`Accounting::sent`]).
+    radio: Input<RadioFrame>,
     /// The operator's stop, held here and published for the radio (history 1, so a
     /// restarted radio obeys it at once).
     operator_stop: bool,
@@ -251,6 +253,7 @@ impl Supervisor {
             .create()
             .map_err(|e| anyhow!("a supervisor is already running on prefix {prefix} ({e:?})"))?;
         let stats = Input::open(&node, &topics::STATS)?;
+        let radio = Input::open_catching_up(&node, &topics::RADIO)?;
         let mut operator = Output::open(&node, &topics::OPERATOR)?;
         operator.send(FrameHeader::default(), |frame| {
             frame.stop = 0;
@@ -280,6 +283,7 @@ impl Supervisor {
             stopping: false,
             server,
             stats,
+            radio,
             operator_stop: false,
             desired_keeper: NO_KEEPER,
             substitutions: (0, 0),
@@ -441,6 +445,10 @@ impl Supervisor {
         }
         if let Err(error) = self.keep_sim_state() {
             warn!("reading the simulator's state: {error:#}");
+        }
+        let accounting = &mut self.accounting;
+        if let Err(error) = self.radio.drain(|frame| accounting.sent(&frame.header)) {
+            warn!("{error:#}");
         }
         let mut frames = Vec::new();
         if let Err(error) = self.stats.drain(|frame| frames.push(*frame)) {

@@ -347,6 +347,11 @@ impl LatencyBoard {
         now_ns.saturating_sub(self.started_ns) as f64 / 1e9
     }
 
+    /// Judges one frame the radio sent ([`Accounting::sent`]).
+    pub fn sent(&mut self, header: &ipc_types::FrameHeader) {
+        self.accounts.sent(header);
+    }
+
     /// Adds one stats frame.
     pub fn merge(&mut self, frame: &StatsFrame, now_ns: u64) -> Result<()> {
         let Some(stage) = frame.stage() else {

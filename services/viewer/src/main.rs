@@ -8,8 +8,8 @@ use std::time::Duration;
 use anyhow::Result;
 use clap::Parser;
 use ipc_types::{
-    DebugFrame, GeometryFrame, RefereeFrame, RobotFeedbackFrame, StageId, StatsFrame, TaskFrame,
-    TeamLinkFrame, WorldFrame,
+    DebugFrame, GeometryFrame, RadioFrame, RefereeFrame, RobotFeedbackFrame, StageId, StatsFrame,
+    TaskFrame, TeamLinkFrame, WorldFrame,
 };
 use runtime::{Context, Handler, Input, StageArgs, Wake, topics};
 use stack::clock::monotonic_ns;
@@ -47,6 +47,8 @@ struct ViewerStage {
     feedback: Input<RobotFeedbackFrame>,
     geometry: Input<GeometryFrame>,
     stats: Input<StatsFrame>,
+    /// What the radio sent, for the deadline.
+    radio: Input<RadioFrame>,
     board: LatencyBoard,
     tree: bool,
     min_period_ns: u64,
@@ -98,6 +100,8 @@ impl ViewerStage {
         let frames = &mut self.stats_frames;
         frames.clear();
         self.stats.drain(|frame| frames.push(*frame))?;
+        let board = &mut self.board;
+        self.radio.drain(|frame| board.sent(&frame.header))?;
         for frame in &self.stats_frames {
             if let Err(error) = self.board.merge(frame, now) {
                 warn!("stats refused: {error:#}");
@@ -171,6 +175,7 @@ fn main() -> ExitCode {
                 feedback: stage.subscribe(&topics::FEEDBACK)?,
                 geometry: stage.subscribe(&topics::GEOMETRY)?,
                 stats: stage.subscribe(&topics::STATS)?,
+                radio: stage.subscribe_catching_up(&topics::RADIO)?,
                 board,
                 tree: viewer.tree,
                 min_period_ns: (1e9 / viewer.max_rate_hz) as u64 - 2_000_000,

@@ -40,6 +40,13 @@ impl<T: Frame> Input<T> {
         Self::subscribe(node, &pubsub_service(node, topic)?, topic, false)
     }
 
+    /// Subscribes to `topic` through `node` with the logger's catch-up buffer
+    /// ([`Topic::catch_up`]): for a reader outside any stage that needs every frame and
+    /// drains them only now and then (the supervisor's radio frames).
+    pub fn open_catching_up(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self> {
+        Self::subscribe(node, &pubsub_service(node, topic)?, topic, true)
+    }
+
     /// Subscribes to `topic` of `service`, asking for its logger catch-up
     /// ([`Topic::catch_up`]) rather than its history when `catching_up`: a restarted
     /// logger gets the frames it missed.

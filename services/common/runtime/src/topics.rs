@@ -155,8 +155,9 @@ pub const TASKS: Topic<TaskFrame> = Topic::new("tasks").subscribers(7);
 pub const COMMANDS: Topic<CommandFrame> = Topic::new("commands").subscribers(6);
 
 /// What the radio sent; the built-in simulator obeys it. Also read by the logger, the
-/// radio's standby and spare readers.
-pub const RADIO: Topic<RadioFrame> = Topic::new("radio").subscribers(5);
+/// radio's standby, the supervisor and the viewer (which judge the deadline from it)
+/// and spare readers.
+pub const RADIO: Topic<RadioFrame> = Topic::new("radio").subscribers(7);
 
 /// Our robots' feedback: the radio, the strategy, the viewer and spare readers.
 pub const FEEDBACK: Topic<RobotFeedbackFrame> = Topic::new("feedback").history(1).subscribers(6);

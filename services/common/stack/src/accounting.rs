@@ -1,13 +1,17 @@
 //! Merges the stages' interval stats into per-stage and end-to-end figures and counts
 //! deadline misses: the supervisor's table and report and the viewer's latency panel
 //! read the same accounts.
+//!
+//! Misses are judged from the frames the radio sent ([`Accounting::sent`], read off the
+//! `radio` topic), not from the radio's heartbeats: a killed radio takes its last
+//! interval's counts with it, and every frame of that second looked missed.
 
 use std::collections::BTreeMap;
 
 use crate::stats::{LatencySummary, new_histogram, read_histogram};
 use anyhow::{Result, bail};
 use hdrhistogram::Histogram;
-use ipc_types::{StageId, StatsFrame, stats_flags};
+use ipc_types::{FrameHeader, StageId, StatsFrame, stats_flags};
 
 /// One stage's figures over the whole match, across its restarts.
 pub struct StageTotals {
@@ -59,7 +63,10 @@ impl Default for StageTotals {
 pub struct Accounting {
     stages: BTreeMap<StageId, StageTotals>,
     end_to_end: Histogram<u64>,
-    end_to_end_on_time: u64,
+    /// Camera frames the radio sent within the deadline.
+    on_time: u64,
+    /// The newest camera frame id the radio sent.
+    newest_sent: Option<u64>,
     deadline_ns: u64,
     source: StageId,
 }
@@ -72,7 +79,8 @@ impl Accounting {
         Self {
             stages: BTreeMap::new(),
             end_to_end: new_histogram(),
-            end_to_end_on_time: 0,
+            on_time: 0,
+            newest_sent: None,
             deadline_ns,
             source,
         }
@@ -120,10 +128,26 @@ impl Accounting {
         let _ = totals.processing.add(&processing);
         let _ = totals.age.add(&age);
         let _ = self.end_to_end.add(&end_to_end);
-        self.end_to_end_on_time = self
-            .end_to_end_on_time
-            .saturating_add(frame.end_to_end_on_time);
         Ok(())
+    }
+
+    /// Judges one frame the radio sent (its header as published on the `radio` topic):
+    /// its camera frame is on time if the frame was sent within the deadline of the
+    /// capture. Each camera frame counts once, the first time; frames that derive from
+    /// none (stops) are not judged.
+    pub fn sent(&mut self, header: &FrameHeader) {
+        let id = header.camera_frame_id;
+        if header.capture_time_ns == 0 || self.newest_sent.is_some_and(|newest| id <= newest) {
+            return;
+        }
+        self.newest_sent = Some(id);
+        if header
+            .publish_time_ns
+            .saturating_sub(header.capture_time_ns)
+            <= self.deadline_ns
+        {
+            self.on_time = self.on_time.saturating_add(1);
+        }
     }
 
     /// One stage's totals (empty if it never reported).
@@ -139,9 +163,9 @@ impl Accounting {
 
     /// Camera frames that never reached the radio, or reached it after the deadline.
     ///
-    /// While the match runs, only frames up to the newest one the radio reported are
-    /// judged (later ones may still be on their way); once the pipeline is drained at
-    /// the end, every published frame is.
+    /// While the match runs, only frames up to the newest one the radio sent are judged
+    /// (later ones may still be on their way); once the pipeline is drained at the end,
+    /// every published frame is.
     pub fn deadline_misses(&self, drained: bool) -> u64 {
         let Some((first, last)) = self.camera_ids(self.source) else {
             return 0;
@@ -149,12 +173,12 @@ impl Accounting {
         let judged_last = if drained {
             last
         } else {
-            match self.camera_ids(StageId::Radio) {
-                Some((_, radio_last)) => radio_last.min(last),
+            match self.newest_sent {
+                Some(newest) => newest.min(last),
                 None => return 0,
             }
         };
-        id_count(first, judged_last).saturating_sub(self.end_to_end_on_time)
+        id_count(first, judged_last).saturating_sub(self.on_time)
     }
 
     /// End-to-end latency over the match.
@@ -185,29 +209,47 @@ mod tests {
     use crate::stats::IntervalStats;
     use bytemuck::Zeroable;
 
-    fn interval(stage: StageId, ids: std::ops::RangeInclusive<u64>, on_time: u64) -> StatsFrame {
+    fn interval(stage: StageId, ids: std::ops::RangeInclusive<u64>) -> StatsFrame {
         let mut stats = IntervalStats::new(0);
         for id in ids {
             stats.frames_in += 1;
             stats.saw_camera_frame(id);
             crate::stats::record(&mut stats.processing, 1_000 + id);
         }
-        stats.end_to_end_on_time = on_time;
         let mut frame = StatsFrame::zeroed();
         frame.stage = stage as u32;
         stats.write_into(&mut frame, 1_000_000_000);
         frame
     }
 
+    const DEADLINE_NS: u64 = 16_666_667;
+
+    /// The radio sends the frames of camera frames `ids`, `late` of them after the
+    /// deadline.
+    fn send(accounts: &mut Accounting, ids: std::ops::RangeInclusive<u64>, late: &[u64]) {
+        for id in ids {
+            let capture_time_ns = 1_000_000 + id * DEADLINE_NS;
+            let latency = if late.contains(&id) {
+                DEADLINE_NS + 1
+            } else {
+                3_000_000
+            };
+            accounts.sent(&FrameHeader {
+                sequence: id,
+                camera_frame_id: id,
+                capture_time_ns,
+                publish_time_ns: capture_time_ns + latency,
+            });
+        }
+    }
+
     #[test]
     fn every_frame_through_means_no_misses() {
-        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        let mut accounts = Accounting::new(DEADLINE_NS, StageId::Sim);
         accounts
-            .merge(StageId::Sim, &interval(StageId::Sim, 0..=59, 0))
+            .merge(StageId::Sim, &interval(StageId::Sim, 0..=59))
             .expect("valid");
-        accounts
-            .merge(StageId::Radio, &interval(StageId::Radio, 0..=59, 60))
-            .expect("valid");
+        send(&mut accounts, 0..=59, &[]);
         assert_eq!(accounts.frames(), 60);
         assert_eq!(accounts.deadline_misses(true), 0);
         let sim = accounts.stage(StageId::Sim).expect("reported");
@@ -217,16 +259,42 @@ mod tests {
 
     #[test]
     fn lost_and_late_frames_are_misses() {
-        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        let mut accounts = Accounting::new(DEADLINE_NS, StageId::Sim);
         accounts
-            .merge(StageId::Sim, &interval(StageId::Sim, 0..=99, 0))
+            .merge(StageId::Sim, &interval(StageId::Sim, 0..=99))
             .expect("valid");
-        // 80 of the first 90 on time; 90..99 not yet reported by the radio.
-        accounts
-            .merge(StageId::Radio, &interval(StageId::Radio, 0..=89, 80))
-            .expect("valid");
+        // 80 of the first 90 on time (5 late, 5 never sent); 90..99 not sent yet.
+        send(&mut accounts, 0..=44, &[10, 11, 12, 13, 14]);
+        send(&mut accounts, 50..=89, &[]);
         assert_eq!(accounts.deadline_misses(false), 10);
         assert_eq!(accounts.deadline_misses(true), 20);
+    }
+
+    #[test]
+    fn a_killed_radios_lost_heartbeat_costs_no_misses() {
+        let mut accounts = Accounting::new(DEADLINE_NS, StageId::Sim);
+        accounts
+            .merge(StageId::Sim, &interval(StageId::Sim, 0..=119))
+            .expect("valid");
+        // The radio sent every frame on time but was killed before the heartbeat of
+        // its second second: only the first reached the accounts.
+        accounts
+            .merge(StageId::Radio, &interval(StageId::Radio, 0..=59))
+            .expect("valid");
+        send(&mut accounts, 0..=119, &[]);
+        assert_eq!(accounts.deadline_misses(true), 0);
+    }
+
+    #[test]
+    fn a_camera_frame_sent_twice_counts_once_and_stops_are_not_judged() {
+        let mut accounts = Accounting::new(DEADLINE_NS, StageId::Sim);
+        accounts
+            .merge(StageId::Sim, &interval(StageId::Sim, 0..=9))
+            .expect("valid");
+        send(&mut accounts, 0..=4, &[]);
+        send(&mut accounts, 3..=4, &[]);
+        accounts.sent(&FrameHeader::default());
+        assert_eq!(accounts.deadline_misses(true), 5);
     }
 
     #[test]
@@ -236,13 +304,12 @@ mod tests {
     }
 
     /// A frame claiming camera ids `first..=last`, with no histograms.
-    fn ids(stage: StageId, first: u64, last: u64, on_time: u64) -> StatsFrame {
+    fn ids(stage: StageId, first: u64, last: u64) -> StatsFrame {
         let mut frame = StatsFrame::zeroed();
         frame.stage = stage as u32;
         frame.flags = stats_flags::HAS_CAMERA_FRAMES;
         frame.first_camera_frame_id = first;
         frame.last_camera_frame_id = last;
-        frame.end_to_end_on_time = on_time;
         frame
     }
 
@@ -274,39 +341,28 @@ mod tests {
     }
 
     #[test]
-    fn on_time_counts_near_u64_max_saturate() {
-        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
-        accounts
-            .merge(StageId::Sim, &ids(StageId::Sim, 0, 9, 0))
-            .expect("valid");
-        for on_time in [u64::MAX, 1] {
-            accounts
-                .merge(StageId::Radio, &ids(StageId::Radio, 0, 9, on_time))
-                .expect("valid");
-        }
-        // Wrapped, the count would be 0 and every frame a miss.
-        assert_eq!(accounts.deadline_misses(true), 0);
-    }
-
-    #[test]
     fn the_whole_id_range_counts_u64_max_frames_instead_of_wrapping_to_zero() {
-        let mut accounts = Accounting::new(16_666_667, StageId::Sim);
+        let mut accounts = Accounting::new(DEADLINE_NS, StageId::Sim);
         accounts
-            .merge(StageId::Sim, &ids(StageId::Sim, 0, u64::MAX, 0))
+            .merge(StageId::Sim, &ids(StageId::Sim, 0, u64::MAX))
             .expect("valid");
-        accounts
-            .merge(StageId::Radio, &ids(StageId::Radio, 0, u64::MAX, 5))
-            .expect("valid");
+        send(&mut accounts, 0..=4, &[]);
+        accounts.sent(&FrameHeader {
+            camera_frame_id: u64::MAX,
+            capture_time_ns: 1,
+            publish_time_ns: 2,
+            ..FrameHeader::default()
+        });
         assert_eq!(accounts.frames(), u64::MAX);
-        assert_eq!(accounts.deadline_misses(true), u64::MAX - 5);
-        assert_eq!(accounts.deadline_misses(false), u64::MAX - 5);
+        assert_eq!(accounts.deadline_misses(true), u64::MAX - 6);
+        assert_eq!(accounts.deadline_misses(false), u64::MAX - 6);
     }
 
     #[test]
     fn camera_ids_whose_last_precedes_the_first_are_refused_naming_both() {
         let mut accounts = Accounting::new(16_666_667, StageId::Sim);
         let error = accounts
-            .merge(StageId::Sim, &ids(StageId::Sim, 10, 3, 0))
+            .merge(StageId::Sim, &ids(StageId::Sim, 10, 3))
             .expect_err("last before first")
             .to_string();
         assert!(
@@ -320,7 +376,7 @@ mod tests {
     #[test]
     fn corrupt_stats_are_refused_whole() {
         let mut accounts = Accounting::new(16_666_667, StageId::Sim);
-        let mut frame = interval(StageId::Vision, 0..=9, 0);
+        let mut frame = interval(StageId::Vision, 0..=9);
         frame.processing_ns.bytes[..8].fill(0xFF);
         assert!(accounts.merge(StageId::Vision, &frame).is_err());
         assert!(accounts.stage(StageId::Vision).is_none());
@@ -334,7 +390,6 @@ mod tests {
     struct Sums {
         stages: Vec<StageSums>,
         end_to_end: u64,
-        on_time: u64,
         frames: u64,
     }
 
@@ -361,7 +416,6 @@ mod tests {
                 })
                 .collect(),
             end_to_end: accounts.end_to_end.len(),
-            on_time: accounts.end_to_end_on_time,
             frames: accounts.frames(),
         }
     }
@@ -380,10 +434,7 @@ mod tests {
                     }
             })
         });
-        stages
-            && after.end_to_end >= before.end_to_end
-            && after.on_time >= before.on_time
-            && after.frames >= before.frames
+        stages && after.end_to_end >= before.end_to_end && after.frames >= before.frames
     }
 
     fn counter() -> impl proptest::strategy::Strategy<Value = u64> {
