@@ -110,3 +110,54 @@ fn sim_league_mode_sends_detections_and_obeys_robot_control() {
     assert!(after.frame_number > last.frame_number);
     assert!(sim.running());
 }
+
+/// Under the realistic preset a detection is sent the vision delay after the simulator
+/// captured it (35 ms), and says it was captured the processing time (10 ms) before it
+/// was sent, as ssl-vision's clock sees a frame that reached it late.
+#[test]
+fn sim_league_mode_sends_detections_the_realistic_delay_after_their_capture() {
+    let port = own_ports(1);
+    let vision = multicast_receiver(MulticastAddress::loopback(
+        Ipv4Addr::new(224, 5, 23, 2),
+        port,
+    ))
+    .expect("join the vision group");
+    vision.set_nonblocking(false).expect("blocking");
+    vision
+        .set_read_timeout(Some(Duration::from_secs(1)))
+        .expect("timeout");
+    let realistic = format!("{}\n[sim.realism]\npreset = \"realistic\"\n", config(port));
+    let sim = LoneStage::start("sim", "realism", &realistic);
+    let mut observer = common::Observer::new(&sim.prefix);
+    let mut arrivals = Vec::new();
+    for _ in 0..30 {
+        let frame = next_detection(&vision);
+        arrivals.push((frame.frame_number, stack::clock::monotonic_ns()));
+        assert!(
+            ((frame.t_sent - frame.t_capture) - 0.010).abs() < 1e-6,
+            "t_sent - t_capture = {} s",
+            frame.t_sent - frame.t_capture
+        );
+        observer.wait_until("the truth so far", Duration::from_secs(5), |_| true);
+    }
+    let truth = observer.seen("truth");
+    let mut judged = 0;
+    for (frame_number, arrived_ns) in arrivals {
+        let Some(captured) = truth
+            .iter()
+            .find(|t| t.camera_frame_id == u64::from(frame_number))
+        else {
+            continue;
+        };
+        let age_ms = arrived_ns.saturating_sub(captured.capture_time_ns) as f64 / 1e6;
+        assert!(
+            age_ms >= 35.0,
+            "frame {frame_number} arrived {age_ms} ms after its capture"
+        );
+        judged += 1;
+    }
+    assert!(
+        judged >= 20,
+        "only {judged} detections matched a truth frame"
+    );
+}

@@ -15,6 +15,7 @@ pub mod basic_team;
 pub mod calibration;
 pub mod network;
 pub mod physics;
+pub mod realism;
 pub mod referee;
 mod simulation;
 pub mod team_server;

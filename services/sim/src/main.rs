@@ -22,10 +22,12 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use runtime::{Context, Handler, Input, Output, StageArgs, Wake, topics};
 use sim::network::{self, LeagueConfig};
+use sim::realism::{DelayLine, Realism};
 use sim::team_server::TeamServer;
 use sim::{Setup, SimConfig, Simulation};
 use sim_camera::Renderer;
 use ssl_proto::robot_commands::{self, CommandError, NetworkCommand};
+use ssl_proto::vision::SslWrapperPacket;
 use ssl_proto::{Message, udp};
 use stack::MatchConfig;
 use stack::config::{RefereeInput, VisionSource};
@@ -76,10 +78,14 @@ struct League {
     rng: Pcg64Mcg,
     buffer: Vec<u8>,
     packets: u32,
+    /// How imperfect the detections are.
+    realism: Realism,
+    /// Detections captured, waiting for their sending time.
+    delayed: DelayLine<SslWrapperPacket>,
 }
 
 impl League {
-    fn open(config: &LeagueConfig, seed: u64) -> Result<Self> {
+    fn open(config: &LeagueConfig, realism: Realism, seed: u64) -> Result<Self> {
         let interface = config.interface;
         let listen = |port: u16| {
             udp::unicast_receiver(SocketAddr::from((interface, port)))
@@ -115,6 +121,8 @@ impl League {
             rng: Pcg64Mcg::seed_from_u64(seed),
             buffer: vec![0; udp::MAX_DATAGRAM],
             packets: 0,
+            realism,
+            delayed: DelayLine::new(realism.vision_delay_ms / 1e3),
             config: config.clone(),
         })
     }
@@ -191,20 +199,31 @@ impl League {
         simulation.write_referee(&mut referee);
         let (socket, to) = &self.referee;
         socket.send_to(&network::referee_packet(&referee).encode_to_vec(), to)?;
-        let (socket, to) = &self.vision;
         for camera in cameras {
             let packets = network::detection_packets(
                 simulation,
                 camera,
                 frame_id as u32,
                 (now, now),
-                self.config.position_noise_m,
+                &self.realism,
                 &self.config.quirks,
                 &mut self.rng,
             );
-            for packet in &packets {
-                socket.send_to(&network::encode(packet), to)?;
+            for packet in packets {
+                self.delayed.push(now, packet);
             }
+        }
+        // Sent when due, saying when: the reported capture is the processing time
+        // before the sending, and what came before it is hidden from the receiver.
+        let (socket, to) = &self.vision;
+        let offset = self.config.quirks.clock_offset_s;
+        let processing_s = self.realism.vision_processing_ms / 1e3;
+        for mut packet in self.delayed.due(now) {
+            if let Some(frame) = packet.detection.as_mut() {
+                frame.t_sent = now + offset;
+                frame.t_capture = now - processing_s + offset;
+            }
+            socket.send_to(&network::encode(&packet), to)?;
         }
         if self
             .packets
@@ -486,8 +505,14 @@ fn sim_stage(stage: &mut runtime::Stage, world: LoadedWorld, args: &Args) -> Res
     let league_config = &simulation.setup().config.league;
     let network =
         config.game.vision != VisionSource::Camera || config.game.referee == RefereeInput::Network;
+    let realism = simulation
+        .setup()
+        .config
+        .realism
+        .resolve()
+        .map_err(anyhow::Error::msg)?;
     let league = (league_config.enabled || network)
-        .then(|| League::open(league_config, simulation.setup().config.seed))
+        .then(|| League::open(league_config, realism, simulation.setup().config.seed))
         .transpose()?;
     let referee = (config.game.referee == RefereeInput::Sim)
         .then(|| stage.publish(&topics::REFEREE))

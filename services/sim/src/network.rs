@@ -18,11 +18,12 @@ use std::net::Ipv4Addr;
 use field::camera::CameraModel;
 use ipc_types::TeamColor;
 use nalgebra::Point3;
-use rand::{Rng, RngExt};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use ssl_proto::Message;
 use ssl_proto::vision::{SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslWrapperPacket};
 
+use crate::realism::{Blocker, Noise, Realism, ball_visibility, happens};
 use crate::simulation::Simulation;
 
 /// Where the league-protocol mode sends and listens (the `[sim.league]` section).
@@ -52,8 +53,6 @@ pub struct LeagueConfig {
     pub grsim_blue_status_port: u16,
     /// Port yellow robots' grSim status goes to (grSim's `YellowStatusSendPort`).
     pub grsim_yellow_status_port: u16,
-    /// Standard deviation of the detections' positions, m.
-    pub position_noise_m: f64,
     /// Geometry is sent with every this many detection packets.
     pub geometry_every: u32,
     /// Port of the tracked vision packets (`TrackerWrapperPacket`, on the vision group),
@@ -124,7 +123,6 @@ impl Default for LeagueConfig {
             yellow_port: 10302,
             grsim_blue_status_port: 30011,
             grsim_yellow_status_port: 30012,
-            position_noise_m: 0.002,
             geometry_every: 60,
             tracked_port: 10010,
             quirks: ProducerQuirks::default(),
@@ -138,15 +136,16 @@ fn mm(metres: f64) -> f32 {
 }
 
 /// What `camera` sees of the world now, as a producer with `quirks` reports it: one
-/// packet, or two with [`ProducerQuirks::split_cameras`]; positions in mm with noise
-/// of `noise_m`; `t_capture` and `t_sent` in unix seconds (ours; the sender's clock
-/// offset is added here).
+/// packet, or two with [`ProducerQuirks::split_cameras`]; positions in mm, as imperfect
+/// as `realism` says (noise, missing detections, the ball hidden behind robots);
+/// `t_capture` and `t_sent` in unix seconds (ours; the sender's clock offset is added
+/// here).
 pub fn detection_packets(
     simulation: &Simulation,
     camera: &CameraModel,
     frame_number: u32,
     (t_capture, t_sent): (f64, f64),
-    noise_m: f64,
+    realism: &Realism,
     quirks: &ProducerQuirks,
     rng: &mut impl Rng,
 ) -> Vec<SslWrapperPacket> {
@@ -169,7 +168,7 @@ pub fn detection_packets(
                 x_range: from_x..=to_x,
                 zero_to_two_pi: quirks.orientation_zero_to_two_pi,
             };
-            detection_packet(simulation, camera, frame_number, times, noise_m, &view, rng)
+            detection_packet(simulation, camera, frame_number, times, realism, &view, rng)
         })
         .collect()
 }
@@ -186,19 +185,23 @@ fn detection_packet(
     camera: &CameraModel,
     frame_number: u32,
     (t_capture, t_sent): (f64, f64),
-    noise_m: f64,
+    realism: &Realism,
     view: &View,
     rng: &mut impl Rng,
 ) -> SslWrapperPacket {
-    let mut noise =
-        || noise_m * (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>() * 3f64.sqrt();
+    let (robot_noise, heading_noise, ball_noise) = (
+        Noise::new(realism.robot_position_noise_m),
+        Noise::new(realism.robot_heading_noise_rad),
+        Noise::new(realism.ball_position_noise_m),
+    );
     let physics = simulation.physics();
     let in_view = |pixel: nalgebra::Point2<f64>, x: f64| {
         (0.0..f64::from(camera.width)).contains(&pixel.x)
             && (0.0..f64::from(camera.height)).contains(&pixel.y)
             && view.x_range.contains(&x)
     };
-    let height = simulation.setup().robot.height;
+    let model = &simulation.setup().robot;
+    let height = model.height;
     let mut frame = SslDetectionFrame {
         frame_number,
         t_capture,
@@ -207,13 +210,30 @@ fn detection_packet(
         ..SslDetectionFrame::default()
     };
     let ball = physics.ball.position;
-    if let Some(pixel) = camera.project(ball).filter(|p| in_view(*p, ball.x)) {
-        let radius = f64::from(simulation.setup().field.size.ball_radius);
+    let radius = f64::from(simulation.setup().field.size.ball_radius);
+    let ball_seen = || {
+        let blockers: Vec<Blocker> = physics
+            .robots
+            .iter()
+            .map(|robot| Blocker {
+                center: robot.position.coords,
+                radius: model.hull_radius,
+                height,
+            })
+            .collect();
+        let lens = Point3::from(camera.position);
+        realism.ball_visibility_threshold == 0.0
+            || ball_visibility(lens, ball, radius, &blockers) >= realism.ball_visibility_threshold
+    };
+    if let Some(pixel) = camera.project(ball).filter(|p| in_view(*p, ball.x))
+        && !happens(realism.missing_ball_detections, rng)
+        && ball_seen()
+    {
         frame.balls.push(SslDetectionBall {
             confidence: 1.0,
             area: None,
-            x: mm(ball.x + noise()),
-            y: mm(ball.y + noise()),
+            x: mm(ball.x + ball_noise.sample(rng)),
+            y: mm(ball.y + ball_noise.sample(rng)),
             z: Some(mm((ball.z - radius).max(0.0))),
             pixel_x: pixel.x as f32,
             pixel_y: pixel.y as f32,
@@ -227,17 +247,22 @@ fn detection_packet(
         else {
             continue;
         };
+        if happens(realism.missing_robot_detections, rng) {
+            continue;
+        }
+        let heading = robot.heading + heading_noise.sample(rng);
+        let heading = heading.sin().atan2(heading.cos());
         // In single precision, as such producers add 2π: a heading just below zero
         // becomes exactly the f32 2π, 6.2831855, which is above τ.
-        let mut orientation = robot.heading as f32;
+        let mut orientation = heading as f32;
         if view.zero_to_two_pi && orientation < 0.0 {
             orientation += std::f32::consts::TAU;
         }
         let seen = SslDetectionRobot {
             confidence: 1.0,
             robot_id: Some(robot.id),
-            x: mm(robot.position.x + noise()),
-            y: mm(robot.position.y + noise()),
+            x: mm(robot.position.x + robot_noise.sample(rng)),
+            y: mm(robot.position.y + robot_noise.sample(rng)),
             orientation: Some(orientation),
             pixel_x: pixel.x as f32,
             pixel_y: pixel.y as f32,
@@ -440,6 +465,9 @@ mod tests {
     use rand::SeedableRng;
     use robot_model::RobotModel;
 
+    use crate::realism::Preset;
+    use nalgebra::{Point2, Vector2};
+
     fn simulation() -> Simulation {
         Simulation::new(
             Setup {
@@ -465,7 +493,7 @@ mod tests {
             camera,
             7,
             (100.0, 100.001),
-            0.0,
+            &Realism::of(Preset::None),
             &quirks,
             &mut rng,
         );
@@ -487,6 +515,101 @@ mod tests {
             assert!((f64::from(seen.x) - robot.position.x * 1000.0).abs() < 0.01);
             assert!((f64::from(seen.y) - robot.position.y * 1000.0).abs() < 0.01);
         }
+    }
+
+    /// A simulation with the ball at `ball` and every robot far from it on the far
+    /// touch line, but the first, at `robot`.
+    fn scene(ball: Point2<f64>, robot: Point2<f64>) -> Simulation {
+        let mut simulation = simulation();
+        let physics = simulation.physics_mut();
+        physics.place_ball(ball);
+        for (k, other) in physics.robots.iter_mut().enumerate() {
+            other.position = Point2::new(-4.0 + 0.5 * k as f64, -2.8);
+        }
+        physics.robots[0].position = robot;
+        simulation
+    }
+
+    fn detect(simulation: &Simulation, realism: &Realism, rng: &mut impl Rng) -> SslDetectionFrame {
+        let camera = &CameraModel::layout(&simulation.setup().field, 1, 1280, 1024, 4.0)[0];
+        let packets = detection_packets(
+            simulation,
+            camera,
+            1,
+            (100.0, 100.0),
+            realism,
+            &ProducerQuirks::default(),
+            rng,
+        );
+        packets[0].detection.clone().expect("detection")
+    }
+
+    #[test]
+    fn a_robot_covering_the_ball_from_the_camera_hides_it() {
+        let realistic = Realism::of(Preset::Realistic);
+        let ball = Point2::new(1.0, 0.5);
+        // The camera hangs over the centre: a robot 5 cm from the ball toward it
+        // covers the ball, one 30 cm to the side does not.
+        let toward_camera = ball - ball.coords.normalize() * 0.05;
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(2);
+        let covered = scene(ball, toward_camera);
+        assert!((0..200).all(|_| detect(&covered, &realistic, &mut rng).balls.is_empty()));
+        let beside = scene(ball, ball + Vector2::new(0.0, 0.3));
+        let seen = (0..200)
+            .filter(|_| !detect(&beside, &realistic, &mut rng).balls.is_empty())
+            .count();
+        assert!(
+            seen > 170,
+            "the ball beside a robot was seen {seen} times of 200"
+        );
+        // Without the preset, even a covered ball is seen.
+        let exact = Realism::of(Preset::None);
+        assert_eq!(detect(&covered, &exact, &mut rng).balls.len(), 1);
+    }
+
+    #[test]
+    fn realistic_detections_miss_the_ball_as_often_and_scatter_as_far_as_configured() {
+        let realistic = Realism::of(Preset::Realistic);
+        let simulation = scene(Point2::new(1.0, 0.5), Point2::new(-1.0, -0.5));
+        let truth = simulation.physics().robots[0].clone();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);
+        let (mut balls, mut errors_mm, mut heading_errors) = (0, Vec::new(), Vec::new());
+        const FRAMES: usize = 10_000;
+        for _ in 0..FRAMES {
+            let frame = detect(&simulation, &realistic, &mut rng);
+            balls += frame.balls.len();
+            let seen = frame
+                .robots_yellow
+                .iter()
+                .chain(&frame.robots_blue)
+                .find(|r| {
+                    r.robot_id == Some(truth.id)
+                        && (f64::from(r.x) / 1e3 - truth.position.x).abs() < 0.1
+                })
+                .expect("robot seen");
+            errors_mm.push(f64::from(seen.x) - truth.position.x * 1e3);
+            let error = f64::from(seen.orientation.expect("heading")) - truth.heading;
+            heading_errors.push(error.sin().atan2(error.cos()));
+        }
+        let missed = 1.0 - balls as f64 / FRAMES as f64;
+        assert!(
+            (0.04..0.06).contains(&missed),
+            "missed the ball in {missed} of frames"
+        );
+        let std = |values: &[f64]| {
+            let mean = values.iter().sum::<f64>() / values.len() as f64;
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+        };
+        let position = std(&errors_mm);
+        assert!(
+            (1.2..1.4).contains(&position),
+            "robot position std {position} mm"
+        );
+        let heading = std(&heading_errors);
+        assert!(
+            (0.009..0.011).contains(&heading),
+            "heading std {heading} rad"
+        );
     }
 
     #[test]
@@ -521,7 +644,7 @@ mod tests {
             camera,
             9,
             (100.0, 100.001),
-            0.0,
+            &Realism::of(Preset::None),
             &quirks,
             &mut rng,
         );

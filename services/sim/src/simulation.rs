@@ -43,6 +43,8 @@ pub struct SimConfig {
     pub team_server: crate::team_server::TeamServerConfig,
     /// What our robots report of themselves.
     pub feedback: FeedbackConfig,
+    /// How imperfect the world is (`[sim.realism]`).
+    pub realism: crate::realism::RealismConfig,
 }
 
 /// Our robots' feedback in the built-in world (`[sim.feedback]`): ball contact and the
@@ -106,6 +108,7 @@ impl stack::StageConfig for SimConfig {
         field::validate_ball_model(&self.ball.motion, "sim.ball.motion")
             .and_then(|()| self.league.quirks.validate())
             .and_then(|()| self.feedback.validate())
+            .and_then(|()| self.realism.resolve().map(drop))
             .map_err(anyhow::Error::msg)
     }
 }

@@ -1,0 +1,393 @@
+//! How imperfect the simulated world is (`[sim.realism]`): a preset, every value of
+//! which a match configuration may override.
+//!
+//! The values and their meaning follow the ER-Force simulator's realism model, the one
+//! the league's teams test against: `RealismConfigErForce` in
+//! `src/protobuf/ssl_simulation_custom_erforce_realism.proto` of
+//! robotics-erlangen/framework (commit 0f49e671), with the `realistic` preset's values
+//! from `config/simulator-realism/Realistic.txt` (commit 08a1345d) and `none` from
+//! `None.txt` of the same commit, except that `none` here also has no delay: exact
+//! tests need the world as it is.
+//!
+//! This module applies them where the simulator stands in for ssl-vision (its league
+//! mode, [`crate::network`]): noise on every detection, missing ball and robot
+//! detections, a ball hidden while robots cover it from the camera, and a sending delay
+//! after capture ([`DelayLine`]).
+
+use std::collections::VecDeque;
+
+use nalgebra::{Point3, Vector2};
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// The presets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The world as it is: no noise, no loss, no delay.
+    #[default]
+    None,
+    /// ER-Force's `Realistic.txt`.
+    Realistic,
+}
+
+/// The `[sim.realism]` section: a preset and the values that override it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RealismConfig {
+    /// The preset the values start from.
+    pub preset: Preset,
+    /// Standard deviation of a robot's detected position, m (`stddev_robot_p`).
+    pub robot_position_noise_m: Option<f64>,
+    /// Standard deviation of a robot's detected heading, rad (`stddev_robot_phi`).
+    pub robot_heading_noise_rad: Option<f64>,
+    /// Standard deviation of the ball's detected position, m (`stddev_ball_p`).
+    pub ball_position_noise_m: Option<f64>,
+    /// Share of ball detections a camera misses, 0..=1 (`missing_ball_detections`).
+    pub missing_ball_detections: Option<f64>,
+    /// Share of robot detections a camera misses, 0..=1 (`missing_robot_detections`).
+    pub missing_robot_detections: Option<f64>,
+    /// The ball is not detected while less than this share of it is visible from the
+    /// camera past the robots, 0..=1; 0 never hides it (`ball_visibility_threshold`
+    /// with `enable_invisible_ball`).
+    pub ball_visibility_threshold: Option<f64>,
+    /// Time from capture to sending, ms (`vision_delay`).
+    pub vision_delay_ms: Option<f64>,
+    /// Time from the reported capture to sending, ms (`vision_processing_time`); the
+    /// rest of the delay happens before ssl-vision's clock sees the frame.
+    pub vision_processing_ms: Option<f64>,
+}
+
+/// The values in force: the preset with the overrides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Realism {
+    /// See [`RealismConfig::robot_position_noise_m`].
+    pub robot_position_noise_m: f64,
+    /// See [`RealismConfig::robot_heading_noise_rad`].
+    pub robot_heading_noise_rad: f64,
+    /// See [`RealismConfig::ball_position_noise_m`].
+    pub ball_position_noise_m: f64,
+    /// See [`RealismConfig::missing_ball_detections`].
+    pub missing_ball_detections: f64,
+    /// See [`RealismConfig::missing_robot_detections`].
+    pub missing_robot_detections: f64,
+    /// See [`RealismConfig::ball_visibility_threshold`].
+    pub ball_visibility_threshold: f64,
+    /// See [`RealismConfig::vision_delay_ms`].
+    pub vision_delay_ms: f64,
+    /// See [`RealismConfig::vision_processing_ms`].
+    pub vision_processing_ms: f64,
+}
+
+impl Realism {
+    /// The values of `preset`.
+    pub const fn of(preset: Preset) -> Self {
+        match preset {
+            Preset::None => Self {
+                robot_position_noise_m: 0.0,
+                robot_heading_noise_rad: 0.0,
+                ball_position_noise_m: 0.0,
+                missing_ball_detections: 0.0,
+                missing_robot_detections: 0.0,
+                ball_visibility_threshold: 0.0,
+                vision_delay_ms: 0.0,
+                vision_processing_ms: 0.0,
+            },
+            Preset::Realistic => Self {
+                robot_position_noise_m: 0.0013,
+                robot_heading_noise_rad: 0.01,
+                ball_position_noise_m: 0.0014,
+                missing_ball_detections: 0.05,
+                // Not in Realistic.txt, so the field's default: none.
+                missing_robot_detections: 0.0,
+                ball_visibility_threshold: 0.4,
+                vision_delay_ms: 35.0,
+                vision_processing_ms: 10.0,
+            },
+        }
+    }
+}
+
+impl RealismConfig {
+    /// The values in force; an error names the key and the bad value.
+    pub fn resolve(&self) -> Result<Realism, String> {
+        let base = Realism::of(self.preset);
+        let pick = |value: Option<f64>, default: f64| value.unwrap_or(default);
+        let realism = Realism {
+            robot_position_noise_m: pick(self.robot_position_noise_m, base.robot_position_noise_m),
+            robot_heading_noise_rad: pick(
+                self.robot_heading_noise_rad,
+                base.robot_heading_noise_rad,
+            ),
+            ball_position_noise_m: pick(self.ball_position_noise_m, base.ball_position_noise_m),
+            missing_ball_detections: pick(
+                self.missing_ball_detections,
+                base.missing_ball_detections,
+            ),
+            missing_robot_detections: pick(
+                self.missing_robot_detections,
+                base.missing_robot_detections,
+            ),
+            ball_visibility_threshold: pick(
+                self.ball_visibility_threshold,
+                base.ball_visibility_threshold,
+            ),
+            vision_delay_ms: pick(self.vision_delay_ms, base.vision_delay_ms),
+            vision_processing_ms: pick(self.vision_processing_ms, base.vision_processing_ms),
+        };
+        let bounded = |key: &str, value: f64, max: f64| {
+            if value.is_finite() && (0.0..=max).contains(&value) {
+                Ok(())
+            } else {
+                Err(format!("realism.{key} = {value} is outside 0..={max}"))
+            }
+        };
+        bounded(
+            "robot_position_noise_m",
+            realism.robot_position_noise_m,
+            0.1,
+        )?;
+        bounded(
+            "robot_heading_noise_rad",
+            realism.robot_heading_noise_rad,
+            0.5,
+        )?;
+        bounded("ball_position_noise_m", realism.ball_position_noise_m, 0.1)?;
+        bounded(
+            "missing_ball_detections",
+            realism.missing_ball_detections,
+            1.0,
+        )?;
+        bounded(
+            "missing_robot_detections",
+            realism.missing_robot_detections,
+            1.0,
+        )?;
+        bounded(
+            "ball_visibility_threshold",
+            realism.ball_visibility_threshold,
+            1.0,
+        )?;
+        bounded("vision_delay_ms", realism.vision_delay_ms, 1_000.0)?;
+        bounded(
+            "vision_processing_ms",
+            realism.vision_processing_ms,
+            1_000.0,
+        )?;
+        if realism.vision_processing_ms > realism.vision_delay_ms {
+            return Err(format!(
+                "realism.vision_processing_ms = {} is longer than realism.vision_delay_ms = {}: \
+                 the processing is part of the delay",
+                realism.vision_processing_ms, realism.vision_delay_ms
+            ));
+        }
+        Ok(realism)
+    }
+}
+
+/// Gaussian noise of one standard deviation; none for a deviation of zero.
+pub struct Noise(Option<Normal<f64>>);
+
+impl Noise {
+    /// Noise of standard deviation `std_dev` (finite and not negative: resolved).
+    pub fn new(std_dev: f64) -> Self {
+        Self(
+            (std_dev > 0.0)
+                .then(|| Normal::new(0.0, std_dev).ok())
+                .flatten(),
+        )
+    }
+
+    /// One draw.
+    pub fn sample(&self, rng: &mut impl Rng) -> f64 {
+        self.0.as_ref().map_or(0.0, |normal| normal.sample(rng))
+    }
+}
+
+/// True with probability `share`.
+pub fn happens(share: f64, rng: &mut impl Rng) -> bool {
+    share > 0.0 && rng.random::<f64>() < share
+}
+
+/// A robot as it blocks the camera's view: a vertical cylinder.
+#[derive(Clone, Copy, Debug)]
+pub struct Blocker {
+    /// Centre on the floor, m.
+    pub center: Vector2<f64>,
+    /// Radius, m.
+    pub radius: f64,
+    /// Height, m.
+    pub height: f64,
+}
+
+/// Points on the ball compared: its centre and a ring around it as the camera sees it.
+const BALL_SAMPLES: usize = 17;
+
+/// The share of the ball visible from `camera` past `blockers`: points on the ball's
+/// outline and its centre, each seen unless the line from it to the camera passes
+/// through a robot.
+pub fn ball_visibility(
+    camera: Point3<f64>,
+    ball: Point3<f64>,
+    ball_radius: f64,
+    blockers: &[Blocker],
+) -> f64 {
+    let ring = (0..BALL_SAMPLES - 1).map(|k| {
+        let angle = std::f64::consts::TAU * k as f64 / (BALL_SAMPLES - 1) as f64;
+        ball + nalgebra::Vector3::new(angle.cos(), angle.sin(), 0.0) * ball_radius * 0.9
+    });
+    let seen = std::iter::once(ball)
+        .chain(ring)
+        .filter(|&point| !blockers.iter().any(|b| blocks(b, point, camera)))
+        .count();
+    seen as f64 / BALL_SAMPLES as f64
+}
+
+/// Whether the segment from `point` up to `camera` passes through `blocker`.
+fn blocks(blocker: &Blocker, point: Point3<f64>, camera: Point3<f64>) -> bool {
+    if point.z >= blocker.height {
+        return false;
+    }
+    // Where the segment leaves the cylinder's height: the part below the top counts.
+    let rise = camera.z - point.z;
+    let top = if rise > 0.0 {
+        ((blocker.height - point.z) / rise).min(1.0)
+    } else {
+        1.0
+    };
+    let start = Vector2::new(point.x, point.y) - blocker.center;
+    let run = Vector2::new(camera.x - point.x, camera.y - point.y) * top;
+    // The closest the segment's lower part comes to the cylinder's axis.
+    let along = if run.norm_squared() > 0.0 {
+        (-start.dot(&run) / run.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (start + run * along).norm() < blocker.radius
+}
+
+/// Packets held back until they are due: vision data is sent this long after capture.
+pub struct DelayLine<T> {
+    delay_s: f64,
+    held: VecDeque<(f64, T)>,
+}
+
+impl<T> DelayLine<T> {
+    /// A line holding each packet `delay_s` after its capture.
+    pub fn new(delay_s: f64) -> Self {
+        Self {
+            delay_s,
+            held: VecDeque::new(),
+        }
+    }
+
+    /// Holds `packet`, captured at `captured_s`.
+    pub fn push(&mut self, captured_s: f64, packet: T) {
+        self.held.push_back((captured_s + self.delay_s, packet));
+    }
+
+    /// The packets due by `now_s`, oldest first.
+    pub fn due(&mut self, now_s: f64) -> impl Iterator<Item = T> + '_ {
+        let count = self
+            .held
+            .iter()
+            .take_while(|(due, _)| *due <= now_s)
+            .count();
+        self.held.drain(..count).map(|(_, packet)| packet)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn the_realistic_preset_is_er_forces() {
+        let realistic = RealismConfig {
+            preset: Preset::Realistic,
+            ..RealismConfig::default()
+        }
+        .resolve()
+        .expect("valid");
+        assert_eq!(realistic, Realism::of(Preset::Realistic));
+        assert_eq!(realistic.ball_position_noise_m, 0.0014);
+        assert_eq!(realistic.vision_delay_ms, 35.0);
+        assert_eq!(
+            RealismConfig::default().resolve(),
+            Ok(Realism::of(Preset::None))
+        );
+    }
+
+    #[test]
+    fn an_override_replaces_one_value_and_bad_values_are_named() {
+        let config: RealismConfig =
+            toml::from_str("preset = \"realistic\"\nmissing_ball_detections = 0.2\n")
+                .expect("parses");
+        let realism = config.resolve().expect("valid");
+        assert_eq!(realism.missing_ball_detections, 0.2);
+        assert_eq!(realism.robot_position_noise_m, 0.0013);
+        for (text, key) in [
+            (
+                "missing_ball_detections = 1.5",
+                "realism.missing_ball_detections = 1.5",
+            ),
+            (
+                "robot_position_noise_m = nan",
+                "realism.robot_position_noise_m = NaN",
+            ),
+            ("vision_delay_ms = -1.0", "realism.vision_delay_ms = -1"),
+            (
+                "vision_processing_ms = 20.0",
+                "realism.vision_processing_ms = 20",
+            ),
+        ] {
+            let config: RealismConfig = toml::from_str(text).expect("parses");
+            let error = config.resolve().expect_err(text);
+            assert!(error.contains(key), "{text}: {error}");
+        }
+        let unknown = toml::from_str::<RealismConfig>("preset = \"sloppy\"");
+        assert!(unknown.is_err());
+    }
+
+    #[test]
+    fn a_robot_between_camera_and_ball_hides_it_and_one_beside_it_does_not() {
+        let camera = Point3::new(0.0, 0.0, 4.0);
+        let ball = Point3::new(1.0, 0.0, 0.0215);
+        let robot = |x: f64, y: f64| Blocker {
+            center: Vector2::new(x, y),
+            radius: 0.09,
+            height: 0.15,
+        };
+        assert_eq!(ball_visibility(camera, ball, 0.0215, &[]), 1.0);
+        // Just inside the ball's line of sight: the camera looks down past the robot's
+        // top edge onto a ball a few centimetres behind it.
+        let covering = robot(1.0 - 0.05, 0.0);
+        assert!(ball_visibility(camera, ball, 0.0215, &[covering]) < 0.4);
+        let beside = robot(1.0, 0.3);
+        assert_eq!(ball_visibility(camera, ball, 0.0215, &[beside]), 1.0);
+        // Behind the ball, seen from the camera: no cover.
+        let behind = robot(1.0 + 0.12, 0.0);
+        assert_eq!(ball_visibility(camera, ball, 0.0215, &[behind]), 1.0);
+    }
+
+    #[test]
+    fn a_share_happens_about_that_often() {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+        let count = (0..10_000).filter(|_| happens(0.05, &mut rng)).count();
+        assert!((400..600).contains(&count), "{count} of 10000");
+        assert!(!(0..1_000).any(|_| happens(0.0, &mut rng)));
+    }
+
+    #[test]
+    fn the_delay_line_sends_a_packet_once_its_delay_has_passed() {
+        let mut line = DelayLine::new(0.035);
+        line.push(1.000, "a");
+        line.push(1.016, "b");
+        assert_eq!(line.due(1.030).count(), 0);
+        assert_eq!(line.due(1.040).collect::<Vec<_>>(), ["a"]);
+        assert_eq!(line.due(1.060).collect::<Vec<_>>(), ["b"]);
+        assert_eq!(line.due(2.0).count(), 0);
+    }
+}
