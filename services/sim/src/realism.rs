@@ -12,7 +12,8 @@
 //! This module applies them where the simulator stands in for ssl-vision (its league
 //! mode, [`crate::network`]): noise on every detection, missing ball and robot
 //! detections, a ball hidden while robots cover it from the camera, and a sending delay
-//! after capture ([`DelayLine`]).
+//! after capture ([`DelayLine`]). Robot commands are lost in transit for both teams
+//! alike ([`lost_in_transit`]), wherever they come from.
 
 use std::collections::VecDeque;
 
@@ -57,6 +58,9 @@ pub struct RealismConfig {
     /// Time from the reported capture to sending, ms (`vision_processing_time`); the
     /// rest of the delay happens before ssl-vision's clock sees the frame.
     pub vision_processing_ms: Option<f64>,
+    /// Share of robot commands lost in transit, 0..=1 (`robot_command_loss`): the
+    /// robot goes on with the command before.
+    pub robot_command_loss: Option<f64>,
 }
 
 /// The values in force: the preset with the overrides.
@@ -78,6 +82,8 @@ pub struct Realism {
     pub vision_delay_ms: f64,
     /// See [`RealismConfig::vision_processing_ms`].
     pub vision_processing_ms: f64,
+    /// See [`RealismConfig::robot_command_loss`].
+    pub robot_command_loss: f64,
 }
 
 impl Realism {
@@ -93,6 +99,7 @@ impl Realism {
                 ball_visibility_threshold: 0.0,
                 vision_delay_ms: 0.0,
                 vision_processing_ms: 0.0,
+                robot_command_loss: 0.0,
             },
             Preset::Realistic => Self {
                 robot_position_noise_m: 0.0013,
@@ -104,6 +111,7 @@ impl Realism {
                 ball_visibility_threshold: 0.4,
                 vision_delay_ms: 35.0,
                 vision_processing_ms: 10.0,
+                robot_command_loss: 0.03,
             },
         }
     }
@@ -135,6 +143,7 @@ impl RealismConfig {
             ),
             vision_delay_ms: pick(self.vision_delay_ms, base.vision_delay_ms),
             vision_processing_ms: pick(self.vision_processing_ms, base.vision_processing_ms),
+            robot_command_loss: pick(self.robot_command_loss, base.robot_command_loss),
         };
         let bounded = |key: &str, value: f64, max: f64| {
             if value.is_finite() && (0.0..=max).contains(&value) {
@@ -170,6 +179,7 @@ impl RealismConfig {
             1.0,
         )?;
         bounded("vision_delay_ms", realism.vision_delay_ms, 1_000.0)?;
+        bounded("robot_command_loss", realism.robot_command_loss, 1.0)?;
         bounded(
             "vision_processing_ms",
             realism.vision_processing_ms,
@@ -208,6 +218,18 @@ impl Noise {
 /// True with probability `share`.
 pub fn happens(share: f64, rng: &mut impl Rng) -> bool {
     share > 0.0 && rng.random::<f64>() < share
+}
+
+/// Whether the command of `robot` (team and id) in camera frame `frame_id` is lost, with
+/// probability `share`. Drawn from the seed and the command's place alone, not from a
+/// running generator, so a resumed simulation loses the same commands and a match stays
+/// bit-identical per seed.
+pub fn lost_in_transit(share: f64, seed: u64, frame_id: u64, robot: (u8, u32)) -> bool {
+    use rand::SeedableRng;
+    let place = frame_id.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (u64::from(robot.0) << 40)
+        ^ u64::from(robot.1);
+    share > 0.0 && happens(share, &mut rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ place))
 }
 
 /// A robot as it blocks the camera's view: a vertical cylinder.
@@ -378,6 +400,24 @@ mod tests {
         let count = (0..10_000).filter(|_| happens(0.05, &mut rng)).count();
         assert!((400..600).contains(&count), "{count} of 10000");
         assert!(!(0..1_000).any(|_| happens(0.0, &mut rng)));
+    }
+
+    #[test]
+    fn about_the_configured_share_of_commands_is_lost_the_same_every_time() {
+        let lost = |seed: u64| -> Vec<bool> {
+            (0..10_000u64)
+                .map(|k| lost_in_transit(0.03, seed, k / 12, ((k % 2) as u8, (k % 12 / 2) as u32)))
+                .collect()
+        };
+        let once = lost(7);
+        let count = once.iter().filter(|&&l| l).count();
+        assert!(
+            (240..360).contains(&count),
+            "{count} of 10000 commands lost"
+        );
+        assert_eq!(lost(7), once);
+        assert_ne!(lost(8), once);
+        assert!(!(0..1_000).any(|k| lost_in_transit(0.0, 7, k, (0, 1))));
     }
 
     #[test]

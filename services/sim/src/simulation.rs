@@ -163,6 +163,8 @@ pub struct Simulation {
     network_until_s: [f64; 2],
     /// Robots the robot handlers took off the field for a card, by team and id.
     off_field: Vec<(TeamColor, u32)>,
+    /// How imperfect the world is.
+    realism: crate::realism::Realism,
 }
 
 /// How far from the halfway line a robot leaves and re-enters the field, m.
@@ -207,7 +209,14 @@ impl Simulation {
             }
         }
         let referee = GameController::new(config.clone(), setup.field.clone(), epoch_us);
+        // Checked with the configuration; a simulation built in code with bad values
+        // plays the world as it is.
+        let realism = setup.config.realism.resolve().unwrap_or_else(|error| {
+            tracing::warn!("{error}; simulating without imperfections");
+            crate::realism::Realism::of(crate::realism::Preset::None)
+        });
         Self {
+            realism,
             opponent: (!setup.config.no_opponent)
                 .then(|| BasicTeam::new(setup.our_color.opponent())),
             setup,
@@ -504,6 +513,16 @@ impl Simulation {
         kick: Kick,
         dribbler: f64,
     ) {
+        let frame_id = self.last_frame_id.map_or(0, |last| last + 1);
+        let share = self.realism.robot_command_loss;
+        if crate::realism::lost_in_transit(
+            share,
+            self.setup.config.seed,
+            frame_id,
+            (team as u8, id),
+        ) {
+            return;
+        }
         let model = &self.setup.robot;
         let Some(robot) = self.physics.robot_mut(team, id) else {
             return;
@@ -1006,6 +1025,35 @@ mod tests {
                 .count()
         };
         assert_eq!(present(&again), present(&truth));
+    }
+
+    #[test]
+    fn lost_commands_never_reach_the_robot_and_the_share_lost_is_the_configured_one() {
+        let moved = |loss: f64| {
+            let mut config = setup(1);
+            config.config.no_opponent = true;
+            config.config.realism.robot_command_loss = Some(loss);
+            let mut simulation = Simulation::new(config, 0);
+            let mut radio = RadioFrame::zeroed();
+            radio.robots[1] = RobotCommand {
+                active: 1,
+                velocity: [1.0, 0.0],
+                ..RobotCommand::default()
+            };
+            while simulation.referee().command() == RefereeCommand::Halt {
+                simulation.step(Some(&radio));
+            }
+            let start = simulation.physics().robots[1].position;
+            for _ in 0..60 {
+                simulation.step(Some(&radio));
+            }
+            (simulation.physics().robots[1].position - start).norm()
+        };
+        assert!(
+            moved(1.0) < 0.01,
+            "a robot whose every command is lost moved"
+        );
+        assert!(moved(0.03) > 0.8, "3 % lost commands stopped the robot");
     }
 
     #[test]
