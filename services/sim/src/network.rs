@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use ssl_proto::Message;
 use ssl_proto::vision::{SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslWrapperPacket};
 
-use crate::realism::{Blocker, Noise, Realism, ball_visibility, happens};
+use crate::realism::{Blocker, Noise, RadioMessage, Realism, ball_visibility, happens};
 use crate::simulation::Simulation;
 
 /// Where the league-protocol mode sends and listens (the `[sim.league]` section).
@@ -398,6 +398,7 @@ pub fn robot_control_response(
         errors: Vec::new(),
         feedback: ids
             .into_iter()
+            .filter(|&id| !simulation.lost(RadioMessage::Feedback, team, id))
             .filter_map(|id| {
                 ball_contact(simulation, team, id).map(|contact| {
                     ssl_proto::simulation::RobotFeedback {

@@ -61,6 +61,9 @@ pub struct RealismConfig {
     /// Share of robot commands lost in transit, 0..=1 (`robot_command_loss`): the
     /// robot goes on with the command before.
     pub robot_command_loss: Option<f64>,
+    /// Share of our robots' replies (feedback) lost in transit, 0..=1
+    /// (`robot_response_loss`).
+    pub robot_feedback_loss: Option<f64>,
 }
 
 /// The values in force: the preset with the overrides.
@@ -84,6 +87,8 @@ pub struct Realism {
     pub vision_processing_ms: f64,
     /// See [`RealismConfig::robot_command_loss`].
     pub robot_command_loss: f64,
+    /// See [`RealismConfig::robot_feedback_loss`].
+    pub robot_feedback_loss: f64,
 }
 
 impl Realism {
@@ -100,6 +105,7 @@ impl Realism {
                 vision_delay_ms: 0.0,
                 vision_processing_ms: 0.0,
                 robot_command_loss: 0.0,
+                robot_feedback_loss: 0.0,
             },
             Preset::Realistic => Self {
                 robot_position_noise_m: 0.0013,
@@ -112,6 +118,7 @@ impl Realism {
                 vision_delay_ms: 35.0,
                 vision_processing_ms: 10.0,
                 robot_command_loss: 0.03,
+                robot_feedback_loss: 0.1,
             },
         }
     }
@@ -144,6 +151,7 @@ impl RealismConfig {
             vision_delay_ms: pick(self.vision_delay_ms, base.vision_delay_ms),
             vision_processing_ms: pick(self.vision_processing_ms, base.vision_processing_ms),
             robot_command_loss: pick(self.robot_command_loss, base.robot_command_loss),
+            robot_feedback_loss: pick(self.robot_feedback_loss, base.robot_feedback_loss),
         };
         let bounded = |key: &str, value: f64, max: f64| {
             if value.is_finite() && (0.0..=max).contains(&value) {
@@ -180,6 +188,7 @@ impl RealismConfig {
         )?;
         bounded("vision_delay_ms", realism.vision_delay_ms, 1_000.0)?;
         bounded("robot_command_loss", realism.robot_command_loss, 1.0)?;
+        bounded("robot_feedback_loss", realism.robot_feedback_loss, 1.0)?;
         bounded(
             "vision_processing_ms",
             realism.vision_processing_ms,
@@ -220,13 +229,29 @@ pub fn happens(share: f64, rng: &mut impl Rng) -> bool {
     share > 0.0 && rng.random::<f64>() < share
 }
 
-/// Whether the command of `robot` (team and id) in camera frame `frame_id` is lost, with
-/// probability `share`. Drawn from the seed and the command's place alone, not from a
-/// running generator, so a resumed simulation loses the same commands and a match stays
+/// What travels between the radio and a robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RadioMessage {
+    /// A command to the robot.
+    Command = 1,
+    /// The robot's reply.
+    Feedback = 2,
+}
+
+/// Whether `robot`'s (team and id) `message` of camera frame `frame_id` is lost, with
+/// probability `share`. Drawn from the seed and the message's place alone, not from a
+/// running generator, so a resumed simulation loses the same messages and a match stays
 /// bit-identical per seed.
-pub fn lost_in_transit(share: f64, seed: u64, frame_id: u64, robot: (u8, u32)) -> bool {
+pub fn lost_in_transit(
+    share: f64,
+    seed: u64,
+    message: RadioMessage,
+    frame_id: u64,
+    robot: (u8, u32),
+) -> bool {
     use rand::SeedableRng;
     let place = frame_id.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ ((message as u64) << 56)
         ^ (u64::from(robot.0) << 40)
         ^ u64::from(robot.1);
     share > 0.0 && happens(share, &mut rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ place))
@@ -406,7 +431,15 @@ mod tests {
     fn about_the_configured_share_of_commands_is_lost_the_same_every_time() {
         let lost = |seed: u64| -> Vec<bool> {
             (0..10_000u64)
-                .map(|k| lost_in_transit(0.03, seed, k / 12, ((k % 2) as u8, (k % 12 / 2) as u32)))
+                .map(|k| {
+                    lost_in_transit(
+                        0.03,
+                        seed,
+                        RadioMessage::Command,
+                        k / 12,
+                        ((k % 2) as u8, (k % 12 / 2) as u32),
+                    )
+                })
                 .collect()
         };
         let once = lost(7);
@@ -417,7 +450,19 @@ mod tests {
         );
         assert_eq!(lost(7), once);
         assert_ne!(lost(8), once);
-        assert!(!(0..1_000).any(|k| lost_in_transit(0.0, 7, k, (0, 1))));
+        assert!(!(0..1_000).any(|k| lost_in_transit(0.0, 7, RadioMessage::Command, k, (0, 1))));
+        let replies: Vec<bool> = (0..10_000u64)
+            .map(|k| {
+                lost_in_transit(
+                    0.03,
+                    7,
+                    RadioMessage::Feedback,
+                    k / 12,
+                    ((k % 2) as u8, (k % 12 / 2) as u32),
+                )
+            })
+            .collect();
+        assert_ne!(replies, once, "commands and replies are lost independently");
     }
 
     #[test]

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::basic_team::{BasicTeam, SeenRobot, Situation};
 use crate::physics::{BallPhysics, Event, Kick, Physics, Robot};
+use crate::realism::{RadioMessage, lost_in_transit};
 use crate::referee::{GameController, RefereeConfig, Sight};
 use ssl_proto::robot_commands::{Drive, NetworkCommand};
 
@@ -324,7 +325,25 @@ impl Simulation {
         Side::defended_by(self.setup.our_color, self.referee.blue_on_positive_half())
     }
 
-    /// Writes what our robots report of themselves, by our id.
+    /// Whether `message` of robot `id` of `team` is lost in transit this frame
+    /// ([`crate::realism::lost_in_transit`]).
+    pub fn lost(&self, message: RadioMessage, team: TeamColor, id: u32) -> bool {
+        let share = match message {
+            RadioMessage::Command => self.realism.robot_command_loss,
+            RadioMessage::Feedback => self.realism.robot_feedback_loss,
+        };
+        let frame_id = self.last_frame_id.map_or(0, |last| last + 1);
+        lost_in_transit(
+            share,
+            self.setup.config.seed,
+            message,
+            frame_id,
+            (team as u8, id),
+        )
+    }
+
+    /// Writes what our robots report of themselves, by our id; a reply lost in transit
+    /// leaves its robot's slot unanswered.
     pub fn write_feedback(&self, feedback: &mut ipc_types::RobotFeedbackFrame) {
         let config = &self.setup.config.feedback;
         let battery = (1.0 - config.battery_drain_per_min * self.time_s / 60.0).clamp(0.0, 1.0);
@@ -337,7 +356,7 @@ impl Simulation {
             let Some(slot) = feedback.robots.get_mut(robot.id as usize) else {
                 continue;
             };
-            if silent {
+            if silent || self.lost(RadioMessage::Feedback, robot.team, robot.id) {
                 continue;
             }
             *slot = ipc_types::RobotFeedback {
@@ -513,14 +532,7 @@ impl Simulation {
         kick: Kick,
         dribbler: f64,
     ) {
-        let frame_id = self.last_frame_id.map_or(0, |last| last + 1);
-        let share = self.realism.robot_command_loss;
-        if crate::realism::lost_in_transit(
-            share,
-            self.setup.config.seed,
-            frame_id,
-            (team as u8, id),
-        ) {
+        if self.lost(RadioMessage::Command, team, id) {
             return;
         }
         let model = &self.setup.robot;
@@ -1025,6 +1037,23 @@ mod tests {
                 .count()
         };
         assert_eq!(present(&again), present(&truth));
+    }
+
+    #[test]
+    fn about_the_configured_share_of_our_robots_replies_is_lost() {
+        let mut config = setup(1);
+        config.config.realism.robot_feedback_loss = Some(0.1);
+        let mut simulation = Simulation::new(config, 0);
+        let (mut answered, mut asked) = (0, 0);
+        for _ in 0..2_000 {
+            simulation.step(None);
+            let mut feedback = ipc_types::RobotFeedbackFrame::zeroed();
+            simulation.write_feedback(&mut feedback);
+            answered += feedback.robots.iter().filter(|r| r.answered != 0).count();
+            asked += 6;
+        }
+        let lost = 1.0 - answered as f64 / asked as f64;
+        assert!((0.09..0.11).contains(&lost), "{lost} of replies lost");
     }
 
     #[test]
