@@ -17,13 +17,12 @@ use std::net::Ipv4Addr;
 
 use field::camera::CameraModel;
 use ipc_types::TeamColor;
-use nalgebra::Point3;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use ssl_proto::Message;
 use ssl_proto::vision::{SslDetectionBall, SslDetectionFrame, SslDetectionRobot, SslWrapperPacket};
 
-use crate::realism::{Blocker, Noise, RadioMessage, Realism, ball_visibility, happens};
+use crate::realism::{RadioMessage, Realism, sightings};
 use crate::simulation::Simulation;
 
 /// Where the league-protocol mode sends and listens (the `[sim.league]` section).
@@ -189,19 +188,6 @@ fn detection_packet(
     view: &View,
     rng: &mut impl Rng,
 ) -> SslWrapperPacket {
-    let (robot_noise, heading_noise, ball_noise) = (
-        Noise::new(realism.robot_position_noise_m),
-        Noise::new(realism.robot_heading_noise_rad),
-        Noise::new(realism.ball_position_noise_m),
-    );
-    let physics = simulation.physics();
-    let in_view = |pixel: nalgebra::Point2<f64>, x: f64| {
-        (0.0..f64::from(camera.width)).contains(&pixel.x)
-            && (0.0..f64::from(camera.height)).contains(&pixel.y)
-            && view.x_range.contains(&x)
-    };
-    let model = &simulation.setup().robot;
-    let height = model.height;
     let mut frame = SslDetectionFrame {
         frame_number,
         t_capture,
@@ -209,68 +195,40 @@ fn detection_packet(
         camera_id: view.camera_id,
         ..SslDetectionFrame::default()
     };
-    let ball = physics.ball.position;
+    let seen = sightings(simulation, camera, realism, &view.x_range, rng);
     let radius = f64::from(simulation.setup().field.size.ball_radius);
-    let ball_seen = || {
-        let blockers: Vec<Blocker> = physics
-            .robots
-            .iter()
-            .map(|robot| Blocker {
-                center: robot.position.coords,
-                radius: model.hull_radius,
-                height,
-            })
-            .collect();
-        let lens = Point3::from(camera.position);
-        realism.ball_visibility_threshold == 0.0
-            || ball_visibility(lens, ball, radius, &blockers) >= realism.ball_visibility_threshold
-    };
-    if let Some(pixel) = camera.project(ball).filter(|p| in_view(*p, ball.x))
-        && !happens(realism.missing_ball_detections, rng)
-        && ball_seen()
-    {
+    let height = simulation.setup().robot.height;
+    for ball in seen.balls {
         frame.balls.push(SslDetectionBall {
             confidence: 1.0,
             area: None,
-            x: mm(ball.x + ball_noise.sample(rng)),
-            y: mm(ball.y + ball_noise.sample(rng)),
-            z: Some(mm((ball.z - radius).max(0.0))),
-            pixel_x: pixel.x as f32,
-            pixel_y: pixel.y as f32,
+            x: mm(ball.position.x),
+            y: mm(ball.position.y),
+            z: Some(mm((ball.position.z - radius).max(0.0))),
+            pixel_x: ball.pixel.x as f32,
+            pixel_y: ball.pixel.y as f32,
         });
     }
-    for robot in &physics.robots {
-        let top = Point3::new(robot.position.x, robot.position.y, height);
-        let Some(pixel) = camera
-            .project(top)
-            .filter(|p| in_view(*p, robot.position.x))
-        else {
-            continue;
-        };
-        if happens(realism.missing_robot_detections, rng) {
-            continue;
-        }
-        let heading = robot.heading + heading_noise.sample(rng);
-        let heading = heading.sin().atan2(heading.cos());
+    for robot in seen.robots {
         // In single precision, as such producers add 2π: a heading just below zero
         // becomes exactly the f32 2π, 6.2831855, which is above τ.
-        let mut orientation = heading as f32;
+        let mut orientation = robot.heading as f32;
         if view.zero_to_two_pi && orientation < 0.0 {
             orientation += std::f32::consts::TAU;
         }
-        let seen = SslDetectionRobot {
+        let detection = SslDetectionRobot {
             confidence: 1.0,
             robot_id: Some(robot.id),
-            x: mm(robot.position.x + robot_noise.sample(rng)),
-            y: mm(robot.position.y + robot_noise.sample(rng)),
+            x: mm(robot.position.x),
+            y: mm(robot.position.y),
             orientation: Some(orientation),
-            pixel_x: pixel.x as f32,
-            pixel_y: pixel.y as f32,
+            pixel_x: robot.pixel.x as f32,
+            pixel_y: robot.pixel.y as f32,
             height: Some(mm(height)),
         };
         match robot.team {
-            TeamColor::Yellow => frame.robots_yellow.push(seen),
-            TeamColor::Blue => frame.robots_blue.push(seen),
+            TeamColor::Yellow => frame.robots_yellow.push(detection),
+            TeamColor::Blue => frame.robots_blue.push(detection),
         }
     }
     SslWrapperPacket {

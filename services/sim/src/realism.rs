@@ -17,10 +17,14 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{Point3, Vector2};
+use field::camera::CameraModel;
+use ipc_types::TeamColor;
+use nalgebra::{Point2, Point3, Vector2};
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
+
+use crate::simulation::Simulation;
 
 /// The presets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -203,6 +207,113 @@ impl RealismConfig {
         }
         Ok(realism)
     }
+}
+
+/// The ball as a camera saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallSighting {
+    /// Its centre, m: x and y as detected, z the truth.
+    pub position: Point3<f64>,
+    /// Where it is in the image.
+    pub pixel: Point2<f64>,
+}
+
+/// A robot as a camera saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotSighting {
+    /// Its team.
+    pub team: TeamColor,
+    /// Its id.
+    pub id: u32,
+    /// Its centre as detected, m.
+    pub position: Point2<f64>,
+    /// Its heading as detected, in (-π, π].
+    pub heading: f64,
+    /// Where its top is in the image.
+    pub pixel: Point2<f64>,
+}
+
+/// Everything one camera saw in one image.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sightings {
+    /// The ball, if seen.
+    pub balls: Vec<BallSighting>,
+    /// The robots seen.
+    pub robots: Vec<RobotSighting>,
+}
+
+/// What `camera` sees of `simulation` now, of what lies in `x_range`, as imperfect as
+/// `realism` says: noise on positions and headings, missing detections, the ball
+/// hidden while robots cover it. The one source of the league mode's detections and of
+/// lockstep's.
+pub fn sightings(
+    simulation: &Simulation,
+    camera: &CameraModel,
+    realism: &Realism,
+    x_range: &std::ops::RangeInclusive<f64>,
+    rng: &mut impl Rng,
+) -> Sightings {
+    let (robot_noise, heading_noise, ball_noise) = (
+        Noise::new(realism.robot_position_noise_m),
+        Noise::new(realism.robot_heading_noise_rad),
+        Noise::new(realism.ball_position_noise_m),
+    );
+    let physics = simulation.physics();
+    let in_view = |pixel: &Point2<f64>, x: f64| {
+        (0.0..f64::from(camera.width)).contains(&pixel.x)
+            && (0.0..f64::from(camera.height)).contains(&pixel.y)
+            && x_range.contains(&x)
+    };
+    let model = &simulation.setup().robot;
+    let height = model.height;
+    let mut seen = Sightings::default();
+    let ball = physics.ball.position;
+    let radius = f64::from(simulation.setup().field.size.ball_radius);
+    let uncovered = || {
+        let blockers: Vec<Blocker> = physics
+            .robots
+            .iter()
+            .map(|robot| Blocker {
+                center: robot.position.coords,
+                radius: model.hull_radius,
+                height,
+            })
+            .collect();
+        let lens = Point3::from(camera.position);
+        realism.ball_visibility_threshold == 0.0
+            || ball_visibility(lens, ball, radius, &blockers) >= realism.ball_visibility_threshold
+    };
+    if let Some(pixel) = camera.project(ball).filter(|p| in_view(p, ball.x))
+        && !happens(realism.missing_ball_detections, rng)
+        && uncovered()
+    {
+        let x = ball.x + ball_noise.sample(rng);
+        let y = ball.y + ball_noise.sample(rng);
+        seen.balls.push(BallSighting {
+            position: Point3::new(x, y, ball.z),
+            pixel,
+        });
+    }
+    for robot in &physics.robots {
+        let top = Point3::new(robot.position.x, robot.position.y, height);
+        let Some(pixel) = camera.project(top).filter(|p| in_view(p, robot.position.x)) else {
+            continue;
+        };
+        if happens(realism.missing_robot_detections, rng) {
+            continue;
+        }
+        let heading = robot.heading + heading_noise.sample(rng);
+        let x = robot.position.x + robot_noise.sample(rng);
+        let y = robot.position.y + robot_noise.sample(rng);
+        seen.robots.push(RobotSighting {
+            team: robot.team,
+            id: robot.id,
+            position: Point2::new(x, y),
+            heading: heading.sin().atan2(heading.cos()),
+            pixel,
+        });
+    }
+    seen
 }
 
 /// Gaussian noise of one standard deviation; none for a deviation of zero.
