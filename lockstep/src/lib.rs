@@ -5,7 +5,10 @@
 //! - [`play_match`]: a full match of the `sim` library (physics, its game controller,
 //!   the basic team as the opponent) against our [`strategy::Strategy`] and
 //!   [`planner::TeamPlanner`]; our world is the truth plus noise
-//!   ([`sim::WorldNoise`]), as a tracker with noisy vision would give it.
+//!   ([`sim::WorldNoise`]), as a tracker with noisy vision would give it, or, under a
+//!   realism preset other than `none` ([`MatchOptions::realism`]), what our
+//!   [`tracker::Tracker`] makes of the realistic detections ([`sim::realism`]), each
+//!   handed to it the vision delay after its capture.
 //! - [`defense_run`]: the paper's Table 2 experiment (section 7.3) on the bare physics:
 //!   an attacker running ShootToGoal from a random ball in its offensive half against
 //!   DeltaDefense with the goalkeeper, or against the basic defense (two robots that
@@ -18,6 +21,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use bytemuck::Zeroable;
+use field::camera::CameraModel;
 use field::{Division, Field, FieldConfig, Side};
 use ipc_types::{
     BallModel, CommandFrame, DebugFrame, GeometryFrame, KickTrigger, RadioFrame, RefereeFrame,
@@ -29,11 +33,13 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::{BodyVelocity, RobotModel, Setpoint};
 use sim::physics::{Event, Kick, Physics, Robot};
+use sim::realism::{DelayLine, Preset, Realism, RealismConfig};
 use sim::referee::RefereeConfig;
 use sim::{Setup, SimConfig, Simulation, WorldNoise};
 use strategy::scene::Scene;
 use strategy::skills::{self, Situation};
 use strategy::{BallMotion, Strategy, StrategyConfig};
+use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 
 /// One camera period, s.
 pub const TICK_S: f64 = 1.0 / 60.0;
@@ -60,6 +66,11 @@ pub struct MatchOptions {
     /// Whether our strategy hears our robots' feedback (ball contact), as the stages
     /// do from the built-in world.
     pub robot_feedback: bool,
+    /// How imperfect the world is (`[sim.realism]`): under a preset other than `none`
+    /// our world comes from the tracker instead of the truth plus `noise`.
+    pub realism: RealismConfig,
+    /// The tracker's settings, for a realistic world.
+    pub tracker: TrackerConfig,
 }
 
 impl Default for MatchOptions {
@@ -73,6 +84,8 @@ impl Default for MatchOptions {
             ball: BallModel::default(),
             we_place_ball: false,
             robot_feedback: true,
+            realism: RealismConfig::default(),
+            tracker: TrackerConfig::default(),
         }
     }
 }
@@ -88,8 +101,8 @@ pub fn lockstep_planner() -> PlannerConfig {
 }
 
 /// The match options of the match configuration at `path`: its `[strategy]`, its
-/// `[planner]` if it has one, else [`lockstep_planner`], and its `[field.ball]`; the
-/// defaults without a file.
+/// `[planner]` if it has one, else [`lockstep_planner`], its `[field.ball]`,
+/// `[sim.realism]` and `[tracker]`; the defaults without a file.
 pub fn options(path: Option<&std::path::Path>) -> anyhow::Result<MatchOptions> {
     let Some(path) = path else {
         return Ok(MatchOptions::default());
@@ -100,10 +113,13 @@ pub fn options(path: Option<&std::path::Path>) -> anyhow::Result<MatchOptions> {
     } else {
         config.stage::<PlannerConfig>()?
     };
+    let sim = config.stage::<SimConfig>()?;
     Ok(MatchOptions {
         strategy: config.stage::<StrategyConfig>()?,
         planner,
         ball: config.field.ball,
+        realism: sim.realism,
+        tracker: config.stage::<TrackerConfig>()?,
         ..MatchOptions::default()
     })
 }
@@ -168,6 +184,7 @@ pub fn match_setup(seed: u64, options: &MatchOptions) -> Setup {
         config: SimConfig {
             seed,
             referee,
+            realism: options.realism.clone(),
             ..SimConfig::default()
         },
     }
@@ -216,6 +233,7 @@ pub fn play_match_observed(
     let mut geometry = GeometryFrame::zeroed();
     simulation.write_geometry(&mut geometry, &[]);
     strategy.set_geometry(&geometry);
+    let mut vision = TrackedVision::new(options, &field, &geometry);
     let mut planner = TeamPlanner::new(options.planner.clone(), field, model);
     let mut noise_rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_0f1d);
     let mut world;
@@ -231,8 +249,11 @@ pub fn play_match_observed(
     let limit_frames = ((options.half_duration_s * 2.0 + 300.0) / TICK_S) as u64;
     while simulation.referee().stage() != RefereeStage::PostGame && frames < limit_frames {
         world = WorldFrame::zeroed();
-        simulation.write_world(&options.noise, &mut noise_rng, &mut world);
         simulation.write_referee(&mut referee);
+        match &mut vision {
+            Some(vision) => vision.see(&simulation, &referee, &mut noise_rng, &mut world),
+            None => simulation.write_world(&options.noise, &mut noise_rng, &mut world),
+        }
         let frame_id = simulation.last_frame_id().unwrap_or(0);
         feedback = RobotFeedbackFrame::zeroed();
         simulation.write_feedback(&mut feedback);
@@ -277,6 +298,98 @@ pub fn play_match_observed(
         frames,
         strategy_ns,
         wall_s: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Our vision and tracker in a realistic world: detections from what the camera sees
+/// ([`sim::realism::sightings`]), delayed, then filtered by our tracker.
+struct TrackedVision {
+    realism: Realism,
+    camera: CameraModel,
+    tracker: Tracker,
+    delayed: DelayLine<Detections>,
+}
+
+impl TrackedVision {
+    /// For a match under `options`, if its realism is not `none`. The options are
+    /// checked where they are read ([`options`]); bad ones here are a caller's bug.
+    fn new(options: &MatchOptions, field: &Field, geometry: &GeometryFrame) -> Option<Self> {
+        let realism = options
+            .realism
+            .resolve()
+            .unwrap_or_else(|error| panic!("match options: {error}"));
+        if realism == Realism::of(Preset::None) {
+            return None;
+        }
+        let mut tracker = Tracker::new(&options.tracker, field, &options.ball)
+            .unwrap_or_else(|error| panic!("match options: tracker: {error}"));
+        if let Err(error) = tracker.set_geometry(geometry) {
+            panic!("the simulator's geometry: {error}");
+        }
+        let camera = CameraModel::layout(field, 1, 1280, 1024, 4.0);
+        Some(Self {
+            realism,
+            camera: camera[0].clone(),
+            tracker,
+            delayed: DelayLine::new(realism.vision_delay_ms / 1e3),
+        })
+    }
+
+    /// Captures what the camera sees now, hands the tracker what is due, and writes
+    /// the world it tracks.
+    fn see(
+        &mut self,
+        simulation: &Simulation,
+        referee: &RefereeFrame,
+        rng: &mut impl Rng,
+        world: &mut WorldFrame,
+    ) {
+        let all = f64::NEG_INFINITY..=f64::INFINITY;
+        let seen = sim::realism::sightings(simulation, &self.camera, &self.realism, &all, rng);
+        let now_s = simulation.time_s();
+        let robots = |team: TeamColor| {
+            seen.robots
+                .iter()
+                .filter(|r| r.team == team)
+                .map(|r| RobotDetection {
+                    id: r.id,
+                    position: r.position,
+                    heading: Some(r.heading),
+                    confidence: 1.0,
+                })
+                .collect()
+        };
+        let detections = Detections {
+            camera_id: self.camera.camera_id,
+            camera_frame_id: simulation.last_frame_id().unwrap_or(0),
+            capture_time_ns: (now_s * 1e9) as u64,
+            balls: seen
+                .balls
+                .iter()
+                .map(|b| BallDetection {
+                    position: b.position.xy(),
+                    height: 0.0,
+                    confidence: 1.0,
+                })
+                .collect(),
+            yellow: robots(TeamColor::Yellow),
+            blue: robots(TeamColor::Blue),
+        };
+        self.delayed.push(now_s, detections);
+        let mut newest = None;
+        for due in self.delayed.due(now_s) {
+            self.tracker.update(&due);
+            newest = Some((due.camera_frame_id, due.capture_time_ns));
+        }
+        self.tracker.write_world(
+            TeamColor::Yellow,
+            referee.blue_team_on_positive_half != 0,
+            world,
+        );
+        if let Some((camera_frame_id, capture_time_ns)) = newest {
+            world.header.camera_frame_id = camera_frame_id;
+            world.header.capture_time_ns = capture_time_ns;
+        }
     }
 }
 

@@ -25,6 +25,57 @@ fn a_seed_plays_the_same_match_twice() {
     );
 }
 
+/// Under the realistic preset our strategy sees what the tracker makes of delayed,
+/// noisy detections that miss the ball now and then: the ball is untracked in some
+/// frames, and the world is not the truth; the match is still the same per seed.
+#[test]
+fn a_realistic_match_runs_through_the_tracker_and_is_the_same_per_seed() {
+    let options = MatchOptions {
+        half_duration_s: 20.0,
+        realism: sim::realism::RealismConfig {
+            preset: sim::realism::Preset::Realistic,
+            ..Default::default()
+        },
+        ..MatchOptions::default()
+    };
+    let observed = |options: &MatchOptions| {
+        let (mut frames, mut ball_untracked, mut error_m) = (0u64, 0u64, 0.0f64);
+        let result = lockstep::play_match_observed(3, options, |step| {
+            frames += 1;
+            if step.world.ball.valid == 0 {
+                ball_untracked += 1;
+                return;
+            }
+            let truth = step.simulation.physics().ball.position;
+            // Our frame may be mirrored: compare distances from the centre.
+            let [x, y, _] = step.world.ball.position;
+            let seen = (f64::from(x).powi(2) + f64::from(y).powi(2)).sqrt();
+            error_m = error_m.max((seen - truth.xy().coords.norm()).abs());
+        });
+        (result, frames, ball_untracked, error_m)
+    };
+    let (a, frames, untracked, error_m) = observed(&options);
+    let (b, ..) = observed(&options);
+    assert_eq!(
+        (a.goals_for, a.goals_against, a.frames, a.possession),
+        (b.goals_for, b.goals_against, b.frames, b.possession)
+    );
+    assert!(untracked > 0, "the ball was tracked in all {frames} frames");
+    assert!(
+        untracked * 2 < frames,
+        "the ball was untracked in {untracked} of {frames} frames"
+    );
+    assert!(error_m > 0.0, "the tracked world is exactly the truth");
+    let exact = lockstep::play_match(
+        3,
+        &MatchOptions {
+            half_duration_s: 20.0,
+            ..MatchOptions::default()
+        },
+    );
+    assert_ne!((a.frames, a.possession), (exact.frames, exact.possession));
+}
+
 /// Forty full-length matches (2 x 300 s at 60 Hz) against the basic team, one thread
 /// per core (about three minutes on two cores): twenty would do for the claim, but one
 /// block of twenty seeds can fall well below the team's rate.
