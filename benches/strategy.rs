@@ -4,10 +4,13 @@
 //! Table 2: the ball at random in the offensive half, an attacker running ShootToGoal
 //! against (a) DeltaDefense with the goalkeeper and (b) the basic defense (two robots
 //! standing between the ball's first position and the goal centre, staying put, plus the
-//! goalkeeper), on the paper's field, both teams' worlds from the truth plus noise;
-//! `STRATEGY_RUNS` (30) runs of `STRATEGY_TRIALS` (100) trials each; defenses, balls out
-//! and goals in percent with their spread (standard deviation) across runs, beside the
-//! paper's figures. Matches: `STRATEGY_MATCHES` (20) seeded full-length matches.
+//! goalkeeper), on the paper's field; `STRATEGY_RUNS` (30) runs of `STRATEGY_TRIALS`
+//! (100) trials each; defenses, balls out and goals in percent with their spread
+//! (standard deviation) across runs, beside the paper's figures. Matches:
+//! `STRATEGY_MATCHES` (20) seeded full-length matches against the basic team. Both
+//! under the realism preset `none` (both teams' worlds the truth plus noise) and
+//! `realistic` (what one tracker makes of delayed, noisy detections that miss the ball
+//! and lose it behind robots; commands lost in transit).
 //! Timing: the strategy's time per frame in a 6 v 6 match (Division B) and an 11 v 11
 //! match (Division A, `STRATEGY_11V11_HALF_S` = 60 s halves).
 //!
@@ -25,6 +28,7 @@ use lockstep::{
     play_match, play_matches, run_parallel,
 };
 use serde_json::json;
+use sim::realism::{Preset, RealismConfig};
 use stack::stats::{LatencySummary, new_histogram, record};
 use support::{latency_header, latency_row, write_json};
 
@@ -44,15 +48,19 @@ fn spread(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-fn table2(runs: u64, trials: u32) -> serde_json::Value {
-    let options = DefenseOptions::default();
+fn table2(runs: u64, trials: u32, realism: &RealismConfig) -> serde_json::Value {
+    let options = DefenseOptions {
+        realism: realism.clone(),
+        ..DefenseOptions::default()
+    };
     let paper = [
         (Defense::Delta, [50.2, 34.0, 15.8]),
         (Defense::Basic, [37.0, 13.4, 48.6]),
     ];
     let mut out = serde_json::Map::new();
     println!(
-        "Table 2 ({runs} runs x {trials} trials)   defenses          balls out         goals        (paper)"
+        "Table 2, {:?} ({runs} runs x {trials} trials)   defenses          balls out         goals        (paper)",
+        realism.preset
     );
     for (defense, figures) in paper {
         let started = Instant::now();
@@ -101,6 +109,43 @@ fn table2(runs: u64, trials: u32) -> serde_json::Value {
     serde_json::Value::Object(out)
 }
 
+/// `count` seeded full-length matches against the basic team under `options`: the
+/// summary printed and as JSON, and the results.
+fn seeded_matches(count: u64, options: &MatchOptions) -> (serde_json::Value, Vec<MatchResult>) {
+    let started = Instant::now();
+    let seeds: Vec<u64> = (1..=count).collect();
+    let results = play_matches(&seeds, options, cores());
+    let goals_for: u32 = results.iter().map(|r| r.goals_for).sum();
+    let goals_against: u32 = results.iter().map(|r| r.goals_against).sum();
+    let wins = results.iter().filter(|r| r.won()).count();
+    let draws = results
+        .iter()
+        .filter(|r| r.goals_for == r.goals_against)
+        .count();
+    let possession = spread(&results.iter().map(|r| r.possession).collect::<Vec<_>>()).0;
+    println!(
+        "{} full matches vs the basic team, {:?}: goals {goals_for} - {goals_against}, won {wins}, drawn {draws}, lost {}; possession {:.1} %; {:.0} s",
+        results.len(),
+        options.realism.preset,
+        results.len() - wins - draws,
+        possession * 100.0,
+        started.elapsed().as_secs_f64()
+    );
+    let summary = json!({
+        "count": results.len(),
+        "goals_for": goals_for,
+        "goals_against": goals_against,
+        "wins": wins,
+        "draws": draws,
+        "possession": possession,
+        "per_match": results.iter().map(|r| json!({
+            "seed": r.seed, "goals_for": r.goals_for, "goals_against": r.goals_against,
+            "possession": r.possession, "frames": r.frames, "wall_s": r.wall_s,
+        })).collect::<Vec<_>>(),
+    });
+    (summary, results)
+}
+
 fn timing(label: &str, results: &[MatchResult]) -> LatencySummary {
     let mut histogram = new_histogram();
     for r in results {
@@ -119,26 +164,27 @@ fn main() {
     let matches = count_from_env("STRATEGY_MATCHES", 20);
     let half_11 = count_from_env("STRATEGY_11V11_HALF_S", 60) as f64;
 
-    let table = table2(runs, trials);
-
-    let started = Instant::now();
-    let seeds: Vec<u64> = (1..=matches).collect();
-    let results = play_matches(&seeds, &MatchOptions::default(), cores());
-    let goals_for: u32 = results.iter().map(|r| r.goals_for).sum();
-    let goals_against: u32 = results.iter().map(|r| r.goals_against).sum();
-    let wins = results.iter().filter(|r| r.won()).count();
-    let draws = results
-        .iter()
-        .filter(|r| r.goals_for == r.goals_against)
-        .count();
-    let possession = spread(&results.iter().map(|r| r.possession).collect::<Vec<_>>()).0;
-    println!(
-        "{} full matches vs the basic team: goals {goals_for} - {goals_against}, won {wins}, drawn {draws}, lost {}; possession {:.1} %; {:.0} s",
-        results.len(),
-        results.len() - wins - draws,
-        possession * 100.0,
-        started.elapsed().as_secs_f64()
-    );
+    let mut tables = serde_json::Map::new();
+    let mut seeded = serde_json::Map::new();
+    let mut exact_results = Vec::new();
+    for preset in [Preset::None, Preset::Realistic] {
+        let realism = RealismConfig {
+            preset,
+            ..RealismConfig::default()
+        };
+        let name = format!("{preset:?}").to_lowercase();
+        tables.insert(name.clone(), table2(runs, trials, &realism));
+        let options = MatchOptions {
+            realism,
+            ..MatchOptions::default()
+        };
+        let (summary, results) = seeded_matches(matches, &options);
+        seeded.insert(name, summary);
+        if preset == Preset::None {
+            exact_results = results;
+        }
+    }
+    let results = exact_results;
 
     let eleven = play_match(
         1,
@@ -155,19 +201,8 @@ fn main() {
     write_json(
         "strategy",
         &json!({
-            "table2": table,
-            "matches": {
-                "count": results.len(),
-                "goals_for": goals_for,
-                "goals_against": goals_against,
-                "wins": wins,
-                "draws": draws,
-                "possession": possession,
-                "per_match": results.iter().map(|r| json!({
-                    "seed": r.seed, "goals_for": r.goals_for, "goals_against": r.goals_against,
-                    "possession": r.possession, "frames": r.frames, "wall_s": r.wall_s,
-                })).collect::<Vec<_>>(),
-            },
+            "table2": tables,
+            "matches": seeded,
             "strategy_per_frame_ns": { "6v6": six, "11v11": eleven_summary },
         }),
     );

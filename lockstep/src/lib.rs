@@ -33,7 +33,7 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use robot_model::{BodyVelocity, RobotModel, Setpoint};
 use sim::physics::{Event, Kick, Physics, Robot};
-use sim::realism::{DelayLine, Preset, Realism, RealismConfig};
+use sim::realism::{DelayLine, Preset, RadioMessage, Realism, RealismConfig};
 use sim::referee::RefereeConfig;
 use sim::{Setup, SimConfig, Simulation, WorldNoise};
 use strategy::scene::Scene;
@@ -233,7 +233,13 @@ pub fn play_match_observed(
     let mut geometry = GeometryFrame::zeroed();
     simulation.write_geometry(&mut geometry, &[]);
     strategy.set_geometry(&geometry);
-    let mut vision = TrackedVision::new(options, &field, &geometry);
+    let mut vision = TrackedVision::new(
+        &options.realism,
+        &options.tracker,
+        &options.ball,
+        &field,
+        Some(&geometry),
+    );
     let mut planner = TeamPlanner::new(options.planner.clone(), field, model);
     let mut noise_rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_0f1d);
     let mut world;
@@ -251,7 +257,12 @@ pub fn play_match_observed(
         world = WorldFrame::zeroed();
         simulation.write_referee(&mut referee);
         match &mut vision {
-            Some(vision) => vision.see(&simulation, &referee, &mut noise_rng, &mut world),
+            Some(vision) => {
+                let frame_id = simulation.last_frame_id().unwrap_or(0);
+                let time_s = simulation.time_s();
+                vision.capture(simulation.physics(), time_s, frame_id, &mut noise_rng);
+                world = vision.world(TeamColor::Yellow, referee.blue_team_on_positive_half != 0);
+            }
             None => simulation.write_world(&options.noise, &mut noise_rng, &mut world),
         }
         let frame_id = simulation.last_frame_id().unwrap_or(0);
@@ -303,7 +314,7 @@ pub fn play_match_observed(
 
 /// Our vision and tracker in a realistic world: detections from what the camera sees
 /// ([`sim::realism::sightings`]), delayed, then filtered by our tracker.
-struct TrackedVision {
+pub struct TrackedVision {
     realism: Realism,
     camera: CameraModel,
     tracker: Tracker,
@@ -311,19 +322,26 @@ struct TrackedVision {
 }
 
 impl TrackedVision {
-    /// For a match under `options`, if its realism is not `none`. The options are
+    /// Vision on `field` as `realism` has it, tracked with `tracker` assuming `ball`
+    /// unless `geometry` (the simulator's) says otherwise; none if the realism is
+    /// `none`. The options are
     /// checked where they are read ([`options`]); bad ones here are a caller's bug.
-    fn new(options: &MatchOptions, field: &Field, geometry: &GeometryFrame) -> Option<Self> {
-        let realism = options
-            .realism
+    pub fn new(
+        realism: &RealismConfig,
+        tracker: &TrackerConfig,
+        ball: &BallModel,
+        field: &Field,
+        geometry: Option<&GeometryFrame>,
+    ) -> Option<Self> {
+        let realism = realism
             .resolve()
             .unwrap_or_else(|error| panic!("match options: {error}"));
         if realism == Realism::of(Preset::None) {
             return None;
         }
-        let mut tracker = Tracker::new(&options.tracker, field, &options.ball)
+        let mut tracker = Tracker::new(tracker, field, ball)
             .unwrap_or_else(|error| panic!("match options: tracker: {error}"));
-        if let Err(error) = tracker.set_geometry(geometry) {
+        if let Some(Err(error)) = geometry.map(|geometry| tracker.set_geometry(geometry)) {
             panic!("the simulator's geometry: {error}");
         }
         let camera = CameraModel::layout(field, 1, 1280, 1024, 4.0);
@@ -335,18 +353,11 @@ impl TrackedVision {
         })
     }
 
-    /// Captures what the camera sees now, hands the tracker what is due, and writes
-    /// the world it tracks.
-    fn see(
-        &mut self,
-        simulation: &Simulation,
-        referee: &RefereeFrame,
-        rng: &mut impl Rng,
-        world: &mut WorldFrame,
-    ) {
+    /// Captures what the camera sees of `physics` at `time_s` (camera frame
+    /// `frame_id`) and hands the tracker what is due.
+    pub fn capture(&mut self, physics: &Physics, time_s: f64, frame_id: u64, rng: &mut impl Rng) {
         let all = f64::NEG_INFINITY..=f64::INFINITY;
-        let seen = sim::realism::sightings(simulation, &self.camera, &self.realism, &all, rng);
-        let now_s = simulation.time_s();
+        let seen = sim::realism::sightings(physics, &self.camera, &self.realism, &all, rng);
         let robots = |team: TeamColor| {
             seen.robots
                 .iter()
@@ -361,8 +372,8 @@ impl TrackedVision {
         };
         let detections = Detections {
             camera_id: self.camera.camera_id,
-            camera_frame_id: simulation.last_frame_id().unwrap_or(0),
-            capture_time_ns: (now_s * 1e9) as u64,
+            camera_frame_id: frame_id,
+            capture_time_ns: (time_s * 1e9) as u64,
             balls: seen
                 .balls
                 .iter()
@@ -375,21 +386,19 @@ impl TrackedVision {
             yellow: robots(TeamColor::Yellow),
             blue: robots(TeamColor::Blue),
         };
-        self.delayed.push(now_s, detections);
-        let mut newest = None;
-        for due in self.delayed.due(now_s) {
+        self.delayed.push(time_s, detections);
+        for due in self.delayed.due(time_s) {
             self.tracker.update(&due);
-            newest = Some((due.camera_frame_id, due.capture_time_ns));
         }
-        self.tracker.write_world(
-            TeamColor::Yellow,
-            referee.blue_team_on_positive_half != 0,
-            world,
-        );
-        if let Some((camera_frame_id, capture_time_ns)) = newest {
-            world.header.camera_frame_id = camera_frame_id;
-            world.header.capture_time_ns = capture_time_ns;
-        }
+    }
+
+    /// The world the tracker has, for `our_color` (blue defending the positive half if
+    /// `blue_on_positive_half`).
+    pub fn world(&self, our_color: TeamColor, blue_on_positive_half: bool) -> WorldFrame {
+        let mut world = WorldFrame::zeroed();
+        self.tracker
+            .write_world(our_color, blue_on_positive_half, &mut world);
+        world
     }
 }
 
@@ -498,12 +507,21 @@ pub fn world_from_physics(
     world
 }
 
-/// Applies a planner's commands to `team`'s robots.
-fn obey(physics: &mut Physics, model: &RobotModel, team: TeamColor, commands: &[RobotCommand]) {
+/// Applies a planner's commands to `team`'s robots, but those `lost` in transit.
+fn obey(
+    physics: &mut Physics,
+    model: &RobotModel,
+    team: TeamColor,
+    commands: &[RobotCommand],
+    lost: impl Fn(TeamColor, u32) -> bool,
+) {
     for robot in physics.robots.iter_mut().filter(|r| r.team == team) {
         let Some(command) = commands.get(robot.id as usize) else {
             continue;
         };
+        if lost(team, robot.id) {
+            continue;
+        }
         let (setpoint, kick, dribbler) = if command.active != 0 {
             (
                 Setpoint::Body(BodyVelocity {
@@ -544,6 +562,10 @@ pub struct DefenseOptions {
     pub strategy: StrategyConfig,
     /// The planner's settings (both teams).
     pub planner: PlannerConfig,
+    /// How imperfect the world is: under a preset other than `none` both teams see
+    /// what one tracker makes of the realistic detections instead of the truth plus
+    /// `noise`, and commands are lost in transit.
+    pub realism: RealismConfig,
 }
 
 impl Default for DefenseOptions {
@@ -553,6 +575,7 @@ impl Default for DefenseOptions {
             noise: WorldNoise::default(),
             strategy: StrategyConfig::default(),
             planner: lockstep_planner(),
+            realism: RealismConfig::default(),
         }
     }
 }
@@ -593,6 +616,7 @@ pub fn defense_run(
             options,
             (attack, defend),
             (&mut attack_planner, &mut defend_planner),
+            seed,
             &mut frame_id,
             &mut time_s,
         );
@@ -621,6 +645,7 @@ fn trial(
     options: &DefenseOptions,
     (attack, defend): (TeamColor, TeamColor),
     (attack_planner, defend_planner): (&mut TeamPlanner, &mut TeamPlanner),
+    seed: u64,
     frame_id: &mut u64,
     time_s: &mut f64,
 ) -> (Outcome, bool) {
@@ -696,27 +721,47 @@ fn trial(
     let mut commands = CommandFrame::zeroed();
     let mut debug = DebugFrame::zeroed();
     let mut shot_at: Option<f64> = None;
+    // A vision of its own a trial: the robots were just put in their places.
+    let mut vision = TrackedVision::new(
+        &options.realism,
+        &TrackerConfig::default(),
+        &physics.ball_physics.motion,
+        field,
+        None,
+    );
+    let command_loss = options
+        .realism
+        .resolve()
+        .map_or(0.0, |realism| realism.robot_command_loss);
     let started = *time_s;
     // AimToGoal's random post is chosen once a trial.
     let post_seed: u64 = aim_rng.random();
     loop {
         // The attacker's frame is turned: it attacks the field's negative goal.
-        let attack_world = world_from_physics(
-            physics,
-            attack,
-            Side::Positive,
-            &options.noise,
-            rng,
-            *time_s,
-        );
-        let defend_world = world_from_physics(
-            physics,
-            defend,
-            Side::Negative,
-            &options.noise,
-            rng,
-            *time_s,
-        );
+        let (attack_world, defend_world) = match &mut vision {
+            Some(vision) => {
+                vision.capture(physics, *time_s, *frame_id, rng);
+                (vision.world(attack, false), vision.world(defend, false))
+            }
+            None => (
+                world_from_physics(
+                    physics,
+                    attack,
+                    Side::Positive,
+                    &options.noise,
+                    rng,
+                    *time_s,
+                ),
+                world_from_physics(
+                    physics,
+                    defend,
+                    Side::Negative,
+                    &options.noise,
+                    rng,
+                    *time_s,
+                ),
+            ),
+        };
         // Attacker: ShootToGoal until the shot, then it stands.
         tasks = TaskFrame::zeroed();
         {
@@ -747,7 +792,16 @@ fn trial(
             &mut commands,
             &mut debug,
         );
-        obey(physics, model, attack, &commands.robots);
+        let lost = |team: TeamColor, id: u32| {
+            sim::realism::lost_in_transit(
+                command_loss,
+                seed,
+                RadioMessage::Command,
+                *frame_id,
+                (team as u8, id),
+            )
+        };
+        obey(physics, model, attack, &commands.robots, lost);
         tasks = TaskFrame::zeroed();
         {
             let scene = Scene::from_world(field, &defend_world);
@@ -777,7 +831,7 @@ fn trial(
             &mut commands,
             &mut debug,
         );
-        obey(physics, model, defend, &commands.robots);
+        obey(physics, model, defend, &commands.robots, lost);
         let substeps = 16;
         for _ in 0..substeps {
             physics.step(TICK_S / f64::from(substeps), &mut events);

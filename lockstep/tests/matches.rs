@@ -101,6 +101,24 @@ fn forty_full_matches_against_the_basic_team() {
 }
 
 #[test]
+fn table2_trials_run_under_the_realistic_preset() {
+    let options = lockstep::DefenseOptions {
+        realism: sim::realism::RealismConfig {
+            preset: sim::realism::Preset::Realistic,
+            ..Default::default()
+        },
+        ..lockstep::DefenseOptions::default()
+    };
+    let counts = lockstep::defense_run(1, lockstep::Defense::Delta, 10, &options);
+    assert_eq!(counts.total(), 10);
+    assert_eq!(
+        lockstep::defense_run(1, lockstep::Defense::Delta, 10, &options),
+        counts,
+        "the same seed gives the same trials"
+    );
+}
+
+#[test]
 fn table2_trials_run() {
     let options = lockstep::DefenseOptions::default();
     let counts = lockstep::defense_run(1, lockstep::Defense::Basic, 10, &options);

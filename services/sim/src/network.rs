@@ -195,7 +195,7 @@ fn detection_packet(
         camera_id: view.camera_id,
         ..SslDetectionFrame::default()
     };
-    let seen = sightings(simulation, camera, realism, &view.x_range, rng);
+    let seen = sightings(simulation.physics(), camera, realism, &view.x_range, rng);
     let radius = f64::from(simulation.setup().field.size.ball_radius);
     let height = simulation.setup().robot.height;
     for ball in seen.balls {

@@ -24,7 +24,7 @@ use rand::{Rng, RngExt};
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::simulation::Simulation;
+use crate::physics::Physics;
 
 /// The presets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -242,12 +242,12 @@ pub struct Sightings {
     pub robots: Vec<RobotSighting>,
 }
 
-/// What `camera` sees of `simulation` now, of what lies in `x_range`, as imperfect as
+/// What `camera` sees of `physics` now, of what lies in `x_range`, as imperfect as
 /// `realism` says: noise on positions and headings, missing detections, the ball
 /// hidden while robots cover it. The one source of the league mode's detections and of
 /// lockstep's.
 pub fn sightings(
-    simulation: &Simulation,
+    physics: &Physics,
     camera: &CameraModel,
     realism: &Realism,
     x_range: &std::ops::RangeInclusive<f64>,
@@ -258,17 +258,16 @@ pub fn sightings(
         Noise::new(realism.robot_heading_noise_rad),
         Noise::new(realism.ball_position_noise_m),
     );
-    let physics = simulation.physics();
     let in_view = |pixel: &Point2<f64>, x: f64| {
         (0.0..f64::from(camera.width)).contains(&pixel.x)
             && (0.0..f64::from(camera.height)).contains(&pixel.y)
             && x_range.contains(&x)
     };
-    let model = &simulation.setup().robot;
+    let model = &physics.model;
     let height = model.height;
     let mut seen = Sightings::default();
     let ball = physics.ball.position;
-    let radius = f64::from(simulation.setup().field.size.ball_radius);
+    let radius = f64::from(physics.field.size.ball_radius);
     let uncovered = || {
         let blockers: Vec<Blocker> = physics
             .robots
