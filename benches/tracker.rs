@@ -12,6 +12,10 @@
 //! colour table detects, and the tracker filters; both are scored against the truth
 //! (6 v 6, one camera over the division B field).
 //!
+//! Then in the realistic world (`[sim.realism] preset = "realistic"`): detections of
+//! what one camera sees, delayed, the world predicted over the delay (6 v 6 and
+//! 11 v 11).
+//!
 //! `cargo bench --bench tracker` (seconds per run: `TRACKER_BENCH_S`, default 30).
 //! Results: `target/bench/tracker.json`.
 
@@ -29,6 +33,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use serde_json::json;
+use sim::realism::{Preset, Realism, RealismConfig};
 use stack::stats::{LatencySummary, new_histogram, record};
 use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 
@@ -266,7 +271,7 @@ fn run(division: Division, seconds: f64) -> serde_json::Value {
     println!("{}", support::latency_header("tracker"));
     println!("{}", support::latency_row("per frame", &time));
     println!("ball not scored in {after_placement} frames right after the simulator placed it");
-    print_errors(&raw, &filtered, "raw");
+    print_errors(&[("raw", &raw), ("filtered", &filtered)]);
     let gain = |raw: &Spread, filtered: &Spread| raw.rms() / filtered.rms();
     json!({
         "robots_per_team": robots,
@@ -323,6 +328,65 @@ fn score_world(world: &WorldFrame, truth: &WorldFrame, ball: bool, errors: &mut 
             .ball_velocity
             .add((vector(xy(world.ball.velocity)) - vector(xy(truth.ball.velocity))).norm());
     }
+}
+
+/// The tracker in the realistic world (`[sim.realism] preset = "realistic"`, as
+/// lockstep plays it): the detections of what one ceiling camera sees, each handed to
+/// the tracker the vision delay after its capture, the world predicted over the delay
+/// and scored against the truth of the frame it is used in.
+fn realistic(division: Division, seconds: f64) -> serde_json::Value {
+    let mut simulation = support::simulation(division, 11);
+    let field = simulation.setup().field.clone();
+    let realism = RealismConfig {
+        preset: Preset::Realistic,
+        ..RealismConfig::default()
+    };
+    // The delay comes to the next whole frame: the world is predicted that far.
+    let tick_ms = support::TICK_S * 1e3;
+    let delay_ms = (Realism::of(Preset::Realistic).vision_delay_ms / tick_ms).ceil() * tick_ms;
+    let mut geometry = ipc_types::GeometryFrame::zeroed();
+    simulation.write_geometry(&mut geometry, &[]);
+    let tracker_config = TrackerConfig {
+        latency_ms: delay_ms,
+        ..TrackerConfig::default()
+    };
+    let mut vision = lockstep::TrackedVision::new(
+        &realism,
+        &tracker_config,
+        &ipc_types::BallModel::default(),
+        &field,
+        Some(&geometry),
+    )
+    .expect("the realistic preset tracks");
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    let mut filtered = Errors::default();
+    let mut placements = Placements::default();
+    let (mut truth, mut exact) = (WorldFrame::zeroed(), Pcg64Mcg::seed_from_u64(0));
+    let frames = (seconds / support::TICK_S) as u64;
+    for frame in 0..frames {
+        let radio = simulation.basic_team_radio();
+        simulation.step(Some(&radio));
+        vision.capture(simulation.physics(), simulation.time_s(), frame, &mut rng);
+        let placed = placements.just_placed(frame, simulation.physics().ball.position.xy());
+        if (frame as f64 * support::TICK_S) <= SETTLE_S {
+            continue;
+        }
+        let world = vision.world(TeamColor::Yellow, true);
+        simulation.write_world(&support::EXACT, &mut exact, &mut truth);
+        score_world(&world, &truth, !placed, &mut filtered);
+    }
+    let robots = field.size.robots_per_team;
+    println!(
+        "
+{robots} v {robots}, realistic: delay {delay_ms:.1} ms, predicted over it"
+    );
+    print_errors(&[("filtered", &filtered)]);
+    json!({
+        "robots_per_team": robots,
+        "frames": frames,
+        "delay_ms": delay_ms,
+        "filtered": filtered.json(),
+    })
 }
 
 /// The tracker on our own vision's detections of rendered camera frames.
@@ -413,7 +477,7 @@ with vision in the loop, 6 v 6: {frames} rendered frames"
     );
     println!("{}", support::latency_header("tracker"));
     println!("{}", support::latency_row("per frame", &time));
-    print_errors(&raw, &filtered, "vision");
+    print_errors(&[("vision", &raw), ("filtered", &filtered)]);
     json!({
         "frames": frames,
         "per_frame_ns": time,
@@ -422,12 +486,12 @@ with vision in the loop, 6 v 6: {frames} rendered frames"
     })
 }
 
-fn print_errors(raw: &Errors, filtered: &Errors, raw_label: &str) {
+fn print_errors(rows: &[(&str, &Errors)]) {
     println!(
         "{:<14} {:>16} {:>16} {:>16} {:>16} {:>16}",
         "error rms/p95", "robot mm", "heading deg", "robot m/s", "ball mm", "ball m/s"
     );
-    for (label, errors) in [(raw_label, raw), ("filtered", filtered)] {
+    for &(label, errors) in rows {
         let cell = |spread: &Spread, unit: f64| {
             format!(
                 "{:.2}/{:.2}",
@@ -452,6 +516,8 @@ fn main() {
         "6v6": run(Division::B, seconds),
         "11v11": run(Division::A, seconds),
         "with_vision_6v6": with_vision(seconds),
+        "realistic_6v6": realistic(Division::B, seconds),
+        "realistic_11v11": realistic(Division::A, seconds),
     });
     support::write_json("tracker", &results);
 }
