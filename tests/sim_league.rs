@@ -24,6 +24,20 @@ fn config(port: u16) -> String {
     )
 }
 
+/// A blocking receiver of the vision packets on `port`.
+fn vision_receiver(port: u16) -> UdpSocket {
+    let vision = multicast_receiver(MulticastAddress::loopback(
+        Ipv4Addr::new(224, 5, 23, 2),
+        port,
+    ))
+    .expect("join the vision group");
+    vision.set_nonblocking(false).expect("blocking");
+    vision
+        .set_read_timeout(Some(Duration::from_secs(1)))
+        .expect("timeout");
+    vision
+}
+
 /// Waits for the next detection frame (geometry packets are skipped).
 fn next_detection(socket: &UdpSocket) -> SslDetectionFrame {
     let mut buffer = vec![0u8; 65_536];
@@ -52,15 +66,7 @@ fn yellow(frame: &SslDetectionFrame, id: u32) -> (f32, f32, f32) {
 #[test]
 fn sim_league_mode_sends_detections_and_obeys_robot_control() {
     let port = own_ports(0);
-    let vision = multicast_receiver(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 2),
-        port,
-    ))
-    .expect("join the vision group");
-    vision.set_nonblocking(false).expect("blocking");
-    vision
-        .set_read_timeout(Some(Duration::from_secs(1)))
-        .expect("timeout");
+    let vision = vision_receiver(port);
     let mut sim = LoneStage::start("sim", "league", &config(port));
 
     let first = next_detection(&vision);
@@ -117,15 +123,7 @@ fn sim_league_mode_sends_detections_and_obeys_robot_control() {
 #[test]
 fn sim_league_mode_sends_detections_the_realistic_delay_after_their_capture() {
     let port = own_ports(1);
-    let vision = multicast_receiver(MulticastAddress::loopback(
-        Ipv4Addr::new(224, 5, 23, 2),
-        port,
-    ))
-    .expect("join the vision group");
-    vision.set_nonblocking(false).expect("blocking");
-    vision
-        .set_read_timeout(Some(Duration::from_secs(1)))
-        .expect("timeout");
+    let vision = vision_receiver(port);
     let realistic = format!("{}\n[sim.realism]\npreset = \"realistic\"\n", config(port));
     let sim = LoneStage::start("sim", "realism", &realistic);
     let mut observer = common::Observer::new(&sim.prefix);

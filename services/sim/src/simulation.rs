@@ -1056,6 +1056,17 @@ mod tests {
         assert!((0.09..0.11).contains(&lost), "{lost} of replies lost");
     }
 
+    /// Our robot 1 told to drive forward at 1 m/s.
+    fn robot_1_forward() -> RadioFrame {
+        let mut radio = RadioFrame::zeroed();
+        radio.robots[1] = RobotCommand {
+            active: 1,
+            velocity: [1.0, 0.0],
+            ..RobotCommand::default()
+        };
+        radio
+    }
+
     #[test]
     fn lost_commands_never_reach_the_robot_and_the_share_lost_is_the_configured_one() {
         let moved = |loss: f64| {
@@ -1063,12 +1074,7 @@ mod tests {
             config.config.no_opponent = true;
             config.config.realism.robot_command_loss = Some(loss);
             let mut simulation = Simulation::new(config, 0);
-            let mut radio = RadioFrame::zeroed();
-            radio.robots[1] = RobotCommand {
-                active: 1,
-                velocity: [1.0, 0.0],
-                ..RobotCommand::default()
-            };
+            let radio = robot_1_forward();
             while simulation.referee().command() == RefereeCommand::Halt {
                 simulation.step(Some(&radio));
             }
@@ -1090,12 +1096,7 @@ mod tests {
         let mut config = setup(1);
         config.config.no_opponent = true;
         let mut simulation = Simulation::new(config, 0);
-        let mut radio = RadioFrame::zeroed();
-        radio.robots[1] = RobotCommand {
-            active: 1,
-            velocity: [1.0, 0.0],
-            ..RobotCommand::default()
-        };
+        let radio = robot_1_forward();
         // HALT at the very start: robots must not move.
         simulation.step(Some(&radio));
         assert_eq!(simulation.referee().command(), RefereeCommand::Halt);
