@@ -135,7 +135,8 @@ fn mm(metres: f64) -> f32 {
 }
 
 /// What `camera` sees of the world now, as a producer with `quirks` reports it: one
-/// packet, or two with [`ProducerQuirks::split_cameras`]; positions in mm, as imperfect
+/// packet, or two with [`ProducerQuirks::split_cameras`] or a realism camera overlap
+/// ([`Realism::camera_overlap_m`]); positions in mm, as imperfect
 /// as `realism` says (noise, missing detections, the ball hidden behind robots);
 /// `t_capture` and `t_sent` in unix seconds (ours; the sender's clock offset is added
 /// here).
@@ -150,15 +151,16 @@ pub fn detection_packets(
 ) -> Vec<SslWrapperPacket> {
     let offset = quirks.clock_offset_s;
     let times = (t_capture + offset, t_sent + offset);
-    let views: &[(u32, f64, f64)] = if quirks.split_cameras {
-        &[
-            (0, f64::NEG_INFINITY, SPLIT_OVERLAP_HALF_M),
-            (1, -SPLIT_OVERLAP_HALF_M, f64::INFINITY),
-        ]
+    let overlap_half_m = if realism.camera_overlap_m > 0.0 {
+        Some(realism.camera_overlap_m / 2.0)
     } else {
-        &[(0, f64::NEG_INFINITY, f64::INFINITY)]
+        quirks.split_cameras.then_some(SPLIT_OVERLAP_HALF_M)
     };
-    let camera_ids = if quirks.split_cameras { 2 } else { 1 };
+    let views: Vec<(u32, f64, f64)> = match overlap_half_m {
+        Some(half) => vec![(0, f64::NEG_INFINITY, half), (1, -half, f64::INFINITY)],
+        None => vec![(0, f64::NEG_INFINITY, f64::INFINITY)],
+    };
+    let camera_ids = views.len() as u32;
     views
         .iter()
         .map(|&(part, from_x, to_x)| {
@@ -504,8 +506,54 @@ mod tests {
     }
 
     #[test]
+    fn the_realistic_camera_overlap_reports_what_is_near_the_halfway_line_twice() {
+        let realistic = Realism {
+            missing_robot_detections: 0.0,
+            ..Realism::of(Preset::Realistic)
+        };
+        let simulation = scene(Point2::new(3.0, 2.0), Point2::new(0.4, 0.5));
+        let camera = &CameraModel::layout(&simulation.setup().field, 1, 1280, 1024, 4.0)[0];
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(6);
+        let packets = detection_packets(
+            &simulation,
+            camera,
+            1,
+            (100.0, 100.0),
+            &realistic,
+            &ProducerQuirks::default(),
+            &mut rng,
+        );
+        let frames: Vec<_> = packets
+            .iter()
+            .filter_map(|p| p.detection.as_ref())
+            .collect();
+        assert_eq!(
+            frames.iter().map(|f| f.camera_id).collect::<Vec<_>>(),
+            [0, 1]
+        );
+        let robot = &simulation.physics().robots[0];
+        let seen = |id: u32, frame: &SslDetectionFrame| {
+            frame
+                .robots_yellow
+                .iter()
+                .chain(&frame.robots_blue)
+                .any(|r| {
+                    r.robot_id == Some(id) && (f64::from(r.x) / 1e3 - robot.position.x).abs() < 0.05
+                })
+        };
+        // 0.4 m from the halfway line, within the 1 m overlap: in both views.
+        assert_eq!(frames.iter().filter(|f| seen(robot.id, f)).count(), 2);
+        // The ball 3 m out: in one.
+        assert_eq!(frames.iter().map(|f| f.balls.len()).sum::<usize>(), 1);
+    }
+
+    #[test]
     fn a_robot_covering_the_ball_from_the_camera_hides_it() {
-        let realistic = Realism::of(Preset::Realistic);
+        // One view: the overlap's second camera is another test's.
+        let realistic = Realism {
+            camera_overlap_m: 0.0,
+            ..Realism::of(Preset::Realistic)
+        };
         let ball = Point2::new(1.0, 0.5);
         // The camera hangs over the centre: a robot 5 cm from the ball toward it
         // covers the ball, one 30 cm to the side does not.
@@ -528,7 +576,11 @@ mod tests {
 
     #[test]
     fn realistic_detections_miss_the_ball_as_often_and_scatter_as_far_as_configured() {
-        let realistic = Realism::of(Preset::Realistic);
+        // One view: the overlap's second camera is another test's.
+        let realistic = Realism {
+            camera_overlap_m: 0.0,
+            ..Realism::of(Preset::Realistic)
+        };
         let simulation = scene(Point2::new(1.0, 0.5), Point2::new(-1.0, -0.5));
         let truth = simulation.physics().robots[0].clone();
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);

@@ -57,6 +57,11 @@ pub struct RealismConfig {
     /// camera past the robots, 0..=1; 0 never hides it (`ball_visibility_threshold`
     /// with `enable_invisible_ball`).
     pub ball_visibility_threshold: Option<f64>,
+    /// How far the views of neighbouring cameras overlap, m (`camera_overlap`): the
+    /// league mode reports each camera's view as two cameras whose halves overlap this
+    /// much around the halfway line, so what is near it is detected twice (the
+    /// `split_cameras` quirk, with this overlap); 0 keeps one view.
+    pub camera_overlap_m: Option<f64>,
     /// Time from capture to sending, ms (`vision_delay`).
     pub vision_delay_ms: Option<f64>,
     /// Time from the reported capture to sending, ms (`vision_processing_time`); the
@@ -85,6 +90,8 @@ pub struct Realism {
     pub missing_robot_detections: f64,
     /// See [`RealismConfig::ball_visibility_threshold`].
     pub ball_visibility_threshold: f64,
+    /// See [`RealismConfig::camera_overlap_m`].
+    pub camera_overlap_m: f64,
     /// See [`RealismConfig::vision_delay_ms`].
     pub vision_delay_ms: f64,
     /// See [`RealismConfig::vision_processing_ms`].
@@ -106,6 +113,7 @@ impl Realism {
                 missing_ball_detections: 0.0,
                 missing_robot_detections: 0.0,
                 ball_visibility_threshold: 0.0,
+                camera_overlap_m: 0.0,
                 vision_delay_ms: 0.0,
                 vision_processing_ms: 0.0,
                 robot_command_loss: 0.0,
@@ -119,6 +127,7 @@ impl Realism {
                 // Not in Realistic.txt, so the field's default: none.
                 missing_robot_detections: 0.0,
                 ball_visibility_threshold: 0.4,
+                camera_overlap_m: 1.0,
                 vision_delay_ms: 35.0,
                 vision_processing_ms: 10.0,
                 robot_command_loss: 0.03,
@@ -152,6 +161,7 @@ impl RealismConfig {
                 self.ball_visibility_threshold,
                 base.ball_visibility_threshold,
             ),
+            camera_overlap_m: pick(self.camera_overlap_m, base.camera_overlap_m),
             vision_delay_ms: pick(self.vision_delay_ms, base.vision_delay_ms),
             vision_processing_ms: pick(self.vision_processing_ms, base.vision_processing_ms),
             robot_command_loss: pick(self.robot_command_loss, base.robot_command_loss),
@@ -190,6 +200,7 @@ impl RealismConfig {
             realism.ball_visibility_threshold,
             1.0,
         )?;
+        bounded("camera_overlap_m", realism.camera_overlap_m, 4.0)?;
         bounded("vision_delay_ms", realism.vision_delay_ms, 1_000.0)?;
         bounded("robot_command_loss", realism.robot_command_loss, 1.0)?;
         bounded("robot_feedback_loss", realism.robot_feedback_loss, 1.0)?;
