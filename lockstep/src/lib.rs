@@ -357,7 +357,8 @@ impl TrackedVision {
     /// `frame_id`) and hands the tracker what is due.
     pub fn capture(&mut self, physics: &Physics, time_s: f64, frame_id: u64, rng: &mut impl Rng) {
         let all = f64::NEG_INFINITY..=f64::INFINITY;
-        let seen = sim::realism::sightings(physics, &self.camera, &self.realism, &all, rng);
+        let seen =
+            sim::realism::sightings(physics, &self.camera, &self.realism, (&all, TICK_S), rng);
         let robots = |team: TeamColor| {
             seen.robots
                 .iter()

@@ -197,7 +197,14 @@ fn detection_packet(
         camera_id: view.camera_id,
         ..SslDetectionFrame::default()
     };
-    let seen = sightings(simulation.physics(), camera, realism, &view.x_range, rng);
+    let period_s = simulation.setup().tick_s;
+    let seen = sightings(
+        simulation.physics(),
+        camera,
+        realism,
+        (&view.x_range, period_s),
+        rng,
+    );
     let radius = f64::from(simulation.setup().field.size.ball_radius);
     let height = simulation.setup().robot.height;
     for ball in seen.balls {
@@ -548,10 +555,43 @@ mod tests {
     }
 
     #[test]
-    fn a_robot_covering_the_ball_from_the_camera_hides_it() {
-        // One view: the overlap's second camera is another test's.
+    fn false_balls_appear_at_dribblers_at_the_configured_rate() {
         let realistic = Realism {
             camera_overlap_m: 0.0,
+            missing_ball_detections: 0.0,
+            ..Realism::of(Preset::Realistic)
+        };
+        let simulation = scene(Point2::new(3.0, 2.0), Point2::new(-1.0, -0.5));
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(8);
+        let (mut false_balls, mut robot_frames) = (0, 0);
+        for _ in 0..10_000 {
+            let frame = detect(&simulation, &realistic, &mut rng);
+            robot_frames += frame.robots_yellow.len() + frame.robots_blue.len();
+            false_balls += frame.balls.len() - 1;
+            for ball in &frame.balls[1..] {
+                let at = Point2::new(f64::from(ball.x), f64::from(ball.y)) / 1e3;
+                let near_a_robot = simulation
+                    .physics()
+                    .robots
+                    .iter()
+                    .any(|r| (r.position - at).norm() < 0.1);
+                assert!(near_a_robot, "a false ball at {at}, at no robot's dribbler");
+            }
+        }
+        // 0.05 a second and robot at 60 Hz.
+        let expected = robot_frames as f64 * 0.05 / 60.0;
+        assert!(
+            (false_balls as f64 - expected).abs() < 4.0 * expected.sqrt(),
+            "{false_balls} false balls, {expected:.0} expected"
+        );
+    }
+
+    #[test]
+    fn a_robot_covering_the_ball_from_the_camera_hides_it() {
+        // One view and no false balls: the overlap and the dribblers are other tests'.
+        let realistic = Realism {
+            camera_overlap_m: 0.0,
+            dribbler_ball_detections_per_s: 0.0,
             ..Realism::of(Preset::Realistic)
         };
         let ball = Point2::new(1.0, 0.5);
@@ -576,9 +616,10 @@ mod tests {
 
     #[test]
     fn realistic_detections_miss_the_ball_as_often_and_scatter_as_far_as_configured() {
-        // One view: the overlap's second camera is another test's.
+        // One view and no false balls: the overlap and the dribblers are other tests'.
         let realistic = Realism {
             camera_overlap_m: 0.0,
+            dribbler_ball_detections_per_s: 0.0,
             ..Realism::of(Preset::Realistic)
         };
         let simulation = scene(Point2::new(1.0, 0.5), Point2::new(-1.0, -0.5));

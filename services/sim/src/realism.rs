@@ -53,6 +53,9 @@ pub struct RealismConfig {
     pub missing_ball_detections: Option<f64>,
     /// Share of robot detections a camera misses, 0..=1 (`missing_robot_detections`).
     pub missing_robot_detections: Option<f64>,
+    /// False ball detections at the edge of a robot's dribbler, per second and robot
+    /// (`dribbler_ball_detections`: its red break-beam light seen by the camera).
+    pub dribbler_ball_detections_per_s: Option<f64>,
     /// The ball is not detected while less than this share of it is visible from the
     /// camera past the robots, 0..=1; 0 never hides it (`ball_visibility_threshold`
     /// with `enable_invisible_ball`).
@@ -88,6 +91,8 @@ pub struct Realism {
     pub missing_ball_detections: f64,
     /// See [`RealismConfig::missing_robot_detections`].
     pub missing_robot_detections: f64,
+    /// See [`RealismConfig::dribbler_ball_detections_per_s`].
+    pub dribbler_ball_detections_per_s: f64,
     /// See [`RealismConfig::ball_visibility_threshold`].
     pub ball_visibility_threshold: f64,
     /// See [`RealismConfig::camera_overlap_m`].
@@ -112,6 +117,7 @@ impl Realism {
                 ball_position_noise_m: 0.0,
                 missing_ball_detections: 0.0,
                 missing_robot_detections: 0.0,
+                dribbler_ball_detections_per_s: 0.0,
                 ball_visibility_threshold: 0.0,
                 camera_overlap_m: 0.0,
                 vision_delay_ms: 0.0,
@@ -126,6 +132,7 @@ impl Realism {
                 missing_ball_detections: 0.05,
                 // Not in Realistic.txt, so the field's default: none.
                 missing_robot_detections: 0.0,
+                dribbler_ball_detections_per_s: 0.05,
                 ball_visibility_threshold: 0.4,
                 camera_overlap_m: 1.0,
                 vision_delay_ms: 35.0,
@@ -156,6 +163,10 @@ impl RealismConfig {
             missing_robot_detections: pick(
                 self.missing_robot_detections,
                 base.missing_robot_detections,
+            ),
+            dribbler_ball_detections_per_s: pick(
+                self.dribbler_ball_detections_per_s,
+                base.dribbler_ball_detections_per_s,
             ),
             ball_visibility_threshold: pick(
                 self.ball_visibility_threshold,
@@ -201,6 +212,11 @@ impl RealismConfig {
             1.0,
         )?;
         bounded("camera_overlap_m", realism.camera_overlap_m, 4.0)?;
+        bounded(
+            "dribbler_ball_detections_per_s",
+            realism.dribbler_ball_detections_per_s,
+            60.0,
+        )?;
         bounded("vision_delay_ms", realism.vision_delay_ms, 1_000.0)?;
         bounded("robot_command_loss", realism.robot_command_loss, 1.0)?;
         bounded("robot_feedback_loss", realism.robot_feedback_loss, 1.0)?;
@@ -253,15 +269,16 @@ pub struct Sightings {
     pub robots: Vec<RobotSighting>,
 }
 
-/// What `camera` sees of `physics` now, of what lies in `x_range`, as imperfect as
-/// `realism` says: noise on positions and headings, missing detections, the ball
-/// hidden while robots cover it. The one source of the league mode's detections and of
+/// What `camera` sees of `physics` in one image of a camera taking one every
+/// `period_s`, of what lies in `x_range`, as imperfect as `realism` says: noise on
+/// positions and headings, missing detections, the ball hidden while robots cover it,
+/// false balls at dribblers. The one source of the league mode's detections and of
 /// lockstep's.
 pub fn sightings(
     physics: &Physics,
     camera: &CameraModel,
     realism: &Realism,
-    x_range: &std::ops::RangeInclusive<f64>,
+    (x_range, period_s): (&std::ops::RangeInclusive<f64>, f64),
     rng: &mut impl Rng,
 ) -> Sightings {
     let (robot_noise, heading_noise, ball_noise) = (
@@ -311,6 +328,16 @@ pub fn sightings(
         };
         if happens(realism.missing_robot_detections, rng) {
             continue;
+        }
+        if happens(realism.dribbler_ball_detections_per_s * period_s, rng) {
+            let edge = model.front_distance + radius;
+            let at = robot.position + Vector2::new(robot.heading.cos(), robot.heading.sin()) * edge;
+            if let Some(pixel) = camera.project(Point3::new(at.x, at.y, radius)) {
+                seen.balls.push(BallSighting {
+                    position: Point3::new(at.x, at.y, radius),
+                    pixel,
+                });
+            }
         }
         let heading = robot.heading + heading_noise.sample(rng);
         let x = robot.position.x + robot_noise.sample(rng);
