@@ -15,13 +15,12 @@
 use std::any::Any;
 use std::collections::HashMap;
 
-use anyhow::{Result, anyhow};
+use anyhow::Result;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 use ipc_types::Frame;
 
-use crate::ipc::retry_after_removing_dead_nodes;
-use crate::ports::{Input, PubSubService};
+use crate::ports::Input;
 use crate::topics::Topic;
 
 /// The triggers a process holds and the outputs it watches, until it takes over.
@@ -38,27 +37,15 @@ struct Held {
 }
 
 impl Handover {
-    /// Holds a trigger's input and listener, and watches `output` through its
-    /// `service`.
+    /// Holds a trigger's input and listener, and watches the stage's output through
+    /// `watcher` (a subscriber like any reader's: it keeps the newest few frames, one
+    /// of which may derive from no camera frame).
     pub(crate) fn hold<I: Frame, O: Frame>(
         &mut self,
-        node: &Node<ipc::Service>,
         (input, listener): (Input<I>, Listener<ipc::Service>),
-        output: (&PubSubService<O>, &Topic<O>),
-    ) -> Result<()> {
-        let (service, topic) = output;
-        // The newest few frames (one may derive from no camera frame), and none from
-        // before this process.
-        let watcher = retry_after_removing_dead_nodes(node, || {
-            service
-                .subscriber_builder()
-                .buffer_size(topic.buffer)
-                .history_request(0)
-                .create()
-        })
-        .map_err(|e| anyhow!("watching {}: {e:?}", topic.name))?;
-        self.outputs
-            .push(Box::new(Input::from_subscriber(topic, watcher)));
+        watcher: Input<O>,
+    ) {
+        self.outputs.push(Box::new(watcher));
         self.triggers.insert(
             input.topic(),
             Held {
@@ -66,7 +53,6 @@ impl Handover {
                 listener: Some(listener),
             },
         );
-        Ok(())
     }
 
     /// Takes over from the predecessor, which is gone by now: every held trigger skips

@@ -69,20 +69,13 @@ impl<T: Frame> Input<T> {
                 .create()
         })
         .map_err(|e| anyhow!("subscribing to {}: {e:?}", topic.name))?;
-        Ok(Self::from_subscriber(topic, subscriber))
-    }
-
-    pub(crate) fn from_subscriber(
-        topic: &Topic<T>,
-        subscriber: Subscriber<ipc::Service, T, ()>,
-    ) -> Self {
-        Self {
+        Ok(Self {
             topic: topic.name,
             subscriber,
             newest: None,
             sequences: SequenceGaps::default(),
             handled_through: None,
-        }
+        })
     }
 
     /// The topic's name.

@@ -202,11 +202,9 @@ impl Stage {
         let listener = self.services.events(&self.node, trigger, |events| {
             listener(&self.node, events, trigger)
         })?;
-        self.services.pubsub(&self.node, output, |service| {
-            self.handover
-                .borrow_mut()
-                .hold(&self.node, (input, listener), (service, output))
-        })
+        let watcher = self.subscribe(output)?;
+        self.handover.borrow_mut().hold((input, listener), watcher);
+        Ok(())
     }
 
     /// Takes over from the stage's previous process, gone by now: the held triggers
