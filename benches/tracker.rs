@@ -33,7 +33,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use serde_json::json;
-use sim::realism::{Preset, Realism, RealismConfig};
+use sim::realism::{Preset, Realism};
 use stack::stats::{LatencySummary, new_histogram, record};
 use tracker::{BallDetection, Detections, RobotDetection, Tracker, TrackerConfig};
 
@@ -337,13 +337,10 @@ fn score_world(world: &WorldFrame, truth: &WorldFrame, ball: bool, errors: &mut 
 fn realistic(division: Division, seconds: f64) -> serde_json::Value {
     let mut simulation = support::simulation(division, 11);
     let field = simulation.setup().field.clone();
-    let realism = RealismConfig {
-        preset: Preset::Realistic,
-        ..RealismConfig::default()
-    };
+    let realism = Realism::of(Preset::Realistic);
     // The delay comes to the next whole frame: the world is predicted that far.
     let tick_ms = support::TICK_S * 1e3;
-    let delay_ms = (Realism::of(Preset::Realistic).vision_delay_ms / tick_ms).ceil() * tick_ms;
+    let delay_ms = (realism.vision_delay_ms / tick_ms).ceil() * tick_ms;
     let mut geometry = ipc_types::GeometryFrame::zeroed();
     simulation.write_geometry(&mut geometry, &[]);
     let tracker_config = TrackerConfig {

@@ -234,7 +234,7 @@ pub fn play_match_observed(
     simulation.write_geometry(&mut geometry, &[]);
     strategy.set_geometry(&geometry);
     let mut vision = TrackedVision::new(
-        &options.realism,
+        simulation.realism(),
         &options.tracker,
         &options.ball,
         &field,
@@ -323,19 +323,17 @@ pub struct TrackedVision {
 
 impl TrackedVision {
     /// Vision on `field` as `realism` has it, tracked with `tracker` assuming `ball`
-    /// unless `geometry` (the simulator's) says otherwise; none if the realism is
-    /// `none`. The options are
-    /// checked where they are read ([`options`]); bad ones here are a caller's bug.
+    /// unless `geometry` (the simulator's) says otherwise; none in the exact world.
+    /// The options are checked where they are read ([`options`]); bad ones here are a
+    /// caller's bug.
     pub fn new(
-        realism: &RealismConfig,
+        realism: &Realism,
         tracker: &TrackerConfig,
         ball: &BallModel,
         field: &Field,
         geometry: Option<&GeometryFrame>,
     ) -> Option<Self> {
-        let realism = realism
-            .resolve()
-            .unwrap_or_else(|error| panic!("match options: {error}"));
+        let realism = *realism;
         if realism == Realism::of(Preset::None) {
             return None;
         }
@@ -604,6 +602,10 @@ pub fn defense_run(
     let mut defend_planner =
         TeamPlanner::new(options.planner.clone(), field.clone(), model.clone());
     let mut aim_rng = Pcg64Mcg::seed_from_u64(seed ^ 0xa1u64);
+    let realism = options
+        .realism
+        .resolve()
+        .unwrap_or_else(|error| panic!("defense options: {error}"));
     let mut frame_id = 0u64;
     let mut time_s = 0.0;
     for _ in 0..trials {
@@ -617,7 +619,7 @@ pub fn defense_run(
             options,
             (attack, defend),
             (&mut attack_planner, &mut defend_planner),
-            seed,
+            (seed, &realism),
             &mut frame_id,
             &mut time_s,
         );
@@ -646,7 +648,7 @@ fn trial(
     options: &DefenseOptions,
     (attack, defend): (TeamColor, TeamColor),
     (attack_planner, defend_planner): (&mut TeamPlanner, &mut TeamPlanner),
-    seed: u64,
+    (seed, realism): (u64, &Realism),
     frame_id: &mut u64,
     time_s: &mut f64,
 ) -> (Outcome, bool) {
@@ -724,16 +726,12 @@ fn trial(
     let mut shot_at: Option<f64> = None;
     // A vision of its own a trial: the robots were just put in their places.
     let mut vision = TrackedVision::new(
-        &options.realism,
+        realism,
         &TrackerConfig::default(),
         &physics.ball_physics.motion,
         field,
         None,
     );
-    let command_loss = options
-        .realism
-        .resolve()
-        .map_or(0.0, |realism| realism.robot_command_loss);
     let started = *time_s;
     // AimToGoal's random post is chosen once a trial.
     let post_seed: u64 = aim_rng.random();
@@ -795,7 +793,7 @@ fn trial(
         );
         let lost = |team: TeamColor, id: u32| {
             sim::realism::lost_in_transit(
-                command_loss,
+                realism.robot_command_loss,
                 seed,
                 RadioMessage::Command,
                 *frame_id,

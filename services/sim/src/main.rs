@@ -505,12 +505,7 @@ fn sim_stage(stage: &mut runtime::Stage, world: LoadedWorld, args: &Args) -> Res
     let league_config = &simulation.setup().config.league;
     let network =
         config.game.vision != VisionSource::Camera || config.game.referee == RefereeInput::Network;
-    let realism = simulation
-        .setup()
-        .config
-        .realism
-        .resolve()
-        .map_err(anyhow::Error::msg)?;
+    let realism = *simulation.realism();
     let league = (league_config.enabled || network)
         .then(|| League::open(league_config, realism, simulation.setup().config.seed))
         .transpose()?;

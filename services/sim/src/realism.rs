@@ -297,6 +297,9 @@ pub fn sightings(
     let ball = physics.ball.position;
     let radius = f64::from(physics.field.size.ball_radius);
     let uncovered = || {
+        if realism.ball_visibility_threshold == 0.0 {
+            return true;
+        }
         let blockers: Vec<Blocker> = physics
             .robots
             .iter()
@@ -307,8 +310,7 @@ pub fn sightings(
             })
             .collect();
         let lens = Point3::from(camera.position);
-        realism.ball_visibility_threshold == 0.0
-            || ball_visibility(lens, ball, radius, &blockers) >= realism.ball_visibility_threshold
+        ball_visibility(lens, ball, radius, &blockers) >= realism.ball_visibility_threshold
     };
     if let Some(pixel) = camera.project(ball).filter(|p| in_view(p, ball.x))
         && !happens(realism.missing_ball_detections, rng)

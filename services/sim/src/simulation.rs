@@ -325,6 +325,11 @@ impl Simulation {
         Side::defended_by(self.setup.our_color, self.referee.blue_on_positive_half())
     }
 
+    /// How imperfect the world is: the values in force.
+    pub fn realism(&self) -> &crate::realism::Realism {
+        &self.realism
+    }
+
     /// Whether `message` of robot `id` of `team` is lost in transit this frame
     /// ([`crate::realism::lost_in_transit`]).
     pub fn lost(&self, message: RadioMessage, team: TeamColor, id: u32) -> bool {
