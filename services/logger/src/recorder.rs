@@ -234,9 +234,7 @@ impl Checkpoint {
     fn describes(&self, path: &Path) -> bool {
         use std::os::unix::fs::MetadataExt as _;
         std::fs::metadata(path).is_ok_and(|meta| {
-            meta.ino() == self.inode
-                && meta.len() >= self.len
-                && self.len >= crate::format::FILE_HEADER_LEN as u64
+            meta.ino() == self.inode && meta.len() >= self.len && self.len >= FILE_HEADER_LEN as u64
         })
     }
 

@@ -498,9 +498,14 @@ mod tests {
         simulation
     }
 
-    fn detect(simulation: &Simulation, realism: &Realism, rng: &mut impl Rng) -> SslDetectionFrame {
+    /// What the one camera's views (two with a camera overlap) detect.
+    fn detect_views(
+        simulation: &Simulation,
+        realism: &Realism,
+        rng: &mut impl Rng,
+    ) -> Vec<SslDetectionFrame> {
         let camera = &CameraModel::layout(&simulation.setup().field, 1, 1280, 1024, 4.0)[0];
-        let packets = detection_packets(
+        detection_packets(
             simulation,
             camera,
             1,
@@ -508,8 +513,15 @@ mod tests {
             realism,
             &ProducerQuirks::default(),
             rng,
-        );
-        packets[0].detection.clone().expect("detection")
+        )
+        .into_iter()
+        .map(|packet| packet.detection.expect("detection"))
+        .collect()
+    }
+
+    /// What the first view detects.
+    fn detect(simulation: &Simulation, realism: &Realism, rng: &mut impl Rng) -> SslDetectionFrame {
+        detect_views(simulation, realism, rng).swap_remove(0)
     }
 
     #[test]
@@ -519,21 +531,8 @@ mod tests {
             ..Realism::of(Preset::Realistic)
         };
         let simulation = scene(Point2::new(3.0, 2.0), Point2::new(0.4, 0.5));
-        let camera = &CameraModel::layout(&simulation.setup().field, 1, 1280, 1024, 4.0)[0];
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(6);
-        let packets = detection_packets(
-            &simulation,
-            camera,
-            1,
-            (100.0, 100.0),
-            &realistic,
-            &ProducerQuirks::default(),
-            &mut rng,
-        );
-        let frames: Vec<_> = packets
-            .iter()
-            .filter_map(|p| p.detection.as_ref())
-            .collect();
+        let frames = detect_views(&simulation, &realistic, &mut rng);
         assert_eq!(
             frames.iter().map(|f| f.camera_id).collect::<Vec<_>>(),
             [0, 1]
