@@ -702,8 +702,10 @@ impl GameController {
                 }
             }
         }
-        if self.in_play {
-            self.check_progress(ball);
+        if self.in_play
+            && let Some(spot) = self.check_progress(ball)
+        {
+            placed = Some(spot);
         }
         self.check_robot_count(sight);
         if self.stage_time_left_us <= 0 {
@@ -801,15 +803,16 @@ impl GameController {
     }
 
     /// A ball in play that lies still too long: STOP, then a free kick for the defenders
-    /// if it lies in a defense area, else FORCE_START where it lies.
-    fn check_progress(&mut self, ball: Point2<f64>) {
+    /// if it lies in a defense area, else FORCE_START where it lies. Returns where the
+    /// simulator places the ball as the STOP begins, if it does.
+    fn check_progress(&mut self, ball: Point2<f64>) -> Option<Point2<f64>> {
         let (at, since_us) = self.progress;
         if (ball - at).norm() > TAKEN_DISTANCE {
             self.progress = (ball, self.now_us);
-            return;
+            return None;
         }
         if (self.now_us - since_us) as f64 / 1e6 < self.config.no_progress_s {
-            return;
+            return None;
         }
         let defended = [Side::Negative, Side::Positive]
             .into_iter()
@@ -825,6 +828,10 @@ impl GameController {
         ));
         self.designated = Some(self.free_kick_spot(ball).map(|c| f64::from(c as f32)));
         self.issue(Command::Stop, Some(next));
+        match command_team(next) {
+            Some(team) if self.config.placing_teams.contains(&team) => None,
+            _ => self.designated,
+        }
     }
 
     fn end_of_stage(&mut self) -> Option<Point2<f64>> {
@@ -1187,6 +1194,30 @@ mod tests {
             "{}",
             game.ball
         );
+    }
+
+    #[test]
+    fn a_ball_lying_still_in_a_defense_area_is_placed_out_of_it_as_the_stop_begins() {
+        let mut game = Game::new(RefereeConfig::default());
+        game.kick_off();
+        let still = Point2::new(-4.2, 0.3);
+        game.ball = still;
+        assert!(game.until(Command::Stop, 11.0));
+        let field = FieldConfig::default().field();
+        assert!(
+            !field.in_defense_area(Side::Negative, game.ball, 0.1),
+            "placed as STOP begins, not as the free kick does: {}",
+            game.ball
+        );
+        // A team that places the ball itself finds it where it lay.
+        let mut game = Game::new(RefereeConfig {
+            placing_teams: vec![TeamColor::Blue],
+            ..RefereeConfig::default()
+        });
+        game.kick_off();
+        game.ball = still;
+        assert!(game.until(Command::Stop, 11.0));
+        assert_eq!(game.ball, still);
     }
 
     #[test]
