@@ -74,6 +74,10 @@ pub mod task_flags {
     pub const MAY_ENTER_THEIR_DEFENSE_AREA: u32 = 1 << 1;
     /// `approach_angle` is set: reach the target from that direction.
     pub const APPROACH_ANGLE: u32 = 1 << 2;
+    /// The ball is out of play: keep the rules' distance from the opponent's defense
+    /// area on the way, not only at the target (rules 8.4.1.1: 0.2 m during STOP and
+    /// before a kick-off or free kick is taken).
+    pub const KEEP_OFF_THEIR_DEFENSE_AREA: u32 = 1 << 3;
 }
 
 /// What the strategy wants one of our robots to do now.

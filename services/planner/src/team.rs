@@ -24,6 +24,10 @@ use crate::prediction::{
     MovingObstacle, SpeedProfile, Trajectory, path_from, project_onto_path, sample_path,
 };
 
+/// Clearance from their defense area beyond the rules' distance while the ball is out of
+/// play ([`task_flags::KEEP_OFF_THEIR_DEFENSE_AREA`]), for the robot's tracking error, m.
+const OUT_OF_PLAY_AREA_MARGIN_M: f64 = 0.02;
+
 /// How other robots become obstacles (`planner.robot_obstacles`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -481,11 +485,18 @@ impl TeamPlanner {
             ),
         ] {
             if !allowed {
-                let inner = sign * (half_length - depth - hull);
+                let theirs = sign > 0.0;
+                let keep_off = theirs && task.flags & task_flags::KEEP_OFF_THEIR_DEFENSE_AREA != 0;
+                let grow = if keep_off {
+                    hull + Field::OUT_OF_PLAY_AREA_DISTANCE_M + OUT_OF_PLAY_AREA_MARGIN_M
+                } else {
+                    hull
+                };
+                let inner = sign * (half_length - depth - grow);
                 let outer = sign * (half_length + beyond);
                 shapes.push(Shape::Rect {
-                    min: Point2::new(inner.min(outer), -half_width - hull),
-                    max: Point2::new(inner.max(outer), half_width + hull),
+                    min: Point2::new(inner.min(outer), -half_width - grow),
+                    max: Point2::new(inner.max(outer), half_width + grow),
                 });
             }
         }

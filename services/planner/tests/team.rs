@@ -1,6 +1,7 @@
 //! The team planner on hand-built worlds: a target boxed in by robots costs the full
-//! search once and the smaller retry budget after, and a robot caught between an
-//! opponent and a defense area drives out instead of standing still.
+//! search once and the smaller retry budget after, a robot caught between an opponent
+//! and a defense area drives out instead of standing still, and out of play a path keeps
+//! the rules' distance from their defense area.
 
 mod common;
 
@@ -8,7 +9,8 @@ use common::{planner, robot};
 
 use bytemuck::Zeroable;
 use field::FieldConfig;
-use ipc_types::{CommandFrame, DebugFrame, TaskFrame, WorldFrame};
+use ipc_types::{CommandFrame, DebugFrame, TaskFrame, WorldFrame, task_flags};
+use nalgebra::Point2;
 use planner::{PlannerConfig, RobotPlanStats, TeamPlanner};
 use robot_model::RobotModel;
 
@@ -88,6 +90,40 @@ fn a_robot_caught_between_an_opponent_and_a_defense_area_drives_out() {
         velocity[0].hypot(velocity[1]) > 0.01,
         "the robot stands still"
     );
+}
+
+#[test]
+fn out_of_play_a_path_keeps_the_rules_distance_from_their_defense_area() {
+    let field = FieldConfig::default().field();
+    let hull = RobotModel::default().hull_radius;
+    let front = field.half_length() - f64::from(field.size.defense_area_depth);
+    let mut planner = planner(PlannerConfig::default());
+    let mut world = WorldFrame::zeroed();
+    // Beside their defense area, bound for the other side of it.
+    world.ours[1] = robot(3.6, -1.6, [0.0, 0.0]);
+    let mut tasks = TaskFrame::zeroed();
+    let task = &mut tasks.robots[1];
+    task.active = 1;
+    task.target_position = [3.6, 1.6];
+    task.max_speed = 2.0;
+    task.flags = task_flags::KEEP_OFF_THEIR_DEFENSE_AREA;
+    // 0.1 m from the area: legal in play, too close out of play.
+    let close = Point2::new(front - hull - 0.1, 0.0);
+    let out_of_play = planner.obstacles(&world, 1, task);
+    assert!(!out_of_play.point_free(close));
+    let in_play = planner.obstacles(&world, 1, &ipc_types::RobotTask { flags: 0, ..*task });
+    assert!(in_play.point_free(close));
+    let (mut commands, mut debug) = (CommandFrame::zeroed(), DebugFrame::zeroed());
+    let stats = planner.plan(&world, &tasks, 0, 1.0 / 60.0, &mut commands, &mut debug);
+    let plan = &stats.iter().find(|s| s.id == 1).expect("robot 1").plan;
+    assert!(plan.reached, "{:?}", plan.path);
+    for leg in plan.path.windows(2) {
+        assert!(
+            out_of_play.segment_free(leg[0], leg[1]),
+            "{:?} comes within 0.2 m of their defense area",
+            plan.path
+        );
+    }
 }
 
 #[test]

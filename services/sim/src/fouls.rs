@@ -42,10 +42,7 @@ const KICK_POINT_DISTANCE_M: f64 = 0.5;
 /// Tolerance on that distance, m (TIGERs `DefenderToKickPointDistanceDetector.margin`).
 const KICK_POINT_TOLERANCE_M: f64 = 0.02;
 
-/// How far robots keep from the opponent's defense area during STOP and free kicks, m
-/// (rules 8.4.1.1).
-const DEFENSE_AREA_DISTANCE_M: f64 = 0.2;
-/// Tolerance on that distance, m (TIGERs
+/// Tolerance on [`Field::OUT_OF_PLAY_AREA_DISTANCE_M`], m (TIGERs
 /// `AttackerToDefenseAreaDistanceDetector.INACCURACY_TOLERANCE`).
 const DEFENSE_AREA_TOLERANCE_M: f64 = 0.015;
 
@@ -753,7 +750,7 @@ impl FoulWatch {
             return;
         }
         let radius = physics.model.hull_radius;
-        let reach = DEFENSE_AREA_DISTANCE_M + radius - DEFENSE_AREA_TOLERANCE_M;
+        let reach = Field::OUT_OF_PLAY_AREA_DISTANCE_M + radius - DEFENSE_AREA_TOLERANCE_M;
         let mut close = Vec::new();
         for robot in physics.robots.iter().filter(|r| finite(r)) {
             let area = state.side_of(robot.team.opponent());

@@ -149,6 +149,10 @@ pub struct RefereeView {
     /// Time left to take the current restart or placement
     /// (`current_action_time_remaining`), s, while the referee counts one.
     pub action_time_left_s: Option<f64>,
+    /// Where the referee wants the ball (`designated_position`, our frame, inside the
+    /// field), while it names a place: the ball is put there before the next restart
+    /// even when it rolls away during the STOP.
+    pub designated: Option<Point2<f64>>,
 }
 
 /// Follows the referee's commands and the ball to tell restarts from play.
@@ -189,6 +193,7 @@ impl GameTracker {
                 our_side: Side::Negative,
                 next: None,
                 action_time_left_s: None,
+                designated: None,
             };
         };
         let our_side = Side::defended_by(our_color, referee.blue_team_on_positive_half != 0);
@@ -229,6 +234,12 @@ impl GameTracker {
         }
         let ours = |team: TeamColor| team == our_color;
         let frame = OurFrame::defending(our_side);
+        let [x, y] = referee.designated_position;
+        let designated = Point2::new(f64::from(x), f64::from(y));
+        let designated = (referee.has_designated_position != 0
+            && designated.x.is_finite()
+            && designated.y.is_finite())
+        .then(|| field.clamp_inside(frame.point(designated), 0.0));
         let game = match command {
             None | Some(Command::Halt) => Game::Halt,
             Some(
@@ -302,18 +313,12 @@ impl GameTracker {
                 } else {
                     TeamColor::Blue
                 };
-                let [x, y] = referee.designated_position;
-                let target = Point2::new(f64::from(x), f64::from(y));
-                if referee.has_designated_position != 0
-                    && target.x.is_finite()
-                    && target.y.is_finite()
-                {
-                    Game::Placement {
+                match designated {
+                    Some(target) => Game::Placement {
                         ours: ours(team),
-                        target: field.clamp_inside(frame.point(target), 0.0),
-                    }
-                } else {
-                    Game::Stop
+                        target,
+                    },
+                    None => Game::Stop,
                 }
             }
         };
@@ -325,6 +330,7 @@ impl GameTracker {
             next: Command::from_repr(referee.next_command).and_then(|c| Next::of(c, our_color)),
             action_time_left_s: (referee.action_time_remaining_us > 0)
                 .then(|| referee.action_time_remaining_us as f64 / 1e6),
+            designated,
         }
     }
 }

@@ -270,7 +270,10 @@ impl Strategy {
         let field = self.field.clone();
         let model = self.model.clone();
         let ball = self.ball;
-        let s = Situation::new(&field, &model, &config, &ball, &scene);
+        let s = Situation {
+            out_of_play: !matches!(view.game, Game::Play | Game::Halt),
+            ..Situation::new(&field, &model, &config, &ball, &scene)
+        };
         self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);
         self.update_restart_taker(&s, view.game);
         self.update_memory(&s);
@@ -512,7 +515,18 @@ impl Strategy {
             }
             Role::None => Action::stand(robot.position, robot.heading),
         };
-        action.role(slot.role)
+        if self.barred_from_ball(robot.id, game) {
+            // Around the ball, not through it: a robot that may not touch the ball must
+            // not bump it on its way either.
+            let clearance = f64::from(action.task.ball_avoid_distance).max(BARRED_BALL_CLEARANCE_M);
+            action
+                .no_kick()
+                .dribbler(false)
+                .avoid_ball(clearance)
+                .role(slot.role)
+        } else {
+            action.role(slot.role)
+        }
     }
 
     fn count(&self, role: Role) -> usize {

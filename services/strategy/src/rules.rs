@@ -9,7 +9,7 @@
 //! goalkeeper enters our defense area and nobody enters theirs, nor comes within 0.2 m
 //! of it out of running play.
 
-use field::Side;
+use field::{Field, Side};
 use ipc_types::{Role, Skill, task_flags};
 use nalgebra::{Point2, Vector2};
 
@@ -30,14 +30,14 @@ const PLACEMENT_STILL_M_S: f64 = 0.05;
 const OUTSIDE_LINES_M: f64 = 0.25;
 /// Time left of our free kick below which the kicker kicks at once, s.
 const RESTART_HURRY_S: f64 = 2.0;
-/// Distance from their defense area out of running play: the rules' 0.2 m (8.4.1.1) and
-/// 0.05 m to spare, m.
-const THEIR_AREA_DISTANCE_M: f64 = 0.25;
+/// Distance from their defense area out of running play beyond the rules' (8.4.1.1), m.
+const THEIR_AREA_SPARE_M: f64 = 0.05;
 /// Distance kept behind the ball at a penalty beyond the rules' 1 m, m.
 const PENALTY_MARGIN_M: f64 = 0.15;
 
 /// `point` where a robot may stand: inside the field lines (a little inside), out of
-/// both defense areas with a hull and a margin to spare (the goalkeeper may use ours).
+/// both defense areas with a hull and a margin to spare (the goalkeeper may use ours),
+/// and the rules' distance from theirs while the ball is out of play.
 pub fn legal_place(s: &Situation, point: Point2<f64>, goalkeeper: bool) -> Point2<f64> {
     // A little outside the lines at most (to play a ball on a line from outside).
     let (wx, wy) = s.field.wall_extent();
@@ -51,7 +51,12 @@ pub fn legal_place(s: &Situation, point: Point2<f64>, goalkeeper: bool) -> Point
         finite_or(point.y, 0.0).clamp(-y, y),
     );
     let grow = s.hull() + s.config.defense_area_margin_m;
-    p = s.field.outside_defense_area(Side::Positive, p, grow);
+    let theirs = if s.out_of_play {
+        grow.max(s.hull() + Field::OUT_OF_PLAY_AREA_DISTANCE_M + THEIR_AREA_SPARE_M)
+    } else {
+        grow
+    };
+    p = s.field.outside_defense_area(Side::Positive, p, theirs);
     if !goalkeeper {
         p = s.field.outside_defense_area(Side::Negative, p, grow);
     }
@@ -106,6 +111,53 @@ pub fn outside_circle(
     best.map_or(p, |(_, c)| c)
 }
 
+/// `point` moved out of the circles of `radius` around both `centres`, the second one
+/// last (the one that matters more).
+fn outside_both_circles(
+    s: &Situation,
+    point: Point2<f64>,
+    centres: [Point2<f64>; 2],
+    radius: f64,
+    goalkeeper: bool,
+) -> Point2<f64> {
+    let [first, second] = centres;
+    let p = outside_circle(s, point, first, radius, goalkeeper);
+    outside_circle(s, p, second, radius, goalkeeper)
+}
+
+/// Where to head on the way from `from` to `to` to keep out of the circle of `radius`
+/// around `centre`: `to` when the straight way clears the circle, else the tangent point
+/// on `to`'s side of a slightly larger circle (straight out first from inside it).
+fn detour(from: Point2<f64>, to: Point2<f64>, centre: Point2<f64>, radius: f64) -> Point2<f64> {
+    if crate::scene::segment_distance(centre, from, to).0 >= radius {
+        return to;
+    }
+    let wide = radius + 0.1;
+    let out = from - centre;
+    let d = out.norm();
+    if d < wide {
+        let away = out
+            .try_normalize(1e-9)
+            .unwrap_or_else(|| (from - to).normalize());
+        return centre + away * (wide + 0.05);
+    }
+    let (cos, sin) = ((wide / d).acos().cos(), (wide / d).acos().sin());
+    let unit = out / d;
+    let tangent = |side: f64| {
+        centre
+            + Vector2::new(
+                unit.x * cos - side * unit.y * sin,
+                side * unit.x * sin + unit.y * cos,
+            ) * wide
+    };
+    let (left, right) = (tangent(1.0), tangent(-1.0));
+    if (left - to).norm() <= (right - to).norm() {
+        left
+    } else {
+        right
+    }
+}
+
 /// Where the `index`-th robot over `max_allowed_bots` leaves the field: outside our
 /// touch line by the halfway line, where the robot handler takes it off (0.3 m apart,
 /// all within 1 m of the halfway line).
@@ -138,9 +190,10 @@ pub fn obey(
     let ball = s.scene.ball.map(|b| b.position);
     let face_ball = |at: Point2<f64>| ball.map_or(robot.heading, |b| angle_of(b - at));
     let stop_distance = s.config.stop_ball_distance_m.max(0.5);
-    // Stand between the ball and our goal, at the distance the rules ask.
+    // Stand between the ball (or where the referee will put it) and our goal, at the
+    // distance the rules ask.
     let guard_ball = || {
-        let b = ball.unwrap_or_else(Point2::origin);
+        let b = view.designated.or(ball).unwrap_or_else(Point2::origin);
         let toward = (s.field.goal_center(Side::Negative) - b)
             .try_normalize(1e-9)
             .unwrap_or(Vector2::new(-1.0, 0.0));
@@ -273,13 +326,7 @@ pub fn obey(
                     .unwrap_or(Vector2::new(0.0, 1.0));
                 at = closest + away * (stop_distance + 0.05);
             }
-            let at = outside_circle(
-                s,
-                outside_circle(s, at, target, stop_distance, goalkeeper),
-                b,
-                stop_distance,
-                goalkeeper,
-            );
+            let at = outside_both_circles(s, at, [target, b], stop_distance, goalkeeper);
             // Around the ball, not through it, on the way.
             let mut a = Action::move_to(at, face_ball(at), s.max_speed())
                 .skill(Skill::MoveTo)
@@ -291,7 +338,7 @@ pub fn obey(
         }
     };
     let _ = assignment;
-    constrain(s, view, action, goalkeeper).role(slot.role)
+    constrain(s, view, robot, action, goalkeeper).role(slot.role)
 }
 
 /// Our ball placement: catch the ball, carry it to `target` slowing down on the way,
@@ -345,7 +392,13 @@ fn own_half_outside_circle(s: &Situation, wanted: Point2<f64>, goalkeeper: bool)
 /// What holds for every task in `view.game`: no kick or dribbler when we may not play
 /// the ball; the distance from the ball and the speed limit when the rules ask; the
 /// defense areas; a target inside the walls.
-fn constrain(s: &Situation, view: &RefereeView, mut action: Action, goalkeeper: bool) -> Action {
+fn constrain(
+    s: &Situation,
+    view: &RefereeView,
+    robot: &RobotView,
+    mut action: Action,
+    goalkeeper: bool,
+) -> Action {
     let game = view.game;
     if !game.may_play_ball() {
         action = action.no_kick().dribbler(false);
@@ -356,15 +409,23 @@ fn constrain(s: &Situation, view: &RefereeView, mut action: Action, goalkeeper: 
         && let Some(ball) = ball
     {
         let distance = s.config.stop_ball_distance_m.max(0.5);
-        target = outside_circle(s, target, ball, distance, goalkeeper);
+        // Also clear of where the referee will put the ball before the restart, and
+        // around it on the way (the planner keeps clear of the ball only): a ball pushed
+        // away during the STOP comes back there.
+        let spot = view.designated.unwrap_or(ball);
+        target = outside_both_circles(s, target, [spot, ball], distance, goalkeeper);
+        if (spot - ball).norm() > s.hull() {
+            target = legal_place(
+                s,
+                detour(robot.position, target, spot, distance),
+                goalkeeper,
+            );
+        }
         // The planner keeps the hull this far from the ball: the centre stays `distance` away.
         action = action.avoid_ball(distance - s.hull().min(distance));
     }
-    if !matches!(game, Game::Play | Game::Halt) {
-        // Out of running play the rules keep every robot 0.2 m from their defense area.
-        target =
-            s.field
-                .outside_defense_area(Side::Positive, target, s.hull() + THEIR_AREA_DISTANCE_M);
+    if s.out_of_play {
+        action.task.flags |= task_flags::KEEP_OFF_THEIR_DEFENSE_AREA;
     }
     action.set_target(target);
     if game == Game::Stop {

@@ -54,6 +54,9 @@ pub struct Situation<'a> {
     /// the kick itself, and must not catch, carry or push it first (the double touch of
     /// the rules, section 8.2).
     pub one_touch: bool,
+    /// The ball is out of play (STOP, a restart not yet taken, ball placement): every
+    /// robot keeps the rules' distance from their defense area (rules 8.4.1.1).
+    pub out_of_play: bool,
 }
 
 impl<'a> Situation<'a> {
@@ -72,6 +75,7 @@ impl<'a> Situation<'a> {
             ball,
             scene,
             one_touch: false,
+            out_of_play: false,
         }
     }
 

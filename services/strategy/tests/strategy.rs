@@ -362,6 +362,61 @@ fn under_stop_no_task_targets_a_point_near_the_ball() {
 }
 
 #[test]
+fn under_stop_no_robot_heads_through_the_spot_the_ball_will_be_put_on() {
+    // The ball was placed for a free kick and pushed away during the STOP: the referee
+    // puts it back on its spot before the kick, so nobody may be near the spot then.
+    let mut rng = Pcg64Mcg::seed_from_u64(12);
+    let reach = 0.5 + 0.09 - 0.02;
+    for trial in 0..300 {
+        let mut s = strategy();
+        let spot = Point2::new(rng.random_range(-3.0..3.0), rng.random_range(-2.8..2.8));
+        let off = rng.random_range(0.3..1.0) * if rng.random() { 1.0 } else { -1.0 };
+        let ball = Point2::new(spot.x + off, spot.y * 1.1);
+        // Around the spot, where robots may stand while the ball is out of play.
+        let f = field();
+        let ours: Vec<_> = (0..6)
+            .map(|id| {
+                loop {
+                    let angle = rng.random_range(0.0..std::f64::consts::TAU);
+                    let d = rng.random_range(0.7..1.5);
+                    let at = spot + nalgebra::Vector2::new(angle.cos(), angle.sin()) * d;
+                    let legal = f.contains(at)
+                        && !f.in_defense_area(Side::Positive, at, 0.09 + 0.2)
+                        && !f.in_defense_area(Side::Negative, at, 0.09);
+                    if legal {
+                        break (id, at.x, at.y);
+                    }
+                }
+            })
+            .collect();
+        let w = world(&ours, &six_of_theirs(), (ball.x, ball.y));
+        let mut stop = referee(RefereeCommand::Stop, 0);
+        stop.blue_team_on_positive_half = 1;
+        stop.next_command = RefereeCommand::DirectFreeBlue as u32;
+        stop.has_designated_position = 1;
+        stop.designated_position = [spot.x as f32, spot.y as f32];
+        let mut tasks = TaskFrame::zeroed();
+        s.tick(&w, Some(&stop), None, &mut tasks);
+        for &(id, x, y) in &ours {
+            let task = &tasks.robots[id];
+            if task.active == 0 || Role::from_repr(task.role) == Some(Role::GoalKeeper) {
+                continue;
+            }
+            let from = Point2::new(x, y);
+            let to = Point2::new(
+                f64::from(task.target_position[0]),
+                f64::from(task.target_position[1]),
+            );
+            let (d, _) = strategy::scene::segment_distance(spot, from, to);
+            assert!(
+                d >= reach,
+                "trial {trial}: robot {id} from {from} to {to} passes {d:.2} m from the spot {spot}"
+            );
+        }
+    }
+}
+
+#[test]
 fn under_stop_the_team_takes_the_positions_of_the_announced_restart() {
     let f = field();
     let target = |task: &ipc_types::RobotTask| {
@@ -651,6 +706,35 @@ fn ball_contact_from_feedback_means_the_robot_holds_the_ball() {
 /// With our free kick's time nearly up (`current_action_time_remaining`), the attacker
 /// goes for a kick at the first touch, roughly toward their goal; with time left it
 /// plays the free kick as in play.
+#[test]
+fn at_our_free_kick_only_the_taker_comes_to_the_ball() {
+    // A defender on its way to its place bumped the ball before our taker kicked, and
+    // then played it again: a double touch (rules 8.2).
+    let mut rng = Pcg64Mcg::seed_from_u64(13);
+    for trial in 0..100 {
+        let mut s = strategy();
+        let ball = (rng.random_range(-3.3..0.0), rng.random_range(-2.5..2.5));
+        let mut tasks = TaskFrame::zeroed();
+        s.tick(
+            &world(&six_of_ours(), &six_of_theirs(), ball),
+            Some(&referee(RefereeCommand::DirectFreeYellow, 0)),
+            None,
+            &mut tasks,
+        );
+        let others = tasks
+            .robots
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.active != 0 && t.role != Role::Attacker as u32);
+        for (id, task) in others {
+            assert!(
+                task.ball_avoid_distance >= 0.15 && task.kick_trigger == 0 && task.dribbler == 0.0,
+                "trial {trial}, ball at {ball:?}: robot {id} may touch the ball: {task:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_free_kick_about_to_time_out_is_kicked_at_once() {
     let attacker_skill = |left_us: i64| {

@@ -282,6 +282,9 @@ pub struct Field {
 impl Field {
     /// Thickness of the boundary walls and the goal walls, m.
     pub const WALL_THICKNESS: f64 = 0.02;
+    /// How far every robot keeps from the opponent's defense area while the ball is out
+    /// of play (STOP, a kick-off or free kick not yet taken), m (rules 8.4.1.1).
+    pub const OUT_OF_PLAY_AREA_DISTANCE_M: f64 = 0.2;
 
     /// A field of `size`.
     pub fn new(size: FieldSize) -> Self {
