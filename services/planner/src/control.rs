@@ -2,8 +2,11 @@
 //! rotational PID loop close the robot's position and heading on the tracked world,
 //! under speed and acceleration limits. The translational loop rides a velocity
 //! profile that brakes in time for the end of the path, so the robot stops on its
-//! target instead of passing it. The body velocity then becomes wheel speeds through D;
-//! the robot's own per-wheel PI loops (in its firmware, or in the simulator) follow them.
+//! target instead of passing it. Near an opponent the robot closes on it no faster than
+//! it can brake to `crash_closing_speed` by contact, so that whatever the plan missed
+//! meets at most that speed (the rules call a crash above 1.5 m/s, 8.4.2.3). The body
+//! velocity then becomes wheel speeds through D; the robot's own per-wheel PI loops (in
+//! its firmware, or in the simulator) follow them.
 
 use field::wrap_angle;
 use nalgebra::{Point2, Rotation2, Vector2};
@@ -46,6 +49,10 @@ pub struct ControllerGains {
     pub braking: f64,
     /// Largest angular acceleration commanded, rad/s².
     pub max_angular_acceleration: f64,
+    /// Fastest the robot closes on an opponent when their hulls meet, m/s (the rules
+    /// call a crash above 1.5 m/s, 8.4.2.3). Farther away it may close faster, as fast
+    /// as it can still brake to this at `braking` by contact.
+    pub crash_closing_speed: f64,
 }
 
 impl Default for ControllerGains {
@@ -64,6 +71,7 @@ impl Default for ControllerGains {
             max_acceleration: 4.0,
             braking: 2.5,
             max_angular_acceleration: 30.0,
+            crash_closing_speed: 1.0,
         }
     }
 }
@@ -116,7 +124,8 @@ impl MotionController {
     }
 
     /// The body velocity that follows `path` (from the robot's position to its goal)
-    /// and turns to `heading`, at most `max_speed`, for a control period of `dt_s`.
+    /// and turns to `heading`, at most `max_speed`, for a control period of `dt_s`,
+    /// closing on the `opponents` no faster than the crash guard allows.
     pub fn command(
         &mut self,
         robot: &RobotPose,
@@ -124,6 +133,7 @@ impl MotionController {
         heading: f64,
         max_speed: f64,
         dt_s: f64,
+        opponents: &[RobotPose],
     ) -> BodyVelocity {
         let (gains, model, state) = (&self.gains, &self.model, &mut self.state);
         let max_speed = max_speed.min(model.limits.max_speed).max(0.0);
@@ -153,6 +163,9 @@ impl MotionController {
         let mut desired = if remaining < 0.05 { correction } else { cruise };
         if desired.norm() > max_speed {
             desired *= max_speed / desired.norm();
+        }
+        for opponent in opponents {
+            desired = guard_crash(gains, model.hull_radius, robot, opponent, desired);
         }
         // Acceleration limit, from the last command.
         let change = desired - state.last_velocity;
@@ -190,5 +203,29 @@ impl MotionController {
             left: local.y,
             angular,
         })
+    }
+}
+
+/// `desired` with its speed toward `opponent` (relative to the opponent's own) cut to
+/// what the robot can brake to `crash_closing_speed` at `braking` before their hulls
+/// meet.
+fn guard_crash(
+    gains: &ControllerGains,
+    hull_radius: f64,
+    robot: &RobotPose,
+    opponent: &RobotPose,
+    desired: Vector2<f64>,
+) -> Vector2<f64> {
+    let between = opponent.position - robot.position;
+    let Some(line) = between.try_normalize(1e-9) else {
+        return desired;
+    };
+    let gap = (between.norm() - 2.0 * hull_radius).max(0.0);
+    let allowed = (gains.crash_closing_speed.powi(2) + 2.0 * gains.braking * gap).sqrt();
+    let closing = (desired - opponent.velocity).dot(&line);
+    if closing.is_finite() && closing > allowed {
+        desired - line * (closing - allowed)
+    } else {
+        desired
     }
 }

@@ -181,6 +181,11 @@ impl PlannerConfig {
         }
         positive("control.max_acceleration", control.max_acceleration)?;
         positive("control.braking", control.braking)?;
+        check(
+            "control.crash_closing_speed",
+            control.crash_closing_speed,
+            0.0..=10.0,
+        )?;
         positive(
             "control.max_angular_acceleration",
             control.max_angular_acceleration,
@@ -543,6 +548,12 @@ impl TeamPlanner {
         let mut stats = Vec::new();
         // Teammates where last frame's paths take them: each robot plans on its own.
         let predicted = self.predict(world);
+        let opponents: Vec<RobotPose> = world
+            .theirs
+            .iter()
+            .filter(|state| state.valid != 0)
+            .map(pose)
+            .collect();
         for id in 0..MAX_ROBOTS {
             let task = &tasks.robots[id];
             let state = &world.ours[id];
@@ -620,6 +631,7 @@ impl TeamPlanner {
                 f64::from(task.target_heading),
                 max_speed,
                 dt_s,
+                &opponents,
             );
             commands.robots[id] = drive_command(&self.model, task, velocity);
             write_path(debug, id as u32, &plan.path);

@@ -1,5 +1,6 @@
 //! The planner and its motion controller drive a simulated robot (firmware, physics)
-//! to a target pose without overshooting it.
+//! to a target pose without overshooting it, and meet an opponent the plan missed below
+//! the rules' crash speed.
 
 use bytemuck::Zeroable;
 use field::FieldConfig;
@@ -7,6 +8,7 @@ use ipc_types::{
     CommandFrame, DebugFrame, RadioFrame, RefereeCommand, TaskFrame, TeamColor, WorldFrame,
 };
 use nalgebra::Point2;
+use planner::control::{ControllerGains, MotionController, RobotPose};
 use planner::{PlannerConfig, TeamPlanner};
 use rand::SeedableRng;
 use robot_model::RobotModel;
@@ -95,4 +97,65 @@ fn finds_its_way_among_the_other_team() {
     // The basic team stands in its kickoff formation in the other half.
     let (error, _, _) = drive_to(Point2::new(-2.0, 0.5), 0.0, false);
     assert!(error < 0.05, "ends {error:.3} m away");
+}
+
+/// The speed at which our robot, driving along +x to (4, 0) through an opponent coming
+/// the other way (as if the plan had missed it), meets it: from rest, or at full speed
+/// after a run-up, `gap_m` between their hulls when the controller first sees it.
+fn closing_speed_at_contact(gap_m: f64, run_up: bool) -> f64 {
+    let model = RobotModel::default();
+    let hull = model.hull_radius;
+    let dt = 1.0 / 60.0;
+    let mut controller = MotionController::new(ControllerGains::default(), model);
+    let mut ours = RobotPose {
+        position: Point2::new(-4.0, 0.0),
+        heading: 0.0,
+        velocity: nalgebra::Vector2::zeros(),
+        angular_velocity: 0.0,
+    };
+    let goal = Point2::new(4.0, 0.0);
+    let mut drive = |ours: &mut RobotPose, opponents: &[RobotPose]| {
+        let body = controller.command(ours, &[ours.position, goal], 0.0, 2.5, dt, opponents);
+        ours.velocity = nalgebra::Vector2::new(body.forward, body.left);
+        ours.position += ours.velocity * dt;
+    };
+    if run_up {
+        for _ in 0..90 {
+            drive(&mut ours, &[]);
+        }
+        assert!(ours.velocity.x > 2.4, "at full speed: {}", ours.velocity);
+    }
+    let mut theirs = RobotPose {
+        position: ours.position + nalgebra::Vector2::new(2.0 * hull + gap_m, 0.02),
+        velocity: nalgebra::Vector2::new(-0.8, 0.0),
+        ..ours
+    };
+    for _ in 0..600 {
+        drive(&mut ours, &[theirs]);
+        theirs.position += theirs.velocity * dt;
+        let between = theirs.position - ours.position;
+        if between.norm() <= 2.0 * hull {
+            return (ours.velocity - theirs.velocity).dot(&between.normalize());
+        }
+    }
+    panic!("they never meet");
+}
+
+#[test]
+fn an_opponent_the_plan_missed_is_met_below_the_crash_speed() {
+    // From rest nearby, and at full speed from as far as braking needs (2.5 m/s against
+    // 0.8 m/s closes at 3.3 m/s: 1.1 m to brake to 1.5 m/s at the robot's 4 m/s²).
+    for (gap_m, run_up) in [
+        (0.3, false),
+        (0.6, false),
+        (1.2, false),
+        (2.5, true),
+        (4.0, true),
+    ] {
+        let closing = closing_speed_at_contact(gap_m, run_up);
+        assert!(
+            closing <= 1.5,
+            "seen {gap_m} m apart (run-up: {run_up}), they meet at {closing:.2} m/s"
+        );
+    }
 }
