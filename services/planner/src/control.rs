@@ -3,8 +3,9 @@
 //! under speed and acceleration limits. The translational loop rides a velocity
 //! profile that brakes in time for the end of the path, so the robot stops on its
 //! target instead of passing it. Near an opponent the robot closes on it no faster than
-//! it can brake to `crash_closing_speed` by contact, so that whatever the plan missed
-//! meets at most that speed (the rules call a crash above 1.5 m/s, 8.4.2.3). The body
+//! it can brake to `crash_closing_speed` by contact at its full deceleration, so that
+//! whatever the plan missed meets at most that speed (the rules call a crash above
+//! 1.5 m/s, 8.4.2.3). The body
 //! velocity then becomes wheel speeds through D; the robot's own per-wheel PI loops (in
 //! its firmware, or in the simulator) follow them.
 
@@ -51,7 +52,7 @@ pub struct ControllerGains {
     pub max_angular_acceleration: f64,
     /// Fastest the robot closes on an opponent when their hulls meet, m/s (the rules
     /// call a crash above 1.5 m/s, 8.4.2.3). Farther away it may close faster, as fast
-    /// as it can still brake to this at `braking` by contact.
+    /// as it can still brake to this at `max_acceleration` by contact.
     pub crash_closing_speed: f64,
 }
 
@@ -207,8 +208,9 @@ impl MotionController {
 }
 
 /// `desired` with its speed toward `opponent` (relative to the opponent's own) cut to
-/// what the robot can brake to `crash_closing_speed` at `braking` before their hulls
-/// meet.
+/// what the robot can brake to `crash_closing_speed` at `max_acceleration` before their
+/// hulls meet. Only the robot's own approach is cut: it does not back away from an
+/// opponent that comes at it (the faster robot is the one at fault).
 fn guard_crash(
     gains: &ControllerGains,
     hull_radius: f64,
@@ -221,10 +223,11 @@ fn guard_crash(
         return desired;
     };
     let gap = (between.norm() - 2.0 * hull_radius).max(0.0);
-    let allowed = (gains.crash_closing_speed.powi(2) + 2.0 * gains.braking * gap).sqrt();
+    let allowed = (gains.crash_closing_speed.powi(2) + 2.0 * gains.max_acceleration * gap).sqrt();
     let closing = (desired - opponent.velocity).dot(&line);
-    if closing.is_finite() && closing > allowed {
-        desired - line * (closing - allowed)
+    let toward = desired.dot(&line);
+    if closing.is_finite() && closing > allowed && toward > 0.0 {
+        desired - line * (closing - allowed).min(toward)
     } else {
         desired
     }

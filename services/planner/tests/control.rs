@@ -159,3 +159,30 @@ fn an_opponent_the_plan_missed_is_met_below_the_crash_speed() {
         );
     }
 }
+
+#[test]
+fn a_robot_holding_its_place_does_not_back_away_from_an_opponent_coming_at_it() {
+    // A defender on its spot, an attacker driving at it: the one at fault for a crash
+    // is the faster, and a defender that gave way would open the goal.
+    let model = RobotModel::default();
+    let mut controller = MotionController::new(ControllerGains::default(), model.clone());
+    let ours = RobotPose {
+        position: Point2::new(0.0, 0.0),
+        heading: 0.0,
+        velocity: nalgebra::Vector2::zeros(),
+        angular_velocity: 0.0,
+    };
+    let theirs = RobotPose {
+        position: Point2::new(2.0 * model.hull_radius + 0.05, 0.0),
+        velocity: nalgebra::Vector2::new(-2.5, 0.0),
+        ..ours
+    };
+    for _ in 0..10 {
+        let body = controller.command(&ours, &[ours.position], 0.0, 2.5, 1.0 / 60.0, &[theirs]);
+        assert!(
+            body.forward > -1e-6,
+            "backs away at {:.2} m/s",
+            -body.forward
+        );
+    }
+}
