@@ -271,7 +271,10 @@ impl Strategy {
         let model = self.model.clone();
         let ball = self.ball;
         let s = Situation {
-            out_of_play: !matches!(view.game, Game::Play | Game::Halt),
+            out_of_play: matches!(
+                view.game,
+                Game::Stop | Game::FreeKick { .. } | Game::Kickoff { prepare: false, .. }
+            ),
             ..Situation::new(&field, &model, &config, &ball, &scene)
         };
         self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);

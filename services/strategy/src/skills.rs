@@ -54,8 +54,8 @@ pub struct Situation<'a> {
     /// the kick itself, and must not catch, carry or push it first (the double touch of
     /// the rules, section 8.2).
     pub one_touch: bool,
-    /// The ball is out of play (STOP, a restart not yet taken, ball placement): every
-    /// robot keeps the rules' distance from their defense area (rules 8.4.1.1).
+    /// The ball is out of play as rules 8.4.1.1 count it (STOP, a kick-off or free kick
+    /// not yet taken): every robot keeps the rules' distance from their defense area.
     pub out_of_play: bool,
 }
 
