@@ -138,7 +138,8 @@ fn detour(from: Point2<f64>, to: Point2<f64>, centre: Point2<f64>, radius: f64) 
     if d < wide {
         let away = out
             .try_normalize(1e-9)
-            .unwrap_or_else(|| (from - to).normalize());
+            .or_else(|| (from - to).try_normalize(1e-9))
+            .unwrap_or(Vector2::new(-1.0, 0.0));
         return centre + away * (wide + 0.05);
     }
     let (cos, sin) = ((wide / d).acos().cos(), (wide / d).acos().sin());
