@@ -207,10 +207,15 @@ impl MotionController {
     }
 }
 
+/// Room beyond touching by which the robot's way must pass an opponent for the crash
+/// guard to leave it alone, m.
+const CRASH_MISS_MARGIN_M: f64 = 0.03;
+
 /// `desired` with its speed toward `opponent` (relative to the opponent's own) cut to
 /// what the robot can brake to `crash_closing_speed` at `max_acceleration` before their
-/// hulls meet. Only the robot's own approach is cut: it does not back away from an
-/// opponent that comes at it (the faster robot is the one at fault).
+/// hulls meet, when its way would meet the opponent at all. Only the robot's own
+/// approach is cut: it does not back away from an opponent that comes at it (the
+/// faster robot is the one at fault).
 fn guard_crash(
     gains: &ControllerGains,
     hull_radius: f64,
@@ -224,7 +229,15 @@ fn guard_crash(
     };
     let gap = (between.norm() - 2.0 * hull_radius).max(0.0);
     let allowed = (gains.crash_closing_speed.powi(2) + 2.0 * gains.max_acceleration * gap).sqrt();
-    let closing = (desired - opponent.velocity).dot(&line);
+    // Only an opponent the robot would meet on its way: one it passes with room to
+    // spare it may pass at any speed.
+    let relative = desired - opponent.velocity;
+    let ahead_s = between.dot(&relative) / relative.norm_squared().max(1e-12);
+    let miss = (between - relative * ahead_s.max(0.0)).norm();
+    if miss > 2.0 * hull_radius + CRASH_MISS_MARGIN_M {
+        return desired;
+    }
+    let closing = relative.dot(&line);
     let toward = desired.dot(&line);
     if closing.is_finite() && closing > allowed && toward > 0.0 {
         desired - line * (closing - allowed).min(toward)

@@ -186,3 +186,42 @@ fn a_robot_holding_its_place_does_not_back_away_from_an_opponent_coming_at_it() 
         );
     }
 }
+
+#[test]
+fn a_robot_passing_an_opponent_with_room_to_spare_keeps_its_speed() {
+    // Six robots that never move: the attacker weaving past them must not brake for
+    // each one it only passes.
+    let model = RobotModel::default();
+    let mut controller = MotionController::new(ControllerGains::default(), model.clone());
+    let mut ours = RobotPose {
+        position: Point2::new(-2.0, 0.0),
+        heading: 0.0,
+        velocity: nalgebra::Vector2::zeros(),
+        angular_velocity: 0.0,
+    };
+    let beside = RobotPose {
+        position: Point2::new(0.0, 2.0 * model.hull_radius + 0.1),
+        ..ours
+    };
+    let goal = Point2::new(3.0, 0.0);
+    let mut slowest_near: f64 = f64::INFINITY;
+    for _ in 0..120 {
+        let body = controller.command(
+            &ours,
+            &[ours.position, goal],
+            0.0,
+            2.5,
+            1.0 / 60.0,
+            &[beside],
+        );
+        ours.velocity = nalgebra::Vector2::new(body.forward, body.left);
+        ours.position += ours.velocity * (1.0 / 60.0);
+        if (ours.position.x).abs() < 0.5 {
+            slowest_near = slowest_near.min(ours.velocity.norm());
+        }
+    }
+    assert!(
+        slowest_near > 2.4,
+        "slowed to {slowest_near:.2} m/s passing it"
+    );
+}
