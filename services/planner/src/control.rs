@@ -2,12 +2,12 @@
 //! rotational PID loop close the robot's position and heading on the tracked world,
 //! under speed and acceleration limits. The translational loop rides a velocity
 //! profile that brakes in time for the end of the path, so the robot stops on its
-//! target instead of passing it. Near an opponent the robot closes on it no faster than
-//! it can brake to `crash_closing_speed` by contact at its full deceleration, so that
-//! whatever the plan missed meets at most that speed (the rules call a crash above
-//! 1.5 m/s, 8.4.2.3). The body
-//! velocity then becomes wheel speeds through D; the robot's own per-wheel PI loops (in
-//! its firmware, or in the simulator) follow them.
+//! target instead of passing it. On its way to an opponent the robot closes on it no
+//! faster than it can brake to `crash_closing_speed` by contact at its full
+//! deceleration, so that whatever the plan missed meets at most that speed (the rules
+//! call a crash above 1.5 m/s, 8.4.2.3). The body velocity then becomes wheel speeds
+//! through D; the robot's own per-wheel PI loops (in its firmware, or in the simulator)
+//! follow them.
 
 use field::wrap_angle;
 use nalgebra::{Point2, Rotation2, Vector2};

@@ -696,9 +696,7 @@ impl GameController {
                     let spot = self.free_kick_spot(at).map(|c| f64::from(c as f32));
                     self.designated = Some(spot);
                     self.issue(Command::Stop, Some(free_kick(team)));
-                    if !self.config.placing_teams.contains(&team) {
-                        placed = self.designated;
-                    }
+                    placed = self.placed_at_stop(free_kick(team));
                 }
             }
         }
@@ -828,6 +826,12 @@ impl GameController {
         ));
         self.designated = Some(self.free_kick_spot(ball).map(|c| f64::from(c as f32)));
         self.issue(Command::Stop, Some(next));
+        self.placed_at_stop(next)
+    }
+
+    /// Where the simulator places the ball as the STOP before `next` begins: on the
+    /// designated point, unless the team taking `next` places it itself.
+    fn placed_at_stop(&self, next: Command) -> Option<Point2<f64>> {
         match command_team(next) {
             Some(team) if self.config.placing_teams.contains(&team) => None,
             _ => self.designated,

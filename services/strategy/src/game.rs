@@ -69,6 +69,15 @@ impl Game {
         }
     }
 
+    /// True when the ball is out of play as rules 8.4.1.1 count it (STOP, a kick-off or
+    /// free kick not yet taken): every robot keeps 0.2 m from the opponent's defense area.
+    pub fn out_of_play(&self) -> bool {
+        matches!(
+            *self,
+            Self::Stop | Self::FreeKick { .. } | Self::Kickoff { prepare: false, .. }
+        )
+    }
+
     /// True when our robots may touch the ball.
     pub fn may_play_ball(&self) -> bool {
         match *self {

@@ -271,10 +271,7 @@ impl Strategy {
         let model = self.model.clone();
         let ball = self.ball;
         let s = Situation {
-            out_of_play: matches!(
-                view.game,
-                Game::Stop | Game::FreeKick { .. } | Game::Kickoff { prepare: false, .. }
-            ),
+            out_of_play: view.game.out_of_play(),
             ..Situation::new(&field, &model, &config, &ball, &scene)
         };
         self.assignment = roles::assign(&s, view.goalkeeper, view.max_robots, &self.assignment);
@@ -489,9 +486,7 @@ impl Strategy {
                         .scene
                         .ball
                         .map_or(robot.heading, |b| angle_of(b.position - anchor));
-                    Action::move_to(anchor, heading, s.max_speed())
-                        .avoid_ball(BARRED_BALL_CLEARANCE_M)
-                        .skill(Skill::MoveTo)
+                    Action::move_to(anchor, heading, s.max_speed()).skill(Skill::MoveTo)
                 } else if let Some(point) = receiving {
                     skills::receive_pass(s, robot, point)
                 } else if !passed
